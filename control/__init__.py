@@ -1,0 +1,1 @@
+"""davi.control: FXLMS and the study of the controllers."""

@@ -1,0 +1,1 @@
+"""Default parameter sets (TOML); see README.md."""

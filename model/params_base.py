@@ -1,0 +1,158 @@
+"""Typed parameter fields and the one TOML loader every parameter set goes through.
+
+A parameter dataclass declares each field with :func:`quantity` (a number with unit and
+allowed range), :func:`integer`, :func:`flag`, :func:`text` or :func:`vector` (fixed-length
+list of numbers). :func:`from_table` turns a TOML table into the dataclass and rejects unknown
+keys, missing keys, wrong types and out-of-range values with an error that names the file,
+the dotted key and the allowed range. Nested dataclass fields are nested TOML tables.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any, get_type_hints
+
+
+class ParameterError(ValueError):
+    """A parameter file is not valid; the message names file, key and allowed range."""
+
+
+def _meta(kind: str, unit: str, lo, hi, lo_open: bool, hi_open: bool, doc: str, length=None, choices=None):
+    return {"kind": kind, "unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open,
+            "hi_open": hi_open, "doc": doc, "length": length, "choices": choices}
+
+
+def quantity(unit: str, lo: float | None = None, hi: float | None = None, *,
+             lo_open: bool = False, hi_open: bool = False, doc: str = ""):
+    """A real number in SI ``unit`` within [lo, hi] (open ends where ``lo_open``/``hi_open``)."""
+    return dataclasses.field(metadata=_meta("float", unit, lo, hi, lo_open, hi_open, doc))
+
+
+def positive(unit: str, doc: str = "", hi: float | None = None):
+    """A real number > 0 (masses, stiffnesses, lengths)."""
+    return quantity(unit, 0.0, hi, lo_open=True, doc=doc)
+
+
+def integer(lo: int | None = None, hi: int | None = None, doc: str = ""):
+    return dataclasses.field(metadata=_meta("int", "-", lo, hi, False, False, doc))
+
+
+def flag(doc: str = ""):
+    return dataclasses.field(metadata=_meta("bool", "-", None, None, False, False, doc))
+
+
+def text(choices: tuple[str, ...] | None = None, doc: str = ""):
+    return dataclasses.field(metadata=_meta("str", "-", None, None, False, False, doc, choices=choices))
+
+
+def vector(unit: str, length: int, lo: float | None = None, hi: float | None = None, doc: str = ""):
+    """A list of ``length`` real numbers, each within [lo, hi]; stored as a tuple."""
+    return dataclasses.field(metadata=_meta("vector", unit, lo, hi, False, False, doc, length=length))
+
+
+def range_text(m: dict) -> str:
+    lo, hi = m["lo"], m["hi"]
+    left = "(" if (lo is None or m["lo_open"]) else "["
+    right = ")" if (hi is None or m["hi_open"]) else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    unit = "" if m["unit"] == "-" else f" {m['unit']}"
+    return f"{left}{lo_s}, {hi_s}{right}{unit}"
+
+
+def _check_range(x: float, m: dict, where: str) -> None:
+    lo, hi = m["lo"], m["hi"]
+    bad = (not math.isfinite(x)
+           or (lo is not None and (x < lo or (m["lo_open"] and x == lo)))
+           or (hi is not None and (x > hi or (m["hi_open"] and x == hi))))
+    if bad:
+        raise ParameterError(f"{where} = {x!r} is outside the allowed range {range_text(m)}")
+
+
+def _convert(value: Any, m: dict, where: str):
+    kind = m["kind"]
+    if kind == "float":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"{where} must be a number in {range_text(m)}, got {type(value).__name__} {value!r}")
+        _check_range(float(value), m, where)
+        return float(value)
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{where} must be an integer in {range_text(m)}, got {type(value).__name__} {value!r}")
+        _check_range(value, m, where)
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ParameterError(f"{where} must be true or false, got {value!r}")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ParameterError(f"{where} must be a string, got {value!r}")
+        if m["choices"] and value not in m["choices"]:
+            raise ParameterError(f"{where} = {value!r} is not one of {list(m['choices'])}")
+        return value
+    if kind == "vector":
+        n = m["length"]
+        if not isinstance(value, list) or len(value) != n:
+            raise ParameterError(f"{where} must be a list of {n} numbers, got {value!r}")
+        return tuple(_convert(v, {**m, "kind": "float"}, f"{where}[{i}]") for i, v in enumerate(value))
+    raise AssertionError(kind)
+
+
+def from_table(cls, table: dict, file: str | Path, prefix: str = ""):
+    """Build dataclass ``cls`` from a TOML ``table``; errors name ``file`` and the dotted key."""
+    if not isinstance(table, dict):
+        raise ParameterError(f"{file}: [{prefix.rstrip('.')}] must be a table")
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(table) - set(fields))
+    if unknown:
+        raise ParameterError(f"{file}: unknown key {prefix}{unknown[0]} (allowed keys in "
+                             f"[{prefix.rstrip('.') or 'top level'}]: {', '.join(fields)})")
+    values = {}
+    for name, f in fields.items():
+        where = f"{file}: {prefix}{name}"
+        if name not in table:
+            raise ParameterError(f"{where} is missing" + (f" ({range_text(f.metadata)})" if f.metadata else ""))
+        typ = hints[name]
+        if dataclasses.is_dataclass(typ):
+            values[name] = from_table(typ, table[name], file, f"{prefix}{name}.")
+        else:
+            values[name] = _convert(table[name], f.metadata, where)
+    obj = cls(**values)
+    check = getattr(obj, "check", None)
+    if check is not None:
+        problem = check()
+        if problem:
+            raise ParameterError(f"{file}: [{prefix.rstrip('.') or 'top level'}] {problem}")
+    return obj
+
+
+def read_toml(path: str | Path) -> dict:
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ParameterError(f"{path}: parameter file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+
+
+def merge(base: dict, override: dict) -> dict:
+    """Deep-merge ``override`` into a copy of ``base`` (tables merge, values replace)."""
+    out = dict(base)
+    for k, v in override.items():
+        out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def to_table(obj) -> dict:
+    """Inverse of :func:`from_table` (for JSON metadata and hashing)."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        out[f.name] = to_table(v) if dataclasses.is_dataclass(v) else (list(v) if isinstance(v, tuple) else v)
+    return out

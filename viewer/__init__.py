@@ -1,0 +1,1 @@
+"""davi.viewer: viser browser app over saved model and result artifacts (never imports exudyn)."""
