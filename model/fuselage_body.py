@@ -1,0 +1,137 @@
+"""The Craig-Bampton fuselage as an Exudyn ObjectFFRFreducedOrder body, with modal damping.
+
+The reduced data (``ReducedFuselage`` from :mod:`fuselage`/:mod:`craig_bampton`) is offline;
+here it becomes the FFRF body interface (cached), gets the modal damping of the seed's
+eqs. (4)-(6) and is added to an Exudyn system with rigid markers on its pads and
+acceleration sensors on its named points.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as sla
+
+from .paths import cache_dir
+
+RIGID_FIELDS = 6
+
+
+@dataclass(frozen=True)
+class FuselageHandles:
+    body: object                     # Exudyn ObjectIndex of the ObjectFFRFreducedOrder
+    node_rigid: object               # NodeIndex of the reference frame (Rxyz)
+    node_modal: object               # NodeIndex of the modal coordinates (NodeGenericODE2)
+    markers: dict                    # pad name -> MarkerIndex (MarkerSuperElementRigid)
+    attach_points: dict              # pad name -> (3,) mean of the marker nodes [m]
+    sensors: dict                    # point name -> SensorIndex (global acceleration)
+    n_modes: int
+
+
+def rigid_fields(positions: np.ndarray) -> np.ndarray:
+    """(3*n_nodes, 6) nodal displacement fields of the 3 translations and 3 small rotations about the origin."""
+    n = len(positions)
+    phi = np.zeros((3 * n, 6))
+    for i in range(3):
+        phi[i::3, i] = 1.0
+    x, y, z = positions[:, 0], positions[:, 1], positions[:, 2]
+    phi[1::3, 3], phi[2::3, 3] = -z, y          # rotation about x: (0, -z, y)
+    phi[0::3, 4], phi[2::3, 4] = z, -x          # rotation about y: (z, 0, -x)
+    phi[0::3, 5], phi[1::3, 5] = -y, x          # rotation about z: (-y, x, 0)
+    return phi
+
+
+def free_free_matrices(fem) -> tuple[np.ndarray, np.ndarray]:
+    """Linearised (M, K) of the floating body in [6 frame coordinates, modal coordinates]."""
+    basis = np.hstack([rigid_fields(fem.GetNodePositionsAsArray()), fem.modeBasis["matrix"]])
+    m_fe, k_fe = _sparse(fem.GetMassMatrix(sparse=True)), _sparse(fem.GetStiffnessMatrix(sparse=True))
+    m = basis.T @ (m_fe @ basis)
+    k = basis.T @ (k_fe @ basis)
+    return 0.5 * (m + m.T), 0.5 * (k + k.T)
+
+
+def _sparse(data):
+    from exudyn.FEM import CSRtoScipySparseCSR
+    return data if hasattr(data, "tocsr") else CSRtoScipySparseCSR(data)
+
+
+def modal_damping(m: np.ndarray, k: np.ndarray, ratio: float) -> np.ndarray:
+    """Seed eqs. (4)-(6): D = M Φ diag(2 ξ ω) Φᵀ M over the elastic free-free modes (mass-normalised Φ).
+
+    Rigid-body motion (frame coordinates, modal coordinates zero) is undamped, so D has zero
+    frame rows/columns and only its modal block is returned, shape (n_modes, n_modes).
+    """
+    w2, phi = sla.eigh(k, m)
+    elastic = w2 > 1e-6 * max(w2.max(), 1.0)
+    phi_e, omega = phi[:, elastic], np.sqrt(w2[elastic])
+    mphi = m @ phi_e
+    d = mphi @ np.diag(2 * ratio * omega) @ mphi.T
+    frame_part = np.abs(d[:RIGID_FIELDS]).max()
+    if frame_part > 1e-6 * np.abs(d).max():
+        raise RuntimeError(f"fuselage modal damping acts on rigid-body motion ({frame_part:.3g}); "
+                           "the Craig-Bampton basis must exclude rigid-body motion")
+    return d[RIGID_FIELDS:, RIGID_FIELDS:]
+
+
+def ffrf_interface(reduced, damping_ratio: float, log=print):
+    """The ObjectFFRFreducedOrderInterface of the fuselage (Rxyz frame node) and its modal damping, cached."""
+    from exudyn.FEM import ObjectFFRFreducedOrderInterface
+    stem = str(Path(cache_dir()) / f"ffrf-{reduced.cache_key}")
+    damping_file = f"{stem}-damping-{damping_ratio:.6g}.npz"
+    cms = ObjectFFRFreducedOrderInterface()
+    if os.path.exists(stem + ".npz"):
+        cms.LoadFromFile(stem, mode="NPZ")
+    else:
+        log("fuselage: building the FFRF body interface (once per mesh)")
+        cms = ObjectFFRFreducedOrderInterface(reduced.fem, rigidBodyNodeType="NodeType.RotationRxyz")
+        cms.SaveToFile(stem + "-tmp", mode="NPZ")
+        os.replace(stem + "-tmp.npz", stem + ".npz")
+    if not os.path.exists(damping_file):
+        damping = modal_damping(*free_free_matrices(reduced.fem), damping_ratio)
+        np.savez(damping_file + ".tmp.npz", damping=damping)
+        os.replace(damping_file + ".tmp.npz", damping_file)
+    with np.load(damping_file) as z:
+        return cms, z["damping"]
+
+
+def marker_nodes(positions: np.ndarray, patch: np.ndarray, count: int = 4) -> np.ndarray:
+    """A few patch nodes spread over an RBE2 patch (nearest to its bounding-box corners).
+
+    The patch moves rigidly in the Craig-Bampton basis, so a marker on these nodes gives the
+    same motion as one on all of them at a fraction of the cost per step.
+    """
+    pts = positions[patch]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    corners = [np.array([a, b, (lo[2] + hi[2]) / 2]) for a in (lo[0], hi[0]) for b in (lo[1], hi[1])]
+    chosen = []
+    for c in corners[:count]:
+        order = np.argsort(np.linalg.norm(pts - c, axis=1))
+        chosen.append(next(int(patch[i]) for i in order if int(patch[i]) not in chosen))
+    return np.array(chosen)
+
+
+def add_fuselage(mbs, exu, reduced, damping_ratio: float, log=print) -> FuselageHandles:
+    """Add the fuselage FFRF body (frame at the global origin), pad markers and point sensors."""
+    import exudyn.itemInterface as eii
+    cms, damping = ffrf_interface(reduced, damping_ratio, log)
+    items = cms.AddObjectFFRFreducedOrder(mbs, positionRef=[0.0, 0.0, 0.0], name="fuselage")
+    body = items["oFFRFreducedOrder"]
+    mc = exu.MatrixContainer()
+    mc.SetWithDenseMatrix(damping, useDenseMatrix=False)
+    mbs.SetObjectParameter(body, "dampingMatrixReduced", mc)
+    positions = reduced.node_positions
+    markers, attach = {}, {}
+    for name, patch in reduced.interfaces.items():
+        nodes = marker_nodes(positions, np.asarray(patch))
+        attach[name] = positions[nodes].mean(axis=0)
+        markers[name] = mbs.AddMarker(eii.MarkerSuperElementRigid(
+            bodyNumber=body, offset=[0.0, 0.0, 0.0], meshNodeNumbers=[int(i) for i in nodes],
+            weightingFactors=[1.0 / len(nodes)] * len(nodes)))
+    sensors = {name: mbs.AddSensor(eii.SensorSuperElement(
+        bodyNumber=body, meshNodeNumber=int(node), storeInternal=True,
+        outputVariableType=exu.OutputVariableType.Acceleration))
+        for name, node in reduced.points.items()}
+    return FuselageHandles(body, items["nRigidBody"], items["nGenericODE2"], markers, attach,
+                           sensors, cms.nModes)

@@ -1,0 +1,172 @@
+"""Parameter sets of the plant, one frozen dataclass per subsystem, gathered in :class:`Scenario`.
+
+Values come from ``data/*.toml`` (see the comments there for sources); a preset
+(``data/presets/<name>.toml``) overrides some of them. Frame: x aft (nose at 0), y right, z up.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from .fuselage import FuselageParams
+from .params_base import (ParameterError, flag, from_table, integer, merge, positive, quantity,
+                          read_toml, text, to_table, vector)
+
+PLANT_FILES = ("fuselage.toml", "suspension.toml", "loads.toml", "actuator.toml", "solver.toml")
+PRESETS = ("default", "coarse")
+
+
+@dataclass(frozen=True)
+class GearboxParams:
+    """Main gearbox and rotor hub (one rigid body each, joined by a stiff 6x6 spring)."""
+    axis_x: float = quantity("m", 0.0, 20.0, doc="station of the rotor axis")
+    mgb_mass: float = positive("kg", "main gearbox mass")
+    mgb_inertia: tuple = vector("kg m^2", 3, 1e-3, None, doc="principal inertias about the MGB centre of mass (x, y, z)")
+    mgb_cg_height: float = positive("m", "height of the MGB centre of mass above the fitting pads")
+    mgb_size: tuple = vector("m", 3, 0.05, 5.0, doc="drawing box of the MGB (x, y, z)")
+    hub_mass: float = positive("kg", "rotor hub plus blades (lumped) mass")
+    hub_inertia: tuple = vector("kg m^2", 3, 1e-3, None, doc="principal inertias of hub plus blades")
+    hub_height: float = positive("m", "height of the hub centre (load point) above the fitting pads")
+
+
+@dataclass(frozen=True)
+class SaribParams:
+    """One SARIB/DAVI unit (the four are identical, mirrored around the rotor axis).
+
+    The flapper arm hinges on the fitting pad (point P) about the tangential axis; the strut
+    joins the arm at distance ``strut_arm`` = a from P to the MGB above it; the bob mass sits
+    at R a from P; the leaf spring joins arm and MGB at P and resists the arm rotation with
+    ``k_theta`` chosen so that the isolated unit's anti-resonance is ``antiresonance_hz``.
+    """
+    antiresonance_hz: float = quantity("Hz", 1.0, 100.0, doc="tuning target of the isolated unit")
+    strut_arm: float = positive("m", "a: pivot to strut attachment along the arm", hi=2.0)
+    lever_ratio: float = quantity("-", 1.0, 20.0, lo_open=True, doc="R: pivot-to-bob over pivot-to-strut distance (> 1)")
+    bob_mass: float = positive("kg", "bob (flapper) mass incl. voice-coil magnet")
+    arm_mass: float = positive("kg", "flapper arm mass (uniform bar from P to the bob)")
+    strut_length: float = positive("m", "vertical strut length from arm to MGB attachment", hi=3.0)
+    strut_stiffness: float = positive("N/m", "k_b: strut axial stiffness")
+    strut_shear_ratio: float = quantity("-", 0.0, 1.0, doc="strut lateral and rotational stiffness / axial (rod-end elastomer)")
+    fitting_stiffness: tuple = vector("N/m | N m/rad", 2, 1e3, None, doc="k_f: fitting translational, rotational (not about the hinge)")
+    hinge_stiffness: float = quantity("N m/rad", 0.0, None, doc="fitting rotational stiffness about the hinge axis (ideal hinge: 0)")
+    leaf_translation_stiffness: tuple = vector("N/m", 2, 0.0, None, doc="leaf spring: horizontal, vertical")
+    leaf_rotation_stiffness: float = quantity("N m/rad", 0.0, None, doc="leaf spring rotational stiffness about the non-hinge axes")
+    joint_damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="stiffness-proportional damping of every joint, as a ratio at antiresonance_hz")
+
+
+@dataclass(frozen=True)
+class EngineParams:
+    """The two engines: each mounted on its fuselage pad, coupled to the MGB by the drive shaft."""
+    mass: float = positive("kg", "engine mass (RTM322 class)")
+    inertia: tuple = vector("kg m^2", 3, 1e-3, None, doc="principal inertias")
+    cg_height: float = positive("m", "centre of mass height above the mount pad")
+    size: tuple = vector("m", 3, 0.05, 5.0, doc="drawing box (x, y, z)")
+    mount_stiffness: tuple = vector("N/m | N m/rad", 2, 1e3, None, doc="engine mount translational, rotational")
+    shaft_stiffness: tuple = vector("N/m | N m/rad", 2, 0.0, None, doc="drive-shaft coupling to the MGB: translational, rotational")
+    damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="stiffness-proportional damping ratio at 17 Hz")
+
+
+@dataclass(frozen=True)
+class RotorLoadParams:
+    """Hub loads of the seed's eq. (12): harmonics i·bΩ of six components (Fx Fy Fz Mx My Mz)."""
+    case: str = text(("sweep", "tone"), "sweep: bΩ from sweep_start_hz to sweep_end_hz over duration; tone: fixed")
+    tone_hz: float = quantity("Hz", 0.1, 200.0, doc="bΩ of the tone case")
+    sweep_start_hz: float = quantity("Hz", 0.1, 200.0, doc="bΩ at t = 0 of the sweep")
+    sweep_end_hz: float = quantity("Hz", 0.1, 200.0, doc="bΩ at t = duration of the sweep")
+    duration: float = positive("s", "simulated time", hi=600.0)
+    ramp_time: float = quantity("s", 0.0, 60.0, doc="(1 - cos) fade-in of the load, avoids a free-flight drift")
+    amplitudes: tuple = vector("N | N m", 6, None, None, doc="harmonic 1 (bΩ): Fx Fy Fz Mx My Mz amplitudes")
+    phases_deg: tuple = vector("deg", 6, -360.0, 360.0, doc="harmonic 1 phases φ of eq. (12)")
+    amplitudes_2: tuple = vector("N | N m", 6, None, None, doc="harmonic 2 (2bΩ) amplitudes")
+    phases_2_deg: tuple = vector("deg", 6, -360.0, 360.0, doc="harmonic 2 phases")
+
+    def check(self):
+        if self.ramp_time >= self.duration:
+            return f"ramp_time = {self.ramp_time} must be shorter than duration = {self.duration}"
+        return None
+
+
+@dataclass(frozen=True)
+class ActuatorParams:
+    """Voice-coil actuator between bob mass and MGB, seed eq. (11) and Table 3."""
+    force_constant: float = positive("N/A", "K_f")
+    back_emf_constant: float = positive("V s/m", "K_s (equals K_f in SI for an ideal coil)")
+    resistance: float = positive("ohm", "R")
+    inductance: float = quantity("H", 0.0, 1.0, doc="L_a")
+
+
+@dataclass(frozen=True)
+class SolverParams:
+    """Exudyn generalized-alpha time integration."""
+    step_size: float = quantity("s", 1e-5, 0.01, doc="time step h")
+    spectral_radius: float = quantity("-", 0.0, 1.0, doc="generalized-alpha spectral radius at infinity")
+    newton_tolerance: float = quantity("-", 1e-12, 1e-2, doc="relative Newton tolerance")
+    modified_newton: bool = flag("re-use the Jacobian between steps (linear-ish system: fast)")
+    fast_module: bool = flag("load Exudyn's AVX2 build (EXUDYN_MODULE=fast equivalent)")
+    store_every: int = integer(1, 1000, "keep every n-th step in the result")
+    progress: bool = flag("show a progress bar on the console")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    fuselage: FuselageParams
+    gearbox: GearboxParams
+    sarib: SaribParams
+    engines: EngineParams
+    rotor_load: RotorLoadParams
+    actuator: ActuatorParams
+    solver: SolverParams
+    preset: str = "default"
+
+    def key(self, *parts: str) -> str:
+        """Hash of the plant parameters (not the load or solver) for caches."""
+        plant = {k: to_table(getattr(self, k)) for k in ("fuselage", "gearbox", "sarib", "engines")}
+        text_ = json.dumps([plant, parts], sort_keys=True)
+        return hashlib.sha256(text_.encode()).hexdigest()[:16]
+
+
+def _plant_table(data: Path) -> tuple[dict, dict]:
+    table, origin = {}, {}
+    for name in PLANT_FILES:
+        part = read_toml(data / name)
+        for k in part:
+            if k in table:
+                raise ParameterError(f"{data / name}: table [{k}] is also defined in {origin[k]}")
+            origin[k] = data / name
+        table.update(part)
+    return table, origin
+
+
+def load_scenario(preset: str = "default", overrides: Path | str | None = None,
+                  data: Path | str | None = None) -> Scenario:
+    """Load the default parameter set, apply ``preset`` and then an ``overrides`` TOML file.
+
+    Raises :class:`ParameterError` naming the file, the key and the allowed range.
+    """
+    from .paths import data_dir
+    data = Path(data) if data is not None else data_dir()
+    if preset not in PRESETS:
+        raise ParameterError(f"preset {preset!r} is not one of {list(PRESETS)}")
+    table, origin = _plant_table(data)
+    for extra in ([data / "presets" / f"{preset}.toml"] if preset != "default" else []) + \
+                 ([Path(overrides)] if overrides else []):
+        part = read_toml(extra)
+        for k in part:
+            if k not in table:
+                raise ParameterError(f"{extra}: unknown table [{k}] (allowed: {', '.join(table)})")
+            origin[k] = extra
+        table = merge(table, part)
+    fields = {f.name: f for f in dataclasses.fields(Scenario) if f.name != "preset"}
+    missing = [k for k in fields if k not in table]
+    if missing:
+        raise ParameterError(f"{data}: table [{missing[0]}] is missing (files: {', '.join(PLANT_FILES)})")
+    values = {k: from_table(_type_of(k), table[k], origin[k], f"{k}.") for k in fields}
+    return Scenario(**values, preset=preset)
+
+
+def _type_of(name: str):
+    return {"fuselage": FuselageParams, "gearbox": GearboxParams, "sarib": SaribParams,
+            "engines": EngineParams, "rotor_load": RotorLoadParams, "actuator": ActuatorParams,
+            "solver": SolverParams}[name]

@@ -1,0 +1,138 @@
+"""One SARIB/DAVI suspension unit: geometry, inertia, the analytic anti-resonance and its tuning.
+
+Planar model of the isolated unit (base = fuselage blocked, MGB translating vertically by x):
+the flapper arm (with the bob at its tip) hinges at the fitting point P about the tangential
+axis e_t, its rotation θ lifts the strut point A = P + a e_r by aθ and the bob by R a θ;
+u is the vertical translation of the arm at P (fitting compliance). Springs:
+
+    strut  k_b (x - u - aθ)²/2,  leaf spring  k_lv (x - u)²/2 + k_θ θ²/2,  fitting  k_f u²/2
+
+The force on the base is k_f u. Its zero (the anti-resonance) is the zero of the cofactor of
+the dynamic stiffness from x to u; with I_P and S the arm+bob inertia and first moment about
+the hinge axis:
+
+    ω_a² = (k_θ (k_b + k_lv) + k_lv k_b a²) / (I_P (k_b + k_lv) - S k_b a)
+
+independent of the MGB mass and of k_f. For point masses and k_lv = 0 this is the classical
+DAVI result ω_a² = k / (m R (R - 1)) with k = k_θ / a².
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import SaribParams
+
+ARM_WIDTH = 0.06   # m, arm bar cross-section side (inertia about its own axis, drawing)
+
+
+def bob_side(p: SaribParams) -> float:
+    """Side of the bob-mass cube [m] (steel-magnet density ≈ 7800 kg/m³)."""
+    return (p.bob_mass / 7800.0) ** (1.0 / 3.0)
+
+
+def hinge_inertia(p: SaribParams) -> tuple[float, float]:
+    """(I_P [kg m²], S [kg m]) of arm + bob about the hinge axis through P.
+
+    Arm: uniform bar of length L = R a from P; bob: cube of side s at the tip.
+    """
+    length = p.lever_ratio * p.strut_arm
+    s = bob_side(p)
+    i_p = (p.arm_mass * (length ** 2 / 3.0 + ARM_WIDTH ** 2 / 12.0)
+           + p.bob_mass * (length ** 2 + s ** 2 / 6.0))
+    first_moment = p.arm_mass * length / 2.0 + p.bob_mass * length
+    return i_p, first_moment
+
+
+def antiresonance_hz(p: SaribParams, k_theta: float) -> float:
+    """Analytic anti-resonance [Hz] of the isolated unit for leaf-spring rotational stiffness k_theta."""
+    i_p, s = hinge_inertia(p)
+    k_b, k_lv, a = p.strut_stiffness, p.leaf_translation_stiffness[1], p.strut_arm
+    k_t = k_theta + p.hinge_stiffness
+    num = k_t * (k_b + k_lv) + k_lv * k_b * a * a
+    den = i_p * (k_b + k_lv) - s * k_b * a
+    if den <= 0:
+        raise ValueError("sarib: the lever gives no anti-resonance (I_P (k_b + k_lv) <= S k_b a); "
+                         "increase lever_ratio above 1")
+    return math.sqrt(num / den) / (2 * math.pi)
+
+
+def tuned_leaf_stiffness(p: SaribParams) -> float:
+    """k_θ [N m/rad] that puts the analytic anti-resonance at ``p.antiresonance_hz``."""
+    i_p, s = hinge_inertia(p)
+    k_b, k_lv, a = p.strut_stiffness, p.leaf_translation_stiffness[1], p.strut_arm
+    w2 = (2 * math.pi * p.antiresonance_hz) ** 2
+    k_t = (w2 * (i_p * (k_b + k_lv) - s * k_b * a) - k_lv * k_b * a * a) / (k_b + k_lv)
+    k_theta = k_t - p.hinge_stiffness
+    if k_theta <= 0:
+        raise ValueError(f"sarib: antiresonance_hz = {p.antiresonance_hz} cannot be reached with "
+                         f"positive leaf stiffness (needed k_theta = {k_theta:.4g} N m/rad); lower "
+                         "leaf_translation_stiffness[1] or hinge_stiffness")
+    return k_theta
+
+
+@dataclass(frozen=True)
+class UnitGeometry:
+    """Global geometry of one unit [m]; e_r radial (outward), e_t hinge axis, e_z up."""
+    name: str
+    pivot: np.ndarray          # P (3,), on the fitting pad top face
+    e_r: np.ndarray
+    e_t: np.ndarray
+    strut_point: np.ndarray    # A = P + a e_r (strut lower end, on the arm)
+    strut_top: np.ndarray      # A + strut_length e_z (strut upper end, on the MGB)
+    bob: np.ndarray            # bob centre P + R a e_r
+    com: np.ndarray            # arm + bob centre of mass
+    frame: np.ndarray          # (3, 3) columns e_r, e_t, e_z (joint frame)
+
+
+def unit_geometry(name: str, pad_center: np.ndarray, axis_x: float, p: SaribParams) -> UnitGeometry:
+    """Lay out a unit on its fitting pad, the arm pointing away from the rotor axis (x = axis_x, y = 0)."""
+    pivot = np.asarray(pad_center, dtype=float)
+    radial = np.array([pivot[0] - axis_x, pivot[1], 0.0])
+    if np.linalg.norm(radial) < 1e-6:
+        raise ValueError(f"sarib {name}: fitting pad lies on the rotor axis")
+    e_r = radial / np.linalg.norm(radial)
+    e_z = np.array([0.0, 0.0, 1.0])
+    e_t = np.cross(e_z, e_r)
+    length = p.lever_ratio * p.strut_arm
+    strut_point = pivot + p.strut_arm * e_r
+    bob = pivot + length * e_r
+    com_dist = (p.arm_mass * length / 2 + p.bob_mass * length) / (p.arm_mass + p.bob_mass)
+    return UnitGeometry(name, pivot, e_r, e_t, strut_point, strut_point + p.strut_length * e_z,
+                        bob, pivot + com_dist * e_r, np.column_stack([e_r, e_t, e_z]))
+
+
+def unit_inertia_at_com(p: SaribParams, g: UnitGeometry) -> np.ndarray:
+    """(3, 3) global inertia tensor [kg m²] of arm + bob about their common centre of mass."""
+    length = p.lever_ratio * p.strut_arm
+    s = bob_side(p)
+    d_arm = length / 2 - np.dot(g.com - g.pivot, g.e_r)
+    d_bob = length - np.dot(g.com - g.pivot, g.e_r)
+    w2 = ARM_WIDTH ** 2
+    j_arm = p.arm_mass * np.diag([w2 / 6, (length ** 2 + w2) / 12, (length ** 2 + w2) / 12])
+    j_bob = p.bob_mass * s * s / 6 * np.eye(3)
+    steiner = np.diag([0.0, 1.0, 1.0]) * (p.arm_mass * d_arm ** 2 + p.bob_mass * d_bob ** 2)
+    j_local = j_arm + j_bob + steiner
+    return g.frame @ j_local @ g.frame.T
+
+
+def joint_stiffness(p: SaribParams, k_theta: float) -> dict[str, np.ndarray]:
+    """6x6 stiffness matrices in the unit's joint frame (e_r, e_t, e_z) [N/m, N m/rad]."""
+    k_b = p.strut_stiffness
+    shear = p.strut_shear_ratio * k_b
+    kf_t, kf_r = p.fitting_stiffness
+    kl_h, kl_v = p.leaf_translation_stiffness
+    kl_r = p.leaf_rotation_stiffness
+    return {
+        # pin-ended strut: axial stiffness plus a little rod-end shear, no rotational stiffness
+        "strut": np.diag([shear, shear, k_b, 0.0, 0.0, 0.0]),
+        "fitting": np.diag([kf_t, kf_t, kf_t, kf_r, p.hinge_stiffness, kf_r]),
+        "leaf": np.diag([kl_h, kl_h, kl_v, kl_r, k_theta, kl_r]),
+    }
+
+
+def proportional_damping(k: np.ndarray, ratio: float, freq_hz: float) -> np.ndarray:
+    """Stiffness-proportional damping D = (2 ξ / ω) K giving ratio ξ at freq_hz."""
+    return k * (2.0 * ratio / (2.0 * math.pi * freq_hz))
