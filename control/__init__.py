@@ -1,1 +1,33 @@
-"""davi.control: FXLMS and the study of the controllers."""
+"""davi.control: FXLMS and the study of the controllers.
+
+The FXLMS core and the optimal harmonic bound import numpy only.
+"""
+from davi.control.fxlms import (
+    ControllerDiverged,
+    Fxlms,
+    amplitudes_to_weights,
+    leak_effort_weight,
+    mu_for_time_constant,
+    weights_to_amplitudes,
+)
+from davi.control.optimal import (
+    FxlmsSteadyState,
+    HarmonicOptimum,
+    fxlms_steady_state,
+    harmonic_cost,
+    optimal_harmonic_control,
+)
+
+__all__ = [
+    "ControllerDiverged",
+    "Fxlms",
+    "FxlmsSteadyState",
+    "HarmonicOptimum",
+    "amplitudes_to_weights",
+    "fxlms_steady_state",
+    "harmonic_cost",
+    "leak_effort_weight",
+    "mu_for_time_constant",
+    "optimal_harmonic_control",
+    "weights_to_amplitudes",
+]

@@ -1,0 +1,184 @@
+"""Optimal harmonic control bound (Elliott), the reference for FXLMS.
+
+Phasor convention: ``e = d + G u`` with ``G`` (E, R) complex, ``d`` (E,)
+complex disturbance phasors [sensor unit], ``u`` (R,) complex actuator
+amplitudes [N].  For the seed's FXLMS (eq. 20, ``e = d - S y``) use
+``G = -S`` and ``u = Y`` (``Y_r = w_r0 - j w_r1``, see
+:func:`davi.control.fxlms.weights_to_amplitudes`).
+
+Cost ``J(u) = e^H Q e + beta |u|^2``, Q = diag(sensor_weights) >= 0.  Minimum::
+
+    u_opt = -(G^H Q G + beta I)^-1 G^H Q d
+    J_min = d^H [Q - Q G (G^H Q G + beta I)^-1 G^H Q] d
+
+Solved as the stacked least-squares problem
+``[Q^1/2 G; beta^1/2 I] u = -[Q^1/2 d; 0]`` (better conditioned than the
+normal equations; for beta = 0 and rank-deficient ``Q^1/2 G`` it returns the
+minimum-norm minimiser, which is also what FXLMS started from zero converges
+to).  A leak alpha in FXLMS corresponds to ``beta = 2 (1 - alpha) / mu_eff``
+(:func:`davi.control.fxlms.leak_effort_weight`).
+
+:func:`fxlms_steady_state` gives the periodic steady state of the sampled
+FXLMS itself (first harmonic balance), which differs from the optimum by a
+bias of relative order ``1 / (4 pi tau)`` (tau: time constant in periods)
+whenever the optimum leaves a residual.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "FxlmsSteadyState",
+    "HarmonicOptimum",
+    "fxlms_steady_state",
+    "harmonic_cost",
+    "optimal_harmonic_control",
+]
+
+
+@dataclass(frozen=True)
+class HarmonicOptimum:
+    """Result of :func:`optimal_harmonic_control` (arrays are read-only).
+
+    u : (R,) complex optimal actuator amplitudes [N].
+    residual : (E,) complex residual error phasors ``e_opt = d + G u``.
+    j_min : ``e_opt^H Q e_opt + beta |u|^2``.
+    j_error : ``e_opt^H Q e_opt`` (the error part of j_min).
+    j_disturbance : ``d^H Q d`` (cost without control).
+    attenuation_db : (E,) ``20 log10(|e_opt_e| / |d_e|)`` per sensor [dB],
+        negative = reduction; nan where ``d_e = e_opt_e = 0``, +inf where
+        only ``d_e = 0``.
+    total_attenuation_db : ``10 log10(j_error / j_disturbance)`` [dB].
+    effort_weight : beta used.
+    """
+
+    u: np.ndarray
+    residual: np.ndarray
+    j_min: float
+    j_error: float
+    j_disturbance: float
+    attenuation_db: np.ndarray
+    total_attenuation_db: float
+    effort_weight: float
+
+
+def _as_inputs(G, d, sensor_weights, effort_weight):
+    G = np.asarray(G, dtype=complex)
+    if G.ndim != 2:
+        raise ValueError(f"G must be a 2-D (E, R) array, got shape {G.shape}")
+    E, R = G.shape
+    d = np.asarray(d, dtype=complex)
+    if d.shape != (E,):
+        raise ValueError(f"d must have shape ({E},) to match G {G.shape}, got {d.shape}")
+    if not (np.all(np.isfinite(G)) and np.all(np.isfinite(d))):
+        raise ValueError("G and d must be finite")
+    if sensor_weights is None:
+        q = np.ones(E)
+    else:
+        q = np.asarray(sensor_weights, dtype=float)
+        if q.shape != (E,):
+            raise ValueError(f"sensor_weights must have shape ({E},), got {q.shape}")
+        if not (np.all(np.isfinite(q)) and np.all(q >= 0)):
+            raise ValueError(f"sensor_weights must be finite and >= 0, got {q}")
+    beta = float(effort_weight)
+    if not (np.isfinite(beta) and beta >= 0):
+        raise ValueError(f"effort_weight must be finite and >= 0, got {effort_weight!r}")
+    return G, d, q, beta
+
+
+def harmonic_cost(G, d, u, sensor_weights=None, effort_weight=0.0) -> float:
+    """``J(u) = e^H Q e + beta |u|^2`` with ``e = d + G u``; u: (R,) complex."""
+    G, d, q, beta = _as_inputs(G, d, sensor_weights, effort_weight)
+    u = np.asarray(u, dtype=complex)
+    if u.shape != (G.shape[1],):
+        raise ValueError(f"u must have shape ({G.shape[1]},), got {u.shape}")
+    e = d + G @ u
+    return float(np.sum(q * np.abs(e) ** 2) + beta * np.sum(np.abs(u) ** 2))
+
+
+def optimal_harmonic_control(G, d, sensor_weights=None, effort_weight=0.0) -> HarmonicOptimum:
+    """Minimise ``e^H Q e + beta |u|^2`` over u for ``e = d + G u``.
+
+    G : (E, R) complex plant at the tonal frequency [sensor unit / N].
+    d : (E,) complex disturbance phasors [sensor unit].
+    sensor_weights : (E,) Q_e >= 0, default ones.
+    effort_weight : beta >= 0 [(sensor unit / N)^2].
+    Returns a :class:`HarmonicOptimum`.
+    """
+    G, d, q, beta = _as_inputs(G, d, sensor_weights, effort_weight)
+    E, R = G.shape
+    sq = np.sqrt(q)
+    A = sq[:, None] * G
+    b = -sq * d
+    if beta > 0:
+        A = np.vstack([A, np.sqrt(beta) * np.eye(R)])
+        b = np.concatenate([b, np.zeros(R, dtype=complex)])
+    u = np.linalg.lstsq(A, b, rcond=None)[0]
+    e = d + G @ u
+    j_err = float(np.sum(q * np.abs(e) ** 2))
+    j_d = float(np.sum(q * np.abs(d) ** 2))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        att = 20.0 * np.log10(np.abs(e) / np.abs(d))
+        total = 10.0 * np.log10(j_err / j_d) if j_d > 0 else float("nan")
+    for a in (u, e, att):
+        a.setflags(write=False)
+    return HarmonicOptimum(
+        u=u, residual=e, j_min=j_err + beta * float(np.sum(np.abs(u) ** 2)),
+        j_error=j_err, j_disturbance=j_d, attenuation_db=att,
+        total_attenuation_db=float(total), effort_weight=beta)
+
+
+@dataclass(frozen=True)
+class FxlmsSteadyState:
+    """Periodic steady state of the sampled tonal FXLMS.
+
+    ``Y_k = mean + ripple e^{-2j phi_k}`` (+ O(mu^2) harmonics), both (R,)
+    complex command amplitudes [N] in the seed's convention (``e = d - S y``).
+    """
+
+    mean: np.ndarray
+    ripple: np.ndarray
+
+
+def fxlms_steady_state(S, D, mu_eff, omega_h, s_hat=None, sensor_weights=None,
+                       leak=1.0) -> FxlmsSteadyState:
+    """Steady state of :class:`~davi.control.fxlms.Fxlms` on a quasi-static tonal plant.
+
+    Plant: ``e_k = Re((D - S Y_k) e^{j phi_k})``, ``phi_{k+1} = phi_k +
+    omega_h``; S, s_hat (E, R) complex [sensor unit / N]; D (E,) complex;
+    mu_eff the per-sample step (normalised: ``mu / (p + reg)``); omega_h [rad
+    per sample].  With ``A = s_hat^H Q`` the update (eq. 31) is exactly
+    ``Y+ = alpha Y + mu/2 A (E + conj(E) e^{-2j phi})``, ``E = D - S Y``.
+    Balancing the mean and the ``e^{-2j phi}`` harmonic (``rho =
+    e^{-2j omega_h}``) gives the linear system in (mean, conj(ripple))::
+
+        [(1-alpha) I + mu/2 A S]  Ybar + mu/2 A conj(S) conj(P) = mu/2 A D
+        mu/2 conj(A) S Ybar + [(conj(rho)-alpha) I + mu/2 conj(A S)] conj(P)
+                                                           = mu/2 conj(A) D
+
+    solved by least squares (minimum norm if rank deficient).  Dropping the
+    ripple terms gives the averaged fixed point ``(A S + beta I)^-1 A D``,
+    ``beta = 2 (1 - alpha) / mu``.  Neglected 4-phi terms are O(mu^2).
+    """
+    S = np.asarray(S, dtype=complex)
+    D = np.asarray(D, dtype=complex)
+    s_hat = S if s_hat is None else np.asarray(s_hat, dtype=complex)
+    E, R = S.shape
+    if D.shape != (E,) or s_hat.shape != (E, R):
+        raise ValueError(f"need S (E, R), s_hat (E, R), D (E,); got {S.shape}, "
+                         f"{s_hat.shape}, {D.shape}")
+    q = np.ones(E) if sensor_weights is None else np.asarray(sensor_weights, dtype=float)
+    if q.shape != (E,):
+        raise ValueError(f"sensor_weights must have shape ({E},), got {q.shape}")
+    h = 0.5 * float(mu_eff)
+    A = s_hat.conj().T * q
+    AS = A @ S
+    eye = np.eye(R)
+    rho_c = np.exp(2j * float(omega_h))
+    M = np.block([[(1.0 - leak) * eye + h * AS, h * (A @ S.conj())],
+                  [h * (A.conj() @ S), (rho_c - leak) * eye + h * AS.conj()]])
+    rhs = np.concatenate([h * (A @ D), h * (A.conj() @ D)])
+    x = np.linalg.lstsq(M, rhs, rcond=None)[0]
+    return FxlmsSteadyState(mean=x[:R], ripple=x[R:].conj())
