@@ -1,0 +1,237 @@
+"""The viser server of davi-view: state, GUI actions and the ~30 fps animation thread.
+
+The scene and the GUI are server-level, so every browser tab gets the same
+aircraft and controls. One background thread advances the animation and
+pushes vertices inside ``server.atomic()``; ``stop()`` ends it and the server.
+"""
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+
+import numpy as np
+import viser
+
+from . import geometry, plots
+from .nodes import add_scene_nodes
+from .panels import build_panels
+from .rms import RMS_ABS, RmsMaps
+
+PLOT_PERIOD_S = 0.25      # at most 4 time-marker redraws per second
+SLIDER_PERIOD_S = 0.1     # time slider follows playback at 10 Hz
+LABEL_PERIOD_S = 0.2      # sensor labels follow an animation at 5 Hz (~0.1 ms per label)
+
+
+@dataclasses.dataclass
+class ViewState:
+    """Everything the GUI can change; guarded by ViewerApp.lock."""
+
+    view: str = "modes"
+    mode: int = 0
+    amplitude: float = 0.3       # [m] peak fuselage/body displacement shown
+    speed_hz: float = 0.8        # displayed oscillation rate [cycles/s]
+    playing: bool = True
+    phase: float = 0.0           # [rad]
+    run: int = 0
+    run_time: float = 0.0        # [s] within the run
+    run_scale: float = 1.0       # exaggeration of q(t)
+    run_speed: float = 0.05      # playback rate [x real time]
+    run_playing: bool = False
+    rms_result: int = 0
+    rms_kind: str = RMS_ABS
+    dirty: bool = True           # geometry must be resent
+    plot_dirty: bool = False     # run plot time marker must be redrawn
+
+
+class ViewerApp:
+    """A running viewer over one scene and its results.
+
+    host/port: where to serve (a busy port is replaced; read ``port``).
+    plain: no environment map, no shadows (software WebGL in tests).
+    """
+
+    def __init__(self, scene, results=(), problems=(), host="127.0.0.1", port=8080,
+                 plain=False, fps=30.0):
+        self.scene, self.results, self.problems = scene, list(results), list(problems)
+        self.fps = fps
+        self.lock = threading.RLock()
+        self.state = ViewState()
+        self.stack = geometry.stack_scene(scene)
+        self._mode_shapes = {}
+        self.rms = RmsMaps(scene, self.results) if self.results else None
+        self.run_plots = [plots.run_plot(r) for r in self.results]
+        self.run_scales = [geometry.auto_scale(self.stack, r.q) for r in self.results]
+        if self.results:
+            self.state.run_scale = round(self.run_scales[0], 3)
+        self.frames_sent = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="davi-view-anim", daemon=True)
+        self._last_plot = self._last_slider = self._last_labels = 0.0
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self._configure_rendering(plain)
+        self.nodes = add_scene_nodes(self.server, scene, self.stack, shadows=not plain)
+        self.panels = build_panels(self.server, self)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        return f"http://{self.server.get_host()}:{self.port}"
+
+    def _configure_rendering(self, plain: bool) -> None:
+        if plain:
+            self.server.scene.configure_environment_map(None)
+            self.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
+            self.server.scene.add_light_ambient("/lights/ambient", intensity=0.8)
+        else:
+            self.server.scene.configure_environment_map("studio", environment_intensity=0.6)
+
+    # ---- text -----------------------------------------------------------------
+    def mode_text(self) -> str:
+        k = self.state.mode
+        return (f"**Mode {k + 1}** — f = {self.scene.frequencies_hz[k]:.3f} Hz  \n"
+                f"{self.scene.mode_descriptions[k]}")
+
+    def problems_text(self) -> str:
+        return "**problems** (skipped):\n\n" + "\n".join(f"- {p}" for p in self.problems)
+
+    # ---- GUI actions (called from callbacks and tests) ---------------------------------
+    def set_view(self, view: str) -> None:
+        with self.lock:
+            self.state.view = view
+            self.state.dirty = True
+            self._show_rms_mesh()
+
+    def select_mode(self, k: int) -> None:
+        with self.lock:
+            self.state.mode = int(k)
+            self.state.dirty = True
+            self.panels.mode_info.content = self.mode_text()
+
+    def set_mode_params(self, **values) -> None:
+        """amplitude [m], speed_hz, playing."""
+        with self.lock:
+            self.state = dataclasses.replace(self.state, dirty=True, **values)
+
+    def select_run(self, i: int) -> None:
+        with self.lock:
+            self.state.run = int(i)
+            self.state.run_time = 0.0
+            self.state.dirty = self.state.plot_dirty = True
+            self.panels.run_scale.value = round(self.run_scales[i], 3)
+            self.panels.run_time.value = 0.0
+
+    def set_run_params(self, **values) -> None:
+        """run_time [s], run_scale, run_speed, run_playing."""
+        with self.lock:
+            self.state = dataclasses.replace(self.state, dirty=True, plot_dirty=True, **values)
+
+    def select_rms(self, result: int | None = None, kind: str | None = None) -> None:
+        with self.lock:
+            if result is not None:
+                self.state.rms_result = int(result)
+            if kind is not None:
+                self.state.rms_kind = kind
+            self.panels.rms_bar.image = self.rms.colorbar(self.state.rms_kind)
+            self.panels.rms_info.content = self.rms.summary(self.state.rms_result,
+                                                            self.state.rms_kind)
+            self._show_rms_mesh()
+
+    def show_labels(self, visible: bool) -> None:
+        with self.lock:
+            self.nodes.show_labels(visible)
+
+    def _show_rms_mesh(self) -> None:
+        s = self.state
+        glb = (self.rms.glb(s.rms_result, s.rms_kind)
+               if s.view == "RMS map" and self.rms is not None else None)
+        self.nodes.show_rms(glb)
+
+    # ---- animation --------------------------------------------------------------------
+    def mode_shape(self, k: int) -> np.ndarray:
+        """Normalised displacements (N, 3) of all points for mode k (cached)."""
+        if k not in self._mode_shapes:
+            self._mode_shapes[k] = geometry.mode_display_shape(
+                self.stack, self.scene.mode_shapes[:, k])
+        return self._mode_shapes[k]
+
+    def current_points(self) -> np.ndarray:
+        """Stacked points (N, 3) for the current state; paused modes show their peak."""
+        s = self.state
+        if s.view == "modes":
+            factor = s.amplitude * (np.sin(s.phase) if s.playing else 1.0)
+            return self.stack.rest + factor * self.mode_shape(s.mode)
+        if s.view == "run playback" and self.results:
+            result = self.results[s.run]
+            i = min(int(np.searchsorted(result.time, s.run_time)), len(result.time) - 1)
+            return geometry.deformed_vertices(self.stack.rest, self.stack.C, result.q[i],
+                                              s.run_scale)
+        return self.stack.rest
+
+    def _advance(self, dt: float) -> bool:
+        """Move time on by dt [s] of wall clock; True if the geometry must be resent."""
+        s = self.state
+        if s.view == "modes" and s.playing:
+            s.phase = (s.phase + 2 * np.pi * s.speed_hz * dt) % (2 * np.pi)
+            s.dirty = True
+        elif s.view == "run playback" and s.run_playing and self.results:
+            time_ = self.results[s.run].time
+            t = s.run_time + s.run_speed * dt
+            s.run_time = float(time_[0]) if t > time_[-1] else t
+            s.dirty = s.plot_dirty = True
+        return s.dirty
+
+    def tick(self, dt: float) -> bool:
+        """One animation step; returns True if a frame was sent."""
+        with self.lock:
+            changed = self.state.dirty          # by the GUI, not only by the animation clock
+            if not self._advance(dt):
+                return False
+            points = self.current_points()
+            self.state.dirty = False
+            now = time.perf_counter()
+            labels = changed or now - self._last_labels >= LABEL_PERIOD_S
+            self._last_labels = now if labels else self._last_labels
+            with self.server.atomic():
+                self.nodes.update(points, labels=labels)
+            self.frames_sent += 1
+            self._sync_run_widgets()
+        return True
+
+    def _sync_run_widgets(self) -> None:
+        now = time.perf_counter()
+        s = self.state
+        if not self.results or s.view != "run playback":
+            return
+        if s.run_playing and now - self._last_slider >= SLIDER_PERIOD_S:
+            self._last_slider = now
+            self.panels.run_time.value = round(s.run_time, 6)
+        if s.plot_dirty and now - self._last_plot >= PLOT_PERIOD_S:
+            self._last_plot = now
+            s.plot_dirty = False
+            self.panels.run_plot.image = plots.mark_time(self.run_plots[s.run], s.run_time)
+
+    def _loop(self) -> None:
+        period = 1.0 / self.fps
+        last = time.perf_counter()
+        while not self._stop.wait(period):
+            now = time.perf_counter()
+            try:
+                self.tick(now - last)
+            except Exception as exc:  # keep serving; report once per failure
+                print(f"davi-view: animation error: {type(exc).__name__}: {exc}", flush=True)
+            last = now
+
+    def start(self) -> "ViewerApp":
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop the animation thread, then the server."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+        self.server.stop()

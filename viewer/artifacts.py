@@ -1,0 +1,305 @@
+"""Reader and validator of the artifacts the viewer shows (the contract with ``davi.model``).
+
+Coordinates: aircraft frame, x aft (nose at x = 0), y right, z up, metres.
+``n`` is the number of ODE2 coordinates of the linearised multibody model.
+Everything that moves is stored as rest positions plus a linear map ``C`` from
+the coordinate vector ``q`` (n,) to displacements, so a mode shape or a time
+sample ``q`` gives the deformed geometry as ``rest + C @ q`` (rows of every
+``C`` are ordered x0, y0, z0, x1, ...).
+
+Scene file ``scene_<preset>.npz`` (``np.savez``, ``allow_pickle=False``,
+strings as numpy unicode arrays):
+
+====================== ================ ======== ==================================
+key                    shape            dtype    meaning
+====================== ================ ======== ==================================
+format                 ()               str      "davi-scene-1"
+mesh_hash              ()               str      identifies the fuselage mesh
+fuselage_vertices      (Nv, 3)          float    rest positions [m]
+fuselage_faces         (Nf, 3)          int      triangles, outward winding
+fuselage_C             (3 Nv, n)        float    displacement map
+body_vertices          (Nb, 3)          float    all rigid bodies as one mesh [m]
+body_faces             (Nbf, 3)         int      triangles
+body_C                 (3 Nb, n)        float    displacement map
+body_part              (Nbf,)           int      face -> index into body_names
+body_names             (Np,)            str      gearbox, hub, arms, bob masses, ...
+body_colors            (Np, 3)          uint8    RGB per part
+line_points            (Nl, 2, 3)       float    rest endpoints of springs/struts [m]
+line_C                 (6 Nl, n)        float    line0 end0 xyz, line0 end1 xyz, ...
+line_names             (Nl,)            str
+sensor_names           (Ns,)            str
+sensor_positions       (Ns, 3)          float    [m]
+sensor_C               (3 Ns, n)        float
+sensor_zones           (Ns,)            str      cockpit, cabin, fitting, nose, ...
+frequencies_hz         (Nm,)            float    ascending [Hz]
+mode_shapes            (n, Nm)          float    eigenvectors (any scaling)
+mode_descriptions      (Nm,)            str      one line per mode
+tf_freq_hz             (Nt,)            float    [Hz]
+tf_transmissibility    (Nt,)            float    |F transmitted| / |F hub|, passive
+tf_accelerance         (Nt,)            float    mean cabin accelerance [m/s^2/N]
+antiresonance_hz       ()               float    [Hz]
+====================== ================ ======== ==================================
+
+Result file ``<label>.npz`` (one per run, in a results folder):
+
+====================== ================ ======== ==================================
+format                 ()               str      "davi-result-1"
+meta                   ()               str      JSON: label, mesh_hash, preset,
+                                                 n_coordinates (at least)
+time                   (T,)             float    [s]
+q                      (T, n)           float    coordinate displacements
+qdd_second_moment      (n, n)           float    mean over the run of qdd qdd^T
+actuator_force         (T, 4)           float    [N]
+actuator_names         (4,)             str      FR, FL, RR, RL
+error_signals          (T, E)           float    [m/s^2] (E may be 0)
+error_sensor_names     (E,)             str
+sensor_acc             (T, Ns, 3)       float    [m/s^2]
+sensor_names           (Ns,)            str
+====================== ================ ======== ==================================
+
+"float" accepts any floating dtype and "int" any integer dtype (they are cast
+to float64/float32 and int32 on reading); every other mismatch, a missing key,
+an unreadable file or a result that does not belong to the scene raises
+:class:`ArtifactError` naming the file and the key.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+SCENE_FORMAT = "davi-scene-1"
+RESULT_FORMAT = "davi-result-1"
+
+# key -> (dtype kind, shape; ints are fixed, strings are named dims, "3*Nv" multiplies)
+SCENE_SPEC: dict[str, tuple[str, tuple]] = {
+    "format": ("str", ()),
+    "mesh_hash": ("str", ()),
+    "fuselage_vertices": ("float", ("Nv", 3)),
+    "fuselage_faces": ("int", ("Nf", 3)),
+    "fuselage_C": ("float", ("3*Nv", "n")),
+    "body_vertices": ("float", ("Nb", 3)),
+    "body_faces": ("int", ("Nbf", 3)),
+    "body_C": ("float", ("3*Nb", "n")),
+    "body_part": ("int", ("Nbf",)),
+    "body_names": ("str", ("Np",)),
+    "body_colors": ("uint8", ("Np", 3)),
+    "line_points": ("float", ("Nl", 2, 3)),
+    "line_C": ("float", ("6*Nl", "n")),
+    "line_names": ("str", ("Nl",)),
+    "sensor_names": ("str", ("Ns",)),
+    "sensor_positions": ("float", ("Ns", 3)),
+    "sensor_C": ("float", ("3*Ns", "n")),
+    "sensor_zones": ("str", ("Ns",)),
+    "frequencies_hz": ("float", ("Nm",)),
+    "mode_shapes": ("float", ("n", "Nm")),
+    "mode_descriptions": ("str", ("Nm",)),
+    "tf_freq_hz": ("float", ("Nt",)),
+    "tf_transmissibility": ("float", ("Nt",)),
+    "tf_accelerance": ("float", ("Nt",)),
+    "antiresonance_hz": ("float", ()),
+}
+
+RESULT_SPEC: dict[str, tuple[str, tuple]] = {
+    "format": ("str", ()),
+    "meta": ("str", ()),
+    "time": ("float", ("T",)),
+    "q": ("float", ("T", "n")),
+    "qdd_second_moment": ("float", ("n", "n")),
+    "actuator_force": ("float", ("T", 4)),
+    "actuator_names": ("str", (4,)),
+    "error_signals": ("float", ("T", "E")),
+    "error_sensor_names": ("str", ("E",)),
+    "sensor_acc": ("float", ("T", "Ns", 3)),
+    "sensor_names": ("str", ("Ns",)),
+}
+
+_CASTS = {"float": np.float64, "int": np.int32, "uint8": np.uint8, "str": str}
+_KINDS = {"float": "f", "int": "iu", "uint8": "u", "str": "U"}
+_FLOAT32_KEYS = {"fuselage_C", "body_C", "line_C", "sensor_C", "q"}
+
+
+class ArtifactError(ValueError):
+    """A scene or result file that cannot be shown; the message names the file and the key."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """A validated scene file: every key of :data:`SCENE_SPEC` as an attribute."""
+
+    path: Path
+    arrays: dict
+
+    def __getattr__(self, key: str):
+        try:
+            return self.__dict__["arrays"][key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    @property
+    def n(self) -> int:
+        """Number of ODE2 coordinates."""
+        return int(self.arrays["mode_shapes"].shape[0])
+
+
+@dataclasses.dataclass(frozen=True)
+class Result:
+    """A validated result file; ``meta`` is the decoded JSON, ``label`` its display name."""
+
+    path: Path
+    arrays: dict
+    meta: dict
+
+    def __getattr__(self, key: str):
+        try:
+            return self.__dict__["arrays"][key]
+        except KeyError:
+            raise AttributeError(key) from None
+
+    @property
+    def label(self) -> str:
+        return str(self.meta["label"])
+
+
+def _read_npz(path: Path) -> dict:
+    """All arrays of an npz file, or ArtifactError if missing, truncated or pickled."""
+    if not path.is_file():
+        raise ArtifactError(f"{path}: no such file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, KeyError) as exc:
+        raise ArtifactError(f"{path}: unreadable npz ({type(exc).__name__}: {exc})") from None
+
+
+def _dim_value(dim, dims: dict, key: str, path: Path, actual: int):
+    """Resolve one symbolic dimension; binds free names on first use."""
+    if isinstance(dim, int):
+        return dim
+    factor, _, name = dim.rpartition("*")
+    factor = int(factor) if factor else 1
+    if name not in dims:
+        if actual % factor:
+            raise ArtifactError(f"{path}: key '{key}': size {actual} is not a multiple of {factor}")
+        dims[name] = actual // factor
+    return factor * dims[name]
+
+
+def _check_key(path: Path, raw: dict, key: str, kind: str, shape: tuple, dims: dict):
+    """Validate one array against its spec and return it cast to the reading dtype."""
+    if key not in raw:
+        raise ArtifactError(f"{path}: missing key '{key}'")
+    arr = raw[key]
+    if arr.dtype.kind not in _KINDS[kind] or (kind == "uint8" and arr.dtype != np.uint8):
+        raise ArtifactError(f"{path}: key '{key}': expected dtype {kind}, got {arr.dtype}")
+    if arr.ndim != len(shape):
+        raise ArtifactError(
+            f"{path}: key '{key}': expected {len(shape)} dimensions {shape}, got shape {arr.shape}")
+    want = tuple(_dim_value(d, dims, key, path, a) for d, a in zip(shape, arr.shape))
+    if want != arr.shape:
+        raise ArtifactError(
+            f"{path}: key '{key}': expected shape {shape} = {want}, got {arr.shape}")
+    if kind == "str":
+        return str(arr) if arr.ndim == 0 else [str(s) for s in arr]
+    if kind == "float" and arr.ndim == 0:
+        value = float(arr)
+    else:
+        dtype = np.float32 if key in _FLOAT32_KEYS else _CASTS[kind]
+        value = np.ascontiguousarray(arr, dtype=dtype)
+    if kind == "float" and not np.all(np.isfinite(value)):
+        raise ArtifactError(f"{path}: key '{key}': contains NaN or infinite values")
+    return value
+
+
+def _validate(path: Path, raw: dict, spec: dict, fmt: str, first: str) -> tuple[dict, dict]:
+    """Check all keys of ``spec``, key ``first`` first (it fixes n); returns (arrays, dims)."""
+    dims: dict[str, int] = {}
+    out = {"format": _check_key(path, raw, "format", *spec["format"], dims)}
+    if out["format"] != fmt:
+        raise ArtifactError(f"{path}: key 'format': expected '{fmt}', got '{out['format']}'")
+    for key in [first] + [k for k in spec if k not in (first, "format")]:
+        out[key] = _check_key(path, raw, key, *spec[key], dims)
+    return out, dims
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file (see module docstring); raises ArtifactError."""
+    path = Path(path)
+    arrays, dims = _validate(path, _read_npz(path), SCENE_SPEC, SCENE_FORMAT, "mode_shapes")
+    for key, faces, count in (("fuselage_faces", arrays["fuselage_faces"], dims["Nv"]),
+                              ("body_faces", arrays["body_faces"], dims["Nb"])):
+        if faces.size and (faces.min() < 0 or faces.max() >= count):
+            raise ArtifactError(f"{path}: key '{key}': vertex index outside 0..{count - 1}")
+    part = arrays["body_part"]
+    if part.size and (part.min() < 0 or part.max() >= dims["Np"]):
+        raise ArtifactError(f"{path}: key 'body_part': index outside 0..{dims['Np'] - 1}")
+    if np.any(np.diff(arrays["frequencies_hz"]) < 0):
+        raise ArtifactError(f"{path}: key 'frequencies_hz': not ascending")
+    return Scene(path=path, arrays=arrays)
+
+
+def _decode_meta(path: Path, text: str) -> dict:
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ArtifactError(f"{path}: key 'meta': not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise ArtifactError(f"{path}: key 'meta': expected a JSON object")
+    for field in ("label", "mesh_hash", "preset", "n_coordinates"):
+        if field not in meta:
+            raise ArtifactError(f"{path}: key 'meta': missing field '{field}'")
+    return meta
+
+
+def load_result(path: str | Path, scene: Scene | None = None) -> Result:
+    """Read and validate a result file; with ``scene``, also check it belongs to that scene."""
+    path = Path(path)
+    arrays, dims = _validate(path, _read_npz(path), RESULT_SPEC, RESULT_FORMAT, "q")
+    meta = _decode_meta(path, arrays["meta"])
+    if int(meta["n_coordinates"]) != dims["n"]:
+        raise ArtifactError(f"{path}: key 'meta': n_coordinates = {meta['n_coordinates']} "
+                            f"but 'q' has {dims['n']} columns")
+    result = Result(path=path, arrays=arrays, meta=meta)
+    if scene is not None:
+        check_matches(result, scene)
+    return result
+
+
+def check_matches(result: Result, scene: Scene) -> None:
+    """Raise ArtifactError if the result was not computed on the scene's model."""
+    path = result.path
+    if result.meta["mesh_hash"] != scene.mesh_hash:
+        raise ArtifactError(f"{path}: key 'meta': mesh_hash '{result.meta['mesh_hash']}' does not "
+                            f"match the scene's '{scene.mesh_hash}' ({scene.path})")
+    if result.q.shape[1] != scene.n:
+        raise ArtifactError(f"{path}: key 'q': {result.q.shape[1]} coordinates, "
+                            f"the scene has {scene.n}")
+    n_vertices = result.meta.get("n_fuselage_vertices")
+    if n_vertices is not None and int(n_vertices) != len(scene.fuselage_vertices):
+        raise ArtifactError(f"{path}: key 'meta': n_fuselage_vertices = {n_vertices}, "
+                            f"the scene has {len(scene.fuselage_vertices)}")
+
+
+def load_results_dir(folder: str | Path | None, scene: Scene) -> tuple[list[Result], list[str]]:
+    """All valid results of ``folder`` (passive first, then by label) and a list of problems.
+
+    Non-npz files (study.json, PNGs) are ignored; bad npz files are skipped with a message.
+    """
+    if folder is None:
+        return [], []
+    folder = Path(folder)
+    if not folder.is_dir():
+        return [], [f"{folder}: results folder does not exist"]
+    results, problems = [], []
+    for path in sorted(folder.glob("*.npz")):
+        if path.name.startswith("scene_"):
+            continue
+        try:
+            results.append(load_result(path, scene))
+        except ArtifactError as exc:
+            problems.append(str(exc))
+    results.sort(key=lambda r: (r.label != "passive", r.label))
+    return results, problems

@@ -1,0 +1,114 @@
+"""The GUI panels (server-level, shared by all tabs); callbacks are thin calls into ViewerApp."""
+from __future__ import annotations
+
+import dataclasses
+
+from . import plots
+from .rms import RMS_ABS
+
+VIEWS = ("modes", "run playback", "RMS map")
+NO_RESULTS = ("no results yet — run `davi-simulate study --out DIR` then "
+              "`davi-view --results DIR`")
+
+
+@dataclasses.dataclass
+class Panels:
+    """Handles the app reads or writes (None where a panel is absent)."""
+
+    view: object
+    mode: object
+    mode_info: object
+    amplitude: object
+    speed: object
+    playing: object
+    labels: object
+    problems: object
+    note: object = None
+    run: object = None
+    run_time: object = None
+    run_scale: object = None
+    run_speed: object = None
+    run_playing: object = None
+    run_plot: object = None
+    rms_result: object = None
+    rms_kind: object = None
+    rms_bar: object = None
+    rms_info: object = None
+
+
+def mode_options(scene) -> list[str]:
+    """Dropdown entries "k: f Hz — description" (k from 1)."""
+    return [f"{k + 1}: {f:.2f} Hz — {d}" for k, (f, d) in
+            enumerate(zip(scene.frequencies_hz, scene.mode_descriptions))]
+
+
+def _mode_panel(gui, app) -> dict:
+    options = mode_options(app.scene)
+    with gui.add_folder("Modes"):
+        mode = gui.add_dropdown("mode", options, initial_value=options[app.state.mode])
+        info = gui.add_markdown(app.mode_text())
+        amplitude = gui.add_slider("amplitude [m]", 0.0, 2.0, 0.01, app.state.amplitude)
+        speed = gui.add_slider("speed [cycles/s]", 0.05, 3.0, 0.05, app.state.speed_hz)
+        playing = gui.add_checkbox("play (paused: peak)", app.state.playing)
+    mode.on_update(lambda _: app.select_mode(options.index(mode.value)))
+    amplitude.on_update(lambda _: app.set_mode_params(amplitude=amplitude.value))
+    speed.on_update(lambda _: app.set_mode_params(speed_hz=speed.value))
+    playing.on_update(lambda _: app.set_mode_params(playing=playing.value))
+    return dict(mode=mode, mode_info=info, amplitude=amplitude, speed=speed, playing=playing)
+
+
+def _runs_panel(gui, app) -> dict:
+    labels = [r.label for r in app.results]
+    t_max = max(float(r.time[-1]) if len(r.time) else 0.0 for r in app.results)
+    with gui.add_folder("Runs"):
+        run = gui.add_dropdown("run", labels, initial_value=labels[0])
+        run_time = gui.add_slider("time [s]", 0.0, max(t_max, 1e-3), max(t_max, 1e-3) / 1000, 0.0)
+        run_scale = gui.add_number("exaggeration ×", app.state.run_scale, min=0.0, step=0.1)
+        run_speed = gui.add_slider("playback speed [× real time]", 0.005, 1.0, 0.005,
+                                   app.state.run_speed)
+        run_playing = gui.add_checkbox("play run", False)
+        run_plot = gui.add_image(app.run_plots[0].image, label="actuator forces, errors")
+    run.on_update(lambda _: app.select_run(labels.index(run.value)))
+    run_time.on_update(lambda _: app.set_run_params(run_time=run_time.value))
+    run_scale.on_update(lambda _: app.set_run_params(run_scale=run_scale.value))
+    run_speed.on_update(lambda _: app.set_run_params(run_speed=run_speed.value))
+    run_playing.on_update(lambda _: app.set_run_params(run_playing=run_playing.value))
+    return dict(run=run, run_time=run_time, run_scale=run_scale, run_speed=run_speed,
+                run_playing=run_playing, run_plot=run_plot)
+
+
+def _rms_panel(gui, app) -> dict:
+    labels = app.rms.labels
+    with gui.add_folder("RMS maps"):
+        result = gui.add_dropdown("result", labels, initial_value=labels[0])
+        kind = gui.add_dropdown("show", app.rms.kinds, initial_value=RMS_ABS)
+        bar = gui.add_image(app.rms.colorbar(RMS_ABS), label="colour bar")
+        info = gui.add_markdown(app.rms.summary(0, RMS_ABS))
+    result.on_update(lambda _: app.select_rms(result=labels.index(result.value)))
+    kind.on_update(lambda _: app.select_rms(kind=kind.value))
+    return dict(rms_result=result, rms_kind=kind, rms_bar=bar, rms_info=info)
+
+
+def build_panels(server, app) -> Panels:
+    """Create all GUI elements for ``app`` (a ViewerApp) and wire their callbacks."""
+    gui = server.gui
+    scene = app.scene
+    gui.add_markdown(f"**davi viewer** — `{scene.path.name}`, n = {scene.n} coordinates, "
+                     f"{len(scene.fuselage_vertices)} fuselage vertices")
+    problems = gui.add_markdown(app.problems_text(), visible=bool(app.problems))
+    view = gui.add_dropdown("view", VIEWS, initial_value=VIEWS[0])
+    view.on_update(lambda _: app.set_view(view.value))
+    labels = gui.add_checkbox("sensor labels", True)
+    labels.on_update(lambda _: app.show_labels(labels.value))
+    parts = _mode_panel(gui, app)
+    with gui.add_folder("Transfer functions (passive)", expand_by_default=False):
+        gui.add_image(plots.transfer_function_image(
+            scene.tf_freq_hz, scene.tf_transmissibility, scene.tf_accelerance,
+            scene.antiresonance_hz), label="transmissibility, accelerance")
+    note = None
+    if app.results:
+        parts.update(_runs_panel(gui, app))
+        parts.update(_rms_panel(gui, app))
+    else:
+        note = gui.add_markdown(NO_RESULTS)
+    return Panels(view=view, labels=labels, problems=problems, note=note, **parts)
