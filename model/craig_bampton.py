@@ -1,0 +1,258 @@
+"""Craig-Bampton (Hurty) reduction of the fuselage FE model: offline step, cached on disk.
+
+``reduce_fuselage(p)`` meshes the airframe (model/fuselage.py), imports it into an Exudyn
+``FEMinterface`` and computes the RBE2 Craig-Bampton basis with one rigid interface per pad
+(the six pads in ``fuselage.PADS`` order). The first interface (``fitting_FR``) is excluded
+from the static modes: its rigid motion is the floating frame's, so the FFRF body adds the six
+rigid-body coordinates back. The result is cached under ``cache_dir()/fuselage/<key>.*`` and
+a second call only loads the files.
+
+``craig_bampton_check(red)`` compares the full FE free-free frequencies with those of the
+reduced basis ``[Phi_rigid, Phi_CB]`` (what the FFRF body linearises to).
+"""
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import fuselage as fz
+from .params_base import to_table
+from .paths import cache_dir as default_cache_dir
+
+CACHE_FORMAT = 1  # bump when the cached layout changes
+
+
+@dataclass(frozen=True)
+class ReducedFuselage:
+    """Reduced fuselage; node indices are Exudyn FEM node numbers (0-based), shared by all arrays."""
+    fem: object                          # exudyn.FEM.FEMinterface: nodes, sparse M/K, modeBasis['matrix'] (3 n_nodes, n_modes)
+    params: fz.FuselageParams
+    node_positions: np.ndarray           # (n_nodes, 3) reference positions [m], aircraft frame
+    interfaces: dict[str, np.ndarray]    # pad name -> node indices of its RBE2 patch (top face), PADS order
+    interface_weights: dict[str, np.ndarray]  # pad name -> surface-area weights (sum 1) of those nodes
+    points: dict[str, int]               # sensor name -> node index
+    snap_distance: dict[str, float]      # sensor name -> distance node - target [m]
+    surface_faces: np.ndarray            # (n_tri, 3) outward triangles over node indices
+    zone_mask: np.ndarray                # (n_nodes, len(ZONES)) bool, node belongs to an element of the zone
+    mass: float                          # [kg]
+    center_of_mass: np.ndarray           # (3,) [m]
+    inertia: np.ndarray                  # (3, 3) about the centre of mass [kg m^2]
+    cache_key: str
+
+    zone_names = fz.ZONES
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.node_positions)
+
+    @property
+    def modes(self) -> np.ndarray:
+        """Craig-Bampton basis (3 n_nodes, n_modes): 6 x 5 static RBE2 modes, then the eigenmodes."""
+        return self.fem.modeBasis["matrix"]
+
+    def zone_nodes(self, *zones: str) -> np.ndarray:
+        """Bool (n_nodes,) mask of nodes belonging to any of ``zones``."""
+        return self.zone_mask[:, [fz.ZONES.index(z) for z in zones]].any(axis=1)
+
+
+def cache_key(p: fz.FuselageParams) -> str:
+    """Hash of the parameters, the source of the two modules and the Exudyn/NGsolve versions."""
+    import exudyn
+    import ngsolve
+    h = hashlib.sha256(json.dumps(to_table(p), sort_keys=True).encode())
+    for module in (fz.__file__, __file__):
+        h.update(Path(module).read_bytes())
+    h.update(f"{exudyn.__version__} {ngsolve.__version__} {CACHE_FORMAT}".encode())
+    return h.hexdigest()[:20]
+
+
+@contextlib.contextmanager
+def quiet():
+    """Silence Exudyn's and Netgen's console output (C and Python level) inside the block."""
+    import exudyn as exu
+    old_print = exu.config.printToConsole
+    exu.config.printToConsole = False
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null, contextlib.redirect_stdout(null):
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        exu.config.printToConsole = old_print
+
+
+def rigid_fields(positions: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """(3 n, 6) displacement fields of unit translations x, y, z and unit rotations about ``ref``."""
+    n = len(positions)
+    d = positions - ref
+    phi = np.zeros((3 * n, 6))
+    for k in range(3):
+        phi[k::3, k] = 1.0
+    phi[1::3, 3], phi[2::3, 3] = -d[:, 2], d[:, 1]
+    phi[0::3, 4], phi[2::3, 4] = d[:, 2], -d[:, 0]
+    phi[0::3, 5], phi[1::3, 5] = -d[:, 1], d[:, 0]
+    return phi
+
+
+def mass_properties(M, positions: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Exact mass [kg], centre of mass (3,) [m] and inertia about it (3, 3) of the consistent M."""
+    lumped = np.asarray(M[0::3, 0::3].sum(axis=0)).ravel()
+    mass = float(lumped.sum())
+    com = lumped @ positions / mass
+    rot = rigid_fields(positions, com)[:, 3:]
+    return mass, com, rot.T @ (M @ rot)
+
+
+def _compute(p: fz.FuselageParams, log) -> tuple[object, dict]:
+    """Mesh, import and reduce; returns (fem, metadata dict of plain arrays/lists)."""
+    from exudyn.FEM import FEMinterface, HCBstaticModeSelection
+    t0 = time.perf_counter()
+    log(f"fuselage: meshing (maxh {p.mesh_size} m, order {p.mesh_order}) ...")
+    with quiet():
+        mesh, volumes = fz.mesh_fuselage(p)
+        fem = FEMinterface()
+        fem.ImportMeshFromNGsolve(mesh, materials=fz.zone_materials(p, volumes), boundaryNamesList=list(fz.PADS),
+                                  meshOrder=p.mesh_order)
+    mask = fz.node_zone_mask(mesh)
+    log(f"fuselage: {fem.NumberOfNodes()} nodes, {len(fem.elements[0]['Tet4'])} tets ({time.perf_counter() - t0:.1f} s)")
+    sets = {s["Name"]: s for s in fem.nodeSets}
+    interfaces = {n: np.sort(np.asarray(sets[n]["NodeNumbers"], dtype=np.int64)) for n in fz.PADS}
+    weights = {n: np.asarray(fem.GetNodeWeightsFromSurfaceAreas(interfaces[n])) for n in fz.PADS}
+    log(f"fuselage: Craig-Bampton, 6 RBE2 interfaces + {p.n_eigen_modes} eigenmodes ...")
+    with quiet():
+        fem.ComputeHurtyCraigBamptonModes(
+            boundaryNodesList=[interfaces[n] for n in fz.PADS], nEigenModes=p.n_eigen_modes,
+            useSparseSolver=True, computationMode=HCBstaticModeSelection.RBE2,
+            boundaryNodesWeights=[weights[n] for n in fz.PADS], timerTreshold=10 ** 12)
+    pos = fem.GetNodePositionsAsArray()
+    surface = np.asarray(fem.GetSurfaceTriangles(), dtype=np.int64)
+    points, dist = fz.snap_points(pos, mask, np.unique(surface), fz.point_targets(p))
+    pad_idx, pad_dist = fz.pad_points(pos, interfaces)
+    meta = {"interfaces": interfaces, "weights": weights, "points": points | pad_idx, "snap": dist | pad_dist,
+            "surface": surface, "zone_mask": mask, "volumes": volumes}
+    log(f"fuselage: reduced to {fem.modeBasis['matrix'].shape[1]} modes ({time.perf_counter() - t0:.1f} s)")
+    return fem, meta
+
+
+def _save(directory: Path, key: str, fem, meta: dict) -> None:
+    """Atomic write of ``<key>.fem.npz`` then ``<key>.meta.npz`` (its presence marks completeness)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    tmp = directory / f".{key}.{os.getpid()}.fem.tmp.npz"
+    fem.SaveToFile(str(tmp))
+    os.replace(tmp, directory / f"{key}.fem.npz")
+    names = {"interfaces": {k: v.tolist() for k, v in meta["interfaces"].items()},
+             "weights": {k: v.tolist() for k, v in meta["weights"].items()},
+             "points": meta["points"], "snap": meta["snap"], "volumes": meta["volumes"]}
+    tmp = directory / f".{key}.{os.getpid()}.meta.tmp"
+    with open(tmp, "wb") as fh:
+        np.savez(fh, names=np.array(json.dumps(names)), surface=meta["surface"], zone_mask=meta["zone_mask"])
+    os.replace(tmp, directory / f"{key}.meta.npz")
+
+
+def _load(directory: Path, key: str) -> tuple[object, dict] | None:
+    from exudyn.FEM import FEMinterface
+    meta_path, fem_path = directory / f"{key}.meta.npz", directory / f"{key}.fem.npz"
+    if not (meta_path.exists() and fem_path.exists()):
+        return None
+    with np.load(meta_path) as data:
+        names = json.loads(str(data["names"]))
+        meta = {"surface": data["surface"], "zone_mask": data["zone_mask"]}
+    meta["interfaces"] = {k: np.asarray(v, dtype=np.int64) for k, v in names["interfaces"].items()}
+    meta["weights"] = {k: np.asarray(v) for k, v in names["weights"].items()}
+    meta |= {"points": names["points"], "snap": names["snap"], "volumes": names["volumes"]}
+    fem = FEMinterface()
+    with quiet():
+        fem.LoadFromFile(str(fem_path))
+    return fem, meta
+
+
+def reduce_fuselage(p: fz.FuselageParams, cache_dir: Path | None = None, log=print) -> ReducedFuselage:
+    """Reduced fuselage for ``p``, from the cache when present (``cache_dir()/fuselage``)."""
+    directory = Path(cache_dir if cache_dir is not None else default_cache_dir()) / "fuselage"
+    key = cache_key(p)
+    loaded = _load(directory, key)
+    if loaded is None:
+        fem, meta = _compute(p, log)
+        _save(directory, key, fem, meta)
+    else:
+        fem, meta = loaded
+    pos = fem.GetNodePositionsAsArray()
+    mass, com, inertia = mass_properties(fem.GetMassMatrix(), pos)
+    return ReducedFuselage(
+        fem=fem, params=p, node_positions=pos, interfaces=meta["interfaces"], interface_weights=meta["weights"],
+        points={k: int(v) for k, v in meta["points"].items()}, snap_distance=meta["snap"],
+        surface_faces=meta["surface"], zone_mask=meta["zone_mask"], mass=mass, center_of_mass=com,
+        inertia=inertia, cache_key=key)
+
+
+def full_free_free_hz(K, M, f_max_hz: float, n_start: int = 24) -> np.ndarray:
+    """All full-FE free-free frequencies [Hz] up to above ``f_max_hz`` (rigid modes included, ~0)."""
+    from scipy.sparse.linalg import eigsh
+    sigma = -(2 * np.pi * 1.0) ** 2  # shift below zero: K - sigma M is regular despite the rigid modes
+    k = 6 + n_start
+    while True:
+        w2 = np.sort(eigsh(K, k=k, M=M, sigma=sigma, which="LM", return_eigenvectors=False))
+        f = np.sqrt(np.abs(w2)) / (2 * np.pi)
+        if f[-1] > f_max_hz or k >= K.shape[0] - 1:
+            return f
+        k = min(int(1.6 * k), K.shape[0] - 1)
+
+
+def reduced_free_free(red: ReducedFuselage) -> tuple[np.ndarray, np.ndarray]:
+    """Free-free modes of the basis [Phi_rigid, Phi_CB]: (frequencies [Hz] (n,), shapes (3 n_nodes, n))."""
+    from scipy.linalg import eigh
+    phi = np.hstack([rigid_fields(red.node_positions, red.center_of_mass), red.modes])
+    K, M = red.fem.GetStiffnessMatrix(), red.fem.GetMassMatrix()
+    kr, mr = phi.T @ (K @ phi), phi.T @ (M @ phi)
+    w2, q = eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+    return np.sqrt(np.abs(w2)) / (2 * np.pi), phi @ q
+
+
+def energy_fraction(M, shapes: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """Share of the modal kinetic energy u^T M u carried by ``nodes`` (bool (n_nodes,)) per shape column."""
+    e = (shapes * (M @ shapes)).reshape(-1, 3, shapes.shape[1]).sum(axis=1)  # (n_nodes, n_shapes)
+    return e[nodes].sum(axis=0) / e.sum(axis=0)
+
+
+def craig_bampton_check(red: ReducedFuselage, f_max_hz: float = 40.0, cache_dir: Path | None = None,
+                        log=print) -> dict:
+    """Full FE vs reduced free-free frequencies below ``f_max_hz`` (cached JSON).
+
+    Returns ``{"full_hz", "reduced_hz", "rel_error", "max_rel_error", "rigid_hz",
+    "nose_energy_fraction", "boom_energy_fraction"}``; the lists are the elastic modes below
+    ``f_max_hz`` of the full model, reduced ones paired by order; the fractions (kinetic energy in
+    the cockpit zones x < 2.0, resp. boom + tail) belong to the reduced modes.
+    """
+    directory = Path(cache_dir if cache_dir is not None else default_cache_dir()) / "fuselage"
+    path = directory / f"{red.cache_key}.check_{f_max_hz:g}Hz.json"
+    if path.exists():
+        return json.loads(path.read_text())
+    t0 = time.perf_counter()
+    log(f"fuselage: full FE free-free eigenvalues ({3 * red.n_nodes} dof) ...")
+    K, M = red.fem.GetStiffnessMatrix(), red.fem.GetMassMatrix()
+    full = full_free_free_hz(K, M, f_max_hz)
+    f_red, shapes = reduced_free_free(red)
+    elastic_full, n = full[6:], int(np.sum(full[6:] < f_max_hz))
+    elastic_red, shapes = f_red[6:6 + n], shapes[:, 6:6 + n]
+    rel = np.abs(elastic_red - elastic_full[:n]) / elastic_full[:n]
+    out = {"full_hz": elastic_full[:n].tolist(), "reduced_hz": elastic_red.tolist(), "rel_error": rel.tolist(),
+           "max_rel_error": float(rel.max(initial=0.0)), "rigid_hz": full[:6].tolist(),
+           "first_full_elastic_hz": float(elastic_full[0]),
+           "nose_energy_fraction": energy_fraction(M, shapes, red.zone_nodes("cockpit", "cockpit_joint")).tolist(),
+           "boom_energy_fraction": energy_fraction(M, shapes, red.zone_nodes("boom", "tail")).tolist(),
+           "f_max_hz": f_max_hz}
+    directory.mkdir(parents=True, exist_ok=True)
+    tmp = directory / f".{path.name}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(out, indent=1))
+    os.replace(tmp, path)
+    log(f"fuselage: check done, max CB error {100 * out['max_rel_error']:.3f} % ({time.perf_counter() - t0:.1f} s)")
+    return out
