@@ -138,9 +138,9 @@ def add_engine(mbs, exu, s: Scenario, side: str, pad_marker, pad_point: np.ndarr
 
 def build(s: Scenario, reduced=None, log=print) -> Plant:
     """Build and assemble the whole plant for scenario ``s`` (reduction loaded from the cache)."""
+    exu = load_exudyn(s.solver.fast_module)     # before anything else imports exudyn
     import exudyn.itemInterface as eii
     from .craig_bampton import reduce_fuselage
-    exu = load_exudyn(s.solver.fast_module)
     reduced = reduced if reduced is not None else reduce_fuselage(s.fuselage, log=log)
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()

@@ -6,22 +6,20 @@ import io
 import sys
 
 
-def load_exudyn(fast: bool | None = None):
+def load_exudyn(fast: bool = False):
     """Import and return the ``exudyn`` module with its console output off.
 
     ``fast=True`` selects Exudyn's AVX2 build (same results, no range checks) when Exudyn is
-    imported for the first time in this process; ``None`` leaves the choice to the
-    ``EXUDYN_MODULE`` environment variable. Asking for the other build once one is loaded
-    raises, since a process can hold only one.
+    imported for the first time in this process; ``False`` leaves the choice to the
+    ``EXUDYN_MODULE`` environment variable (``fast`` selects the AVX2 build too). A process
+    holds one build: once the normal one is loaded, asking for the fast one keeps the normal
+    one (same results, slower); :func:`is_fast` tells which runs, results record it.
     """
     first = "exudyn" not in sys.modules
-    if first and fast is not None:
-        sys.exudynFast = bool(fast)
+    if first and fast:
+        sys.exudynFast = True
     with contextlib.redirect_stdout(io.StringIO()):
         import exudyn
-    if fast is not None and is_fast(exudyn) != bool(fast) and not first:
-        raise RuntimeError(f"Exudyn's {'fast' if is_fast(exudyn) else 'normal'} build is already "
-                           f"loaded in this process; run a new process for solver.fast_module = {fast}")
     exudyn.config.printToConsole = False
     return exudyn
 

@@ -86,7 +86,7 @@ def ffrf_interface(reduced, damping_ratio: float, log=print):
     else:
         log("fuselage: building the FFRF body interface (once per mesh)")
         cms = ObjectFFRFreducedOrderInterface(reduced.fem, rigidBodyNodeType="NodeType.RotationRxyz")
-        cms.SaveToFile(stem + "-tmp", mode="NPZ")
+        cms.SaveToFile(stem + "-tmp")
         os.replace(stem + "-tmp.npz", stem + ".npz")
     if not os.path.exists(damping_file):
         damping = modal_damping(*free_free_matrices(reduced.fem), damping_ratio)

@@ -103,6 +103,7 @@ class SolverParams:
     step_size: float = quantity("s", 1e-5, 0.01, doc="time step h")
     spectral_radius: float = quantity("-", 0.0, 1.0, doc="generalized-alpha spectral radius at infinity")
     newton_tolerance: float = quantity("-", 1e-12, 1e-2, doc="relative Newton tolerance")
+    newton_absolute_tolerance: float = quantity("N", 1e-14, 1.0, doc="residual below which a step has converged")
     modified_newton: bool = flag("re-use the Jacobian between steps (linear-ish system: fast)")
     fast_module: bool = flag("load Exudyn's AVX2 build (EXUDYN_MODULE=fast equivalent)")
     store_every: int = integer(1, 1000, "keep every n-th step in the result")

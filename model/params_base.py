@@ -47,6 +47,11 @@ def text(choices: tuple[str, ...] | None = None, doc: str = ""):
     return dataclasses.field(metadata=_meta("str", "-", None, None, False, False, doc, choices=choices))
 
 
+def names(doc: str = "", min_length: int = 0):
+    """A list of strings (e.g. sensor names); stored as a tuple."""
+    return dataclasses.field(metadata=_meta("strlist", "-", min_length, None, False, False, doc))
+
+
 def vector(unit: str, length: int, lo: float | None = None, hi: float | None = None, doc: str = ""):
     """A list of ``length`` real numbers, each within [lo, hi]; stored as a tuple."""
     return dataclasses.field(metadata=_meta("vector", unit, lo, hi, False, False, doc, length=length))
@@ -93,6 +98,12 @@ def _convert(value: Any, m: dict, where: str):
         if m["choices"] and value not in m["choices"]:
             raise ParameterError(f"{where} = {value!r} is not one of {list(m['choices'])}")
         return value
+    if kind == "strlist":
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise ParameterError(f"{where} must be a list of strings, got {value!r}")
+        if len(value) < m["lo"]:
+            raise ParameterError(f"{where} must name at least {m['lo']} entries, got {value!r}")
+        return tuple(value)
     if kind == "vector":
         n = m["length"]
         if not isinstance(value, list) or len(value) != n:

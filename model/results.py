@@ -38,6 +38,8 @@ class SimulationResult:
     error_signals: np.ndarray        # (T, E)
     q: np.ndarray                    # (T, n) float32 ODE2 coordinate displacements
     qdd_second_moment: np.ndarray    # (n, n) mean of q̈ q̈ᵀ over the run
+    controller_time: np.ndarray = field(default_factory=lambda: np.zeros(0))     # (K,) [s]
+    controller_state: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (K, m), e.g. FXLMS weights
     meta: dict = field(default_factory=dict)  # label, preset, mesh_hash, status, wall time, ...
 
     @property

@@ -16,6 +16,7 @@ import numpy as np
 
 from .actuator import coil_signals
 from .build import Plant
+from .exu import is_fast
 from .loads import RotorLoad
 from .results import SimulationResult
 
@@ -29,6 +30,9 @@ class Controller(Protocol):
 
     def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
         """signals: (E,) channel values at the previous step -> (4,) actuator forces [N] for FR FL RR RL."""
+
+    def state_history(self) -> tuple[np.ndarray, np.ndarray]:
+        """Optional: (times (K,), states (K, m)) to keep in the result, e.g. adaptive weights."""
 
 
 class SimulationError(RuntimeError):
@@ -58,22 +62,26 @@ def channel_reader(plant: Plant, channels: Sequence[str]):
 
 
 class Progress:
-    """A one-line progress bar on stderr, redrawn at most twice a second."""
+    """Progress on stderr: a bar redrawn twice a second on a terminal, a line per 10 % otherwise."""
 
     def __init__(self, label: str, t_end: float, enabled: bool):
         self.label, self.t_end, self.enabled = label, t_end, enabled and t_end > 0
         self.start = self.last = wall.monotonic()
+        self.tty = sys.stderr.isatty()
+        self.next_tenth = 1
 
     def update(self, t: float, force: bool = False):
-        now = wall.monotonic()
-        if not self.enabled or (now - self.last < 0.5 and not force):
+        if not self.enabled:
             return
-        self.last = now
+        now = wall.monotonic()
         frac = min(max(t / self.t_end, 0.0), 1.0)
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(f"\r{self.label} [{bar:<30}] t = {t:6.2f}/{self.t_end:.2f} s  wall {now - self.start:6.1f} s")
-        if force:
-            sys.stderr.write("\n")
+        if self.tty and (now - self.last >= 0.5 or force):
+            self.last = now
+            sys.stderr.write(f"\r{self.label} [{'#' * int(30 * frac):<30}] t = {t:6.2f}/{self.t_end:.2f} s"
+                             f"  wall {now - self.start:6.1f} s" + ("\n" if force else ""))
+        elif not self.tty and (frac * 10 >= self.next_tenth or force):
+            self.next_tenth = int(frac * 10) + 1
+            sys.stderr.write(f"{self.label}: t = {t:.2f}/{self.t_end:.2f} s, wall {now - self.start:.1f} s\n")
         sys.stderr.flush()
 
 
@@ -85,11 +93,12 @@ def _settings(plant: Plant, duration: float):
     s.timeIntegration.verboseMode = 0
     s.timeIntegration.generalizedAlpha.spectralRadius = p.spectral_radius
     s.timeIntegration.newton.relativeTolerance = p.newton_tolerance
+    s.timeIntegration.newton.absoluteTolerance = p.newton_absolute_tolerance
     s.timeIntegration.newton.useModifiedNewton = p.modified_newton
-    s.solutionSettings.writeSolutionToFile = False
-    s.solutionSettings.sensorsWritePeriod = p.step_size * p.store_every
-    s.displayStatistics = False
-    s.displayComputationTime = False
+    s.solution.file.write = False
+    s.solution.sensors.writePeriod = p.step_size * p.store_every
+    s.show.statistics = False
+    s.show.computationTime = False
     return s
 
 
@@ -198,9 +207,13 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
     elapsed = wall.perf_counter() - start
     bar.update(duration, force=True)
     meta = {"label": label, "preset": sc.preset, "mesh_hash": plant.reduced.cache_key,
-            "n_coordinates": mbs.systemData.ODE2Size(), "wall_time_s": elapsed, "duration_s": duration,
-            "step_size_s": sc.solver.step_size, "load_case": sc.rotor_load.case, "status": "completed"}
+            "n_coordinates": mbs.systemData.ODE2Size(),
+            "n_fuselage_vertices": int(len(np.unique(plant.reduced.surface_faces))), "wall_time_s": elapsed, "duration_s": duration,
+            "step_size_s": sc.solver.step_size,
+            "exudyn_build": "fast" if is_fast(plant.exu) else "normal", "load_case": sc.rotor_load.case, "status": "completed"}
     res = _collect(plant, load, log_t, log_f, log_e, channels, meta)
+    if hasattr(controller, "state_history"):
+        res.controller_time, res.controller_state = controller.state_history()
     t_bad = _first_bad_time(res)
     if t_bad is not None and not stop:
         stop.append(f"the state became non-finite or unbounded at t = {t_bad:.4f} s")

@@ -35,8 +35,8 @@ def transfer_zeros_hz(m: np.ndarray, k: np.ndarray, b: np.ndarray, c: np.ndarray
 
 def build_rig(s: Scenario):
     """(mbs, exu, unit handles, block node) of the isolated-unit rig, assembled."""
+    exu = load_exudyn(s.solver.fast_module)     # before anything else imports exudyn
     import exudyn.itemInterface as eii
-    exu = load_exudyn(s.solver.fast_module)
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     ground = mbs.AddObject(eii.ObjectGround())

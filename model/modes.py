@@ -1,0 +1,82 @@
+"""Eigen-analysis of the linearised plant and one-line descriptions of the modes."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from .build import Plant
+from .linear import LinearPlant
+
+RIGID_HZ = 0.5      # modes below this are rigid-body modes of the free-flying aircraft
+
+
+def sensor_zone(name: str) -> str:
+    """Zone of a named fuselage point: cockpit, nose, cabin, fitting, engine, tail."""
+    for prefix, zone in (("pilot", "cockpit"), ("copilot", "cockpit"), ("nose", "nose"), ("deck", "cabin"),
+                         ("frame6", "cabin"), ("fitting", "fitting"), ("engine", "engine"), ("tail", "tail")):
+        if name.startswith(prefix):
+            return zone
+    return "other"
+
+
+@dataclass(frozen=True)
+class Modes:
+    frequencies_hz: np.ndarray   # (n,) ascending, rigid-body modes included
+    shapes: np.ndarray           # (n, n) mass-normalised eigenvectors (columns)
+    asymmetry_m: float           # max |M - Mᵀ| / max |M|
+    asymmetry_k: float
+
+
+def eigen(lp: LinearPlant) -> Modes:
+    """Undamped modes of (K, M); K and M are symmetrised after measuring their asymmetry."""
+    asym_m = float(np.abs(lp.M - lp.M.T).max() / np.abs(lp.M).max())
+    asym_k = float(np.abs(lp.K - lp.K.T).max() / np.abs(lp.K).max())
+    w2, phi = sla.eigh(0.5 * (lp.K + lp.K.T), 0.5 * (lp.M + lp.M.T))
+    f = np.sign(w2) * np.sqrt(np.abs(w2)) / (2 * np.pi)
+    return Modes(f, phi, asym_m, asym_k)
+
+
+def part_slices(plant: Plant) -> dict[str, slice]:
+    """ODE2 coordinate ranges of each body (the fuselage frame and modes together)."""
+    mbs = plant.mbs
+    fus = mbs.GetNodeODE2Index(plant.fuselage.node_rigid)
+    parts = {"fuselage": slice(fus, fus + 6 + plant.fuselage.n_modes), "gearbox": _six(mbs, plant.gearbox_node)}
+    parts.update({f"unit {u.name}": _six(mbs, u.node) for u in plant.units})
+    parts.update({f"engine {side}": _six(mbs, e[1]) for side, e in plant.engines.items()})
+    return parts
+
+
+def _six(mbs, node) -> slice:
+    start = mbs.GetNodeODE2Index(node)
+    return slice(start, start + 6)
+
+
+def describe(plant: Plant, lp: LinearPlant, modes: Modes, index: int) -> str:
+    """'fuselage 80 %, gearbox 15 % — largest motion: tail (tail_rotor z)' for mode ``index``."""
+    f = modes.frequencies_hz[index]
+    if abs(f) < RIGID_HZ:
+        return "rigid-body mode of the free-flying aircraft"
+    v = modes.shapes[:, index]
+    energy = {k: float(v[s] @ lp.M[s, s] @ v[s]) for k, s in part_slices(plant).items()}
+    total = sum(energy.values()) or 1.0
+    top = sorted(energy.items(), key=lambda kv: -kv[1])[:3]
+    share = ", ".join(f"{k} {100 * e / total:.0f} %" for k, e in top if e / total > 0.05)
+    disp = (lp.C_acc @ v).reshape(-1, 3)
+    amp = np.linalg.norm(disp, axis=1)
+    k = int(np.argmax(amp))
+    axis = "xyz"[int(np.argmax(np.abs(disp[k])))]
+    zones = {}
+    for name, a in zip(lp.sensor_names, amp):
+        zones[sensor_zone(name)] = max(zones.get(sensor_zone(name), 0.0), a)
+    zone_txt = ", ".join(z for z, a in sorted(zones.items(), key=lambda za: -za[1])[:2])
+    return f"{share} - fuselage motion largest in {zone_txt} ({lp.sensor_names[k]} {axis})"
+
+
+def zone_participation(lp: LinearPlant, modes: Modes, index: int, zone: str) -> float:
+    """Largest displacement in ``zone`` over the largest at any other accelerometer, for mode ``index``."""
+    amp = np.linalg.norm((lp.C_acc @ modes.shapes[:, index]).reshape(-1, 3), axis=1)
+    inside = [a for n, a in zip(lp.sensor_names, amp) if sensor_zone(n) == zone]
+    outside = [a for n, a in zip(lp.sensor_names, amp) if sensor_zone(n) != zone]
+    return float(max(inside) / max(max(outside), 1e-300))
