@@ -1,0 +1,97 @@
+"""``davi-simulate``: the seed's study of the controllers, the switch-on tone case, single runs.
+
+    davi-simulate study [--preset coarse|default] [--out DIR] [--jobs N] [--controllers 1,2,..] [--duration S]
+    davi-simulate tone  [--frequency 17] [--switch-on 4] [--controller 1] [--duration 12] [--out DIR]
+    davi-simulate run   [--controller passive|1..6] [--case sweep|tone] [--frequency F] [--out DIR] ...
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _common(p: argparse.ArgumentParser, out_default: str):
+    p.add_argument("--preset", default="default", choices=["default", "coarse"])
+    p.add_argument("--params", help="TOML file overriding plant parameters (data/*.toml keys)")
+    p.add_argument("--control", help="controller TOML (default data/control.toml)")
+    p.add_argument("--out", default=out_default, help=f"output folder (default {out_default})")
+    p.add_argument("--duration", type=float, help="simulated time [s] (default: the load case's)")
+
+
+def cmd_study(a) -> int:
+    from davi.control.study import run_study
+    ids = tuple(x.strip() for x in a.controllers.split(",")) if a.controllers else None
+    kwargs = {"controllers": ids} if ids else {}
+    study = run_study(Path(a.out), a.preset, a.params, a.control, a.jobs, duration=a.duration,
+                      log=lambda m: print(m, flush=True), **kwargs)
+    bad = [k for k, v in study["controllers"].items() if v["status"] != "completed"]
+    return 1 if bad else 0
+
+
+def _run(a, controller_id, case, **extra) -> tuple[dict, Path]:
+    from davi.control.runs import RunSpec, run_one
+    label = "passive" if controller_id is None else f"controller_{controller_id}"
+    out = Path(a.out)
+    spec = RunSpec(label, controller_id, str(out / f"{label}.npz"), a.preset, a.params, a.control, case=case,
+                   duration=a.duration, **extra)
+    info = run_one(spec)
+    print(f"{label}: {info['status']} in {info['wall_time_s']:.1f} s wall -> {info['path']}")
+    if info["status"] != "completed":
+        print(f"davi-simulate: {info['message']}", file=sys.stderr)
+    return info, Path(info["path"])
+
+
+def cmd_tone(a) -> int:
+    from davi.control.tone import tone_figures, tone_plot
+    from davi.model.results import SimulationResult
+    a.duration = a.duration or a.switch_on + 8.0
+    info, path = _run(a, a.controller, "tone", tone_hz=a.frequency, switch_on=a.switch_on)
+    res = SimulationResult.load(path)
+    figs = tone_figures(res, a.switch_on)
+    for ch, db in zip(figs["channels"], figs["attenuation_db"]):
+        print(f"  {ch:18s} attenuation {db:+7.2f} dB")
+    print(f"  convergence (within 1 dB of the final level) {figs['convergence_time_s']:.2f} s after switch-on")
+    print("  force amplitudes " + ", ".join(f"{k} {v:.1f} N" for k, v in figs["force_amplitude_n"].items())
+          + f"; front/rear ratio {figs['front_to_rear_force_ratio']:.2f}")
+    (path.parent / "tone.json").write_text(json.dumps(figs, indent=1))
+    print(f"wrote {tone_plot(res, a.switch_on, path.with_name('tone.png'))}")
+    return 0 if info["status"] == "completed" else 1
+
+
+def cmd_run(a) -> int:
+    cid = None if a.controller == "passive" else a.controller
+    info, _ = _run(a, cid, a.case, tone_hz=a.frequency, switch_on=a.switch_on)
+    return 0 if info["status"] == "completed" else 1
+
+
+def main(argv=None) -> int:
+    from davi.model.params_base import ParameterError
+    ap = argparse.ArgumentParser(prog="davi-simulate", description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    st = sub.add_parser("study", help="passive + controllers 1-6 on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)")
+    _common(st, "results/study")
+    st.add_argument("--jobs", type=int, help="parallel processes (default: number of cores)")
+    st.add_argument("--controllers", help="comma-separated subset of 1-6 (default all)")
+    to = sub.add_parser("tone", help="fixed tone, controller switched on (Fig. 10)")
+    _common(to, "results/tone")
+    to.add_argument("--frequency", type=float, default=17.0, help="bΩ [Hz] (default 17)")
+    to.add_argument("--switch-on", type=float, default=4.0, help="controller switch-on time [s] (default 4)")
+    to.add_argument("--controller", default="1", help="controller 1-6 (default 1)")
+    ru = sub.add_parser("run", help="one scenario, result saved for the viewer")
+    _common(ru, "results/run")
+    ru.add_argument("--controller", default="passive", help="passive or 1-6")
+    ru.add_argument("--case", choices=["sweep", "tone"], help="load case (default: the parameter file's)")
+    ru.add_argument("--frequency", type=float, help="bΩ of the tone case [Hz]")
+    ru.add_argument("--switch-on", type=float, help="controller switch-on time [s]")
+    a = ap.parse_args(argv)
+    try:
+        return {"study": cmd_study, "tone": cmd_tone, "run": cmd_run}[a.cmd](a)
+    except (ParameterError, ValueError) as exc:
+        print(f"davi-simulate: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,46 @@
+"""Figures of the seed's Tables 4-6 computed from saved results (never inside the time loop)."""
+from __future__ import annotations
+
+import numpy as np
+
+from davi.model.actuator import CoilSignals, coil_summary
+from davi.model.params import ActuatorParams
+from davi.model.results import SimulationResult
+
+
+def zone_points(zones, sensor_names) -> dict[str, list[str]]:
+    """cockpit and cabin from control.toml, global = every accelerometer; unknown names raise."""
+    out = {"cockpit": list(zones.cockpit), "cabin": list(zones.cabin), "global": list(sensor_names)}
+    for zone, points in out.items():
+        missing = [p for p in points if p not in sensor_names]
+        if missing:
+            raise ValueError(f"control.toml zones.{zone}: unknown points {missing} (known: {list(sensor_names)})")
+    return out
+
+
+def zone_rms(res: SimulationResult, zones: dict[str, list[str]]) -> dict[str, float]:
+    """sqrt(mean over the zone's points and over the run of |a|², all three axes) [m/s²]."""
+    out = {}
+    for zone, points in zones.items():
+        idx = [res.sensor_names.index(p) for p in points]
+        a = res.sensor_acc[:, idx, :]
+        out[zone] = float(np.sqrt(np.mean(np.sum(a * a, axis=2))))
+    return out
+
+
+def rms_change_pct(controlled: dict, passive: dict) -> dict[str, float]:
+    """(RMS controlled / RMS passive - 1) x 100 per zone."""
+    return {z: 100.0 * (controlled[z] / passive[z] - 1.0) for z in passive}
+
+
+def actuator_figures(res: SimulationResult, p: ActuatorParams) -> dict[str, dict[str, float]]:
+    """Tables 5-6 per actuator: max force [N], peak Joule power [W], mean power, voltage [V], current [A]."""
+    coil = coil_summary(p, CoilSignals(res.current, res.voltage, res.power))
+    figures = {"max_force_n": np.max(np.abs(res.actuator_force), axis=0), **coil}
+    return {k: {name: float(v[i]) for i, name in enumerate(res.actuator_names)} for k, v in figures.items()}
+
+
+def vertex_rms(fuselage_c: np.ndarray, qdd_second_moment: np.ndarray) -> np.ndarray:
+    """(Nv,) RMS acceleration magnitude per mesh vertex [m/s²] from C (3 Nv, n) and E[q̈ q̈ᵀ]."""
+    per_row = np.einsum("ij,jk,ik->i", fuselage_c, qdd_second_moment, fuselage_c, optimize=True)
+    return np.sqrt(np.maximum(per_row.reshape(-1, 3).sum(axis=1), 0.0))

@@ -1,0 +1,101 @@
+"""The seed's study: passive suspension and the controllers on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)."""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from davi.control.config import CONTROLLER_IDS, load_control
+from davi.control.runs import RunSpec, run_one, scenario_for
+
+ACTUATORS = ("FR", "FL", "RR", "RL")
+
+
+def study_specs(out: Path, preset: str, params=None, control_file=None, controllers=CONTROLLER_IDS,
+                duration=None, progress=True) -> list[RunSpec]:
+    base = dict(preset=preset, params=params, control_file=control_file, case="sweep", duration=duration,
+                progress=progress)
+    specs = [RunSpec("passive", None, str(out / "passive.npz"), **base)]
+    specs += [RunSpec(f"controller_{c}", str(c), str(out / f"controller_{c}.npz"), **base) for c in controllers]
+    return specs
+
+
+def run_jobs(specs: list[RunSpec], jobs: int, log=print) -> list[dict]:
+    """Run the specs in ``jobs`` independent processes (spawned: Exudyn state is per process)."""
+    if jobs <= 1:
+        return [run_one(s) for s in specs]
+    done = []
+    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+        futures = {pool.submit(run_one, s): s for s in specs}
+        for fut in cf.as_completed(futures):
+            info = fut.result()
+            done.append(info)
+            log(f"[{len(done)}/{len(specs)}] {info['label']}: {info['status']} ({info['wall_time_s']:.1f} s)")
+    order = [s.label for s in specs]
+    return sorted(done, key=lambda d: order.index(d["label"]))
+
+
+def tables(out: Path, infos: list[dict], preset: str, params=None, control_file=None, log=print) -> dict:
+    """study.json content from the saved results, plus the optimal bounds from the linear plant."""
+    from davi.control.bound import optimal_zone_change
+    from davi.control.config import controller_config
+    from davi.control.metrics import actuator_figures, rms_change_pct, zone_points, zone_rms
+    from davi.control.secondary_path import expand_channels
+    from davi.model.build import build
+    from davi.model.linear import linearize
+    from davi.model.loads import RotorLoad
+    from davi.model.results import SimulationResult
+    control = load_control(control_file)
+    scenario = scenario_for(RunSpec("passive", None, "", preset, params, control_file, case="sweep"))
+    results = {i["label"]: SimulationResult.load(i["path"]) for i in infos}
+    passive = results["passive"]
+    zones = zone_points(control.zones, passive.sensor_names)
+    rms_passive = zone_rms(passive, zones)
+    log("optimal bounds from the linearised plant")
+    lp = linearize(build(scenario, log=lambda m: None))
+    load = scenario.rotor_load
+    freq = np.linspace(load.sweep_start_hz, load.sweep_end_hz, 81)
+    study = {"preset": preset, "zones": zones, "load_case": {"sweep_hz": [load.sweep_start_hz, load.sweep_end_hz],
+             "duration_s": load.duration, "hub_amplitudes": list(load.amplitudes)},
+             "controllers": {"passive": {"rms_m_s2": rms_passive, "status": passive.meta["status"],
+                                         "wall_time_s": passive.meta["wall_time_s"]}}}
+    for info in infos:
+        if info["label"] == "passive":
+            continue
+        cid = info["label"].split("_")[1]
+        res, cfg = results[info["label"]], controller_config(control, cid)
+        channels = expand_channels(cfg.channels, lp.sensor_names)
+        bound = optimal_zone_change(lp, channels, zones, RotorLoad(load).harmonic_phasor(), freq)
+        entry = {"label": cfg.label, "error_sensors": channels, "status": res.meta["status"],
+                 "rms_m_s2": zone_rms(res, zones), "rms_change_pct": rms_change_pct(zone_rms(res, zones), rms_passive),
+                 "optimal_rms_change_pct": bound["rms_change_pct"],
+                 "optimal_max_force_n": dict(zip(ACTUATORS, bound["force_amplitude_n"].max(axis=0).tolist())),
+                 "wall_time_s": res.meta["wall_time_s"]}
+        entry.update(actuator_figures(res, scenario.actuator))
+        study["controllers"][cid] = entry
+    return study
+
+
+def run_study(out: Path, preset="default", params=None, control_file=None, jobs=None, controllers=CONTROLLER_IDS,
+              duration=None, log=print) -> dict:
+    """Run everything, write results, study.json and figures into ``out``; returns the study dict."""
+    import json
+    from davi.control import study_report
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = jobs or os.cpu_count() or 1
+    specs = study_specs(out, preset, params, control_file, controllers, duration, progress=(jobs == 1))
+    t0 = time.perf_counter()
+    log(f"study: {len(specs)} runs on {jobs} process(es), results in {out}")
+    infos = run_jobs(specs, jobs, log)
+    study = tables(out, infos, preset, params, control_file, log)
+    study["wall_time_s"] = time.perf_counter() - t0
+    tmp = out / ".study.json.tmp"
+    tmp.write_text(json.dumps(study, indent=1))
+    os.replace(tmp, out / "study.json")
+    log(study_report.format_tables(study))
+    study_report.figures(out, study, preset, params, log)
+    return study
