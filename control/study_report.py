@@ -87,16 +87,17 @@ def time_histories(out: Path, study: dict) -> Path:
     from davi.model.results import SimulationResult
     labels = ["passive"] + [f"controller_{k}" for k, _ in _controllers(study)]
     fig, axes = plt.subplots(len(ZONES) + 1, 1, figsize=(10, 11), sharex=True)
-    for lab in labels:
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, lab in enumerate(labels):
         res = SimulationResult.load(out / f"{lab}.npz")
+        style = {"lw": 0.9, "color": colors[k % len(colors)], "label": lab.replace("_", " ")}
         for ax, zone in zip(axes, ZONES):
             idx = [res.sensor_names.index(p) for p in study["zones"][zone]]
             level = np.sqrt(np.mean(np.sum(res.sensor_acc[:, idx] ** 2, axis=2), axis=1))
-            ax.plot(res.time, moving_rms(res.time, level, 0.25), lw=0.9, label=lab.replace("_", " "))
+            ax.plot(res.time, moving_rms(res.time, level, 0.25), **style)
             ax.set_ylabel(f"{zone} RMS |a| [m/s²]")
         if lab != "passive":
-            axes[-1].plot(res.time, moving_rms(res.time, res.actuator_force, 0.25).max(axis=1) * np.sqrt(2), lw=0.9,
-                          label=lab.replace("_", " "))
+            axes[-1].plot(res.time, moving_rms(res.time, res.actuator_force, 0.25).max(axis=1) * np.sqrt(2), **style)
     axes[-1].set_ylabel("max actuator force amplitude [N]")
     axes[-1].set_xlabel("time [s] (bΩ sweeps linearly 15 → 19 Hz)")
     axes[0].legend(fontsize=7, ncol=4)

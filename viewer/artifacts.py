@@ -126,18 +126,22 @@ class ArtifactError(ValueError):
     """A scene or result file that cannot be shown; the message names the file and the key."""
 
 
-@dataclasses.dataclass(frozen=True)
-class Scene:
-    """A validated scene file: every key of :data:`SCENE_SPEC` as an attribute."""
-
-    path: Path
-    arrays: dict
+class _ArrayAttributes:
+    """Arrays of a validated file readable as attributes (``scene.fuselage_C``)."""
 
     def __getattr__(self, key: str):
         try:
             return self.__dict__["arrays"][key]
         except KeyError:
             raise AttributeError(key) from None
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene(_ArrayAttributes):
+    """A validated scene file: every key of :data:`SCENE_SPEC` as an attribute."""
+
+    path: Path
+    arrays: dict
 
     @property
     def n(self) -> int:
@@ -146,18 +150,12 @@ class Scene:
 
 
 @dataclasses.dataclass(frozen=True)
-class Result:
+class Result(_ArrayAttributes):
     """A validated result file; ``meta`` is the decoded JSON, ``label`` its display name."""
 
     path: Path
     arrays: dict
     meta: dict
-
-    def __getattr__(self, key: str):
-        try:
-            return self.__dict__["arrays"][key]
-        except KeyError:
-            raise AttributeError(key) from None
 
     @property
     def label(self) -> str:
