@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -81,6 +82,6 @@ class SimulationResult:
                     a = z[f.name]
                     values[f.name] = (json.loads(str(a)) if f.name == "meta"
                                       else [str(s) for s in a] if a.dtype.kind == "U" else a)
-        except (OSError, KeyError, ValueError, EOFError) as exc:
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
             raise ValueError(f"{path}: not a readable davi result ({exc})") from None
         return cls(**values)
