@@ -21,7 +21,7 @@ class RunSpec:
     duration: float | None = None
     switch_on: float | None = None   # s (default: control.toml fxlms.switch_on_time)
     mu_scale: float | None = None    # overrides the controller's mu_scale
-    progress: bool = True
+    progress: bool | str = True      # True: bar, "lines": a line per 10 % (parallel jobs), False
 
 
 def scenario_for(spec: RunSpec):

@@ -87,7 +87,8 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     from davi.control import study_report
     out.mkdir(parents=True, exist_ok=True)
     jobs = jobs or os.cpu_count() or 1
-    specs = study_specs(out, preset, params, control_file, controllers, duration, progress=(jobs == 1))
+    specs = study_specs(out, preset, params, control_file, controllers, duration,
+                        progress=True if jobs == 1 else "lines")
     t0 = time.perf_counter()
     log(f"study: {len(specs)} runs on {jobs} process(es), results in {out}")
     infos = run_jobs(specs, jobs, log)

@@ -64,10 +64,10 @@ def channel_reader(plant: Plant, channels: Sequence[str]):
 class Progress:
     """Progress on stderr: a bar redrawn twice a second on a terminal, a line per 10 % otherwise."""
 
-    def __init__(self, label: str, t_end: float, enabled: bool):
-        self.label, self.t_end, self.enabled = label, t_end, enabled and t_end > 0
+    def __init__(self, label: str, t_end: float, enabled: bool | str):
+        self.label, self.t_end, self.enabled = label, t_end, bool(enabled) and t_end > 0
         self.start = self.last = wall.monotonic()
-        self.tty = sys.stderr.isatty()
+        self.tty = sys.stderr.isatty() and enabled != "lines"
         self.next_tenth = 1
 
     def update(self, t: float, force: bool = False):
@@ -157,8 +157,11 @@ def _first_bad_time(res: SimulationResult) -> float | None:
 
 
 def simulate(plant: Plant, controller: Controller | None = None, duration: float | None = None,
-             label: str = "passive", progress: bool | None = None) -> SimulationResult:
+             label: str = "passive", progress: bool | str | None = None) -> SimulationResult:
     """Run the plant for ``duration`` [s] (default: the load case's) with ``controller`` (None: passive).
+
+    ``progress``: True (bar on a terminal), "lines" (a line per 10 %, for parallel jobs), False,
+    or None (``solver.progress``).
 
     Raises :class:`SimulationError` (with the partial result) when Exudyn fails, the controller
     raises, or an accelerometer becomes non-finite or exceeds ``ACC_LIMIT``.
