@@ -21,11 +21,11 @@ def expand_channels(channels, sensor_names) -> list[str]:
         if ch == "*":
             out += [f"{n}:z" for n in sensor_names]
             continue
-        name, _, axis = ch.partition(":")
-        if name.startswith("strut_") and name[6:] in STRUTS and not axis:
+        name, sep, axis = ch.partition(":")
+        if name.startswith("strut_") and name[6:] in STRUTS and not sep:
             out.append(ch)
-        elif name in sensor_names and (axis or "z") in AXES:
-            out.append(f"{name}:{axis or 'z'}")
+        elif name in sensor_names and (axis if sep else "z") in AXES:
+            out.append(f"{name}:{axis if sep else 'z'}")
         else:
             raise ValueError(f"unknown sensor channel {ch!r}: use a point of {list(sensor_names)} with "
                              "optional :x/:y/:z, strut_FR/FL/RR/RL, or *")

@@ -85,6 +85,10 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     """Run everything, write results, study.json and figures into ``out``; returns the study dict."""
     import json
     from davi.control import study_report
+    from davi.control.config import controller_config
+    control = load_control(control_file)
+    for cid in controllers:                  # bad input fails before anything runs
+        controller_config(control, cid)
     out.mkdir(parents=True, exist_ok=True)
     jobs = jobs or os.cpu_count() or 1
     specs = study_specs(out, preset, params, control_file, controllers, duration,

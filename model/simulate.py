@@ -50,15 +50,15 @@ def channel_reader(plant: Plant, channels: Sequence[str]):
     units = {u.name: u for u in plant.units}
     plan = []
     for ch in channels:
-        name, _, axis = ch.partition(":")
-        if name.startswith("strut_") and name[6:] in units and not axis:
-            plan.append((units[name[6:]].strut_force, 2))
-        elif name in plant.fuselage.sensors and (axis or "z") in AXES:
-            plan.append((plant.fuselage.sensors[name], AXES[axis or "z"]))
+        name, sep, axis = ch.partition(":")
+        if name.startswith("strut_") and name[6:] in units and not sep:
+            plan.append((units[name[6:]].strut_force, 2, -1.0))       # tension + (ForceLocal z is compression +)
+        elif name in plant.fuselage.sensors and (axis if sep else "z") in AXES:
+            plan.append((plant.fuselage.sensors[name], AXES[axis if sep else "z"], 1.0))
         else:
             raise ValueError(f"unknown sensor channel {ch!r}: use one of {list(plant.fuselage.sensors)} "
                              "with optional :x/:y/:z, or strut_FR/FL/RR/RL")
-    return lambda: np.array([get(s)[i] for s, i in plan])
+    return lambda: np.array([sign * get(s)[i] for s, i, sign in plan])
 
 
 class Progress:
@@ -197,6 +197,10 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
         bar.update(t)
         return True
 
+    # every load starts from its t = 0 value: Exudyn computes the initial accelerations with the
+    # loads as they are now, which after an earlier run on this plant would be that run's last ones
+    f0 = load.hub_load(0.0)
+    set_load(plant.hub_force, "loadVector", list(f0[:3])), set_load(plant.hub_torque, "loadVector", list(f0[3:]))
     for u in plant.units:
         set_load(u.load_bob, "loadVector", zero), set_load(u.load_mgb, "loadVector", zero)
     mbs.SetPreStepUserFunction(hook)

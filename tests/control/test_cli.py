@@ -1,0 +1,87 @@
+"""``davi-simulate`` end to end on the coarse preset (DESIGN: every entry point runs in CI once).
+
+The runs are short (tone: 4 s, study: 1.5 s sweep), so only the presence and shape of the
+outputs are checked; the physics of the loop is in test_loop.py.
+"""
+import json
+
+import pytest
+
+from davi.control.cli import main
+
+pytestmark = pytest.mark.slow
+
+ACTUATORS = {"FR", "FL", "RR", "RL"}
+
+
+@pytest.mark.parametrize("argv, pattern", [
+    (["run", "--preset", "coarse", "--controller", "9"], "unknown controller '9': choose one of 1, 2, 3, 4, 5, 6"),
+    (["run", "--preset", "coarse", "--controller", "1", "--case", "tone", "--frequency", "25"],
+     "outside the tabulated secondary path"),
+    (["tone", "--preset", "coarse", "--controller", "0"], "unknown controller '0'"),
+])
+def test_bad_input_exit_code_2(argv, pattern, tmp_path, capsys):
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("davi-simulate: ") and pattern in err
+    assert not list(tmp_path.glob("*.npz"))
+
+
+def test_study_unknown_controller_fails_before_running(tmp_path, capsys):
+    argv = ["study", "--preset", "coarse", "--controllers", "1,8", "--duration", "0.4", "--jobs", "1",
+            "--out", str(tmp_path)]
+    assert main(argv) == 2
+    assert "unknown controller '8'" in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.npz"))
+
+
+def test_bad_control_file_exit_code_2(tmp_path, capsys):
+    bad = tmp_path / "control.toml"
+    from davi.model.paths import data_dir
+    bad.write_text((data_dir() / "control.toml").read_text().replace("leak = 0.999999", "leak = 2.0"))
+    assert main(["run", "--preset", "coarse", "--controller", "1", "--control", str(bad), "--out", str(tmp_path)]) == 2
+    assert f"{bad}: fxlms.leak = 2.0 is outside the allowed range (0, 1]" in capsys.readouterr().err
+
+
+def test_tone(tmp_path, capsys):
+    out = tmp_path / "tone"
+    assert main(["tone", "--preset", "coarse", "--switch-on", "1", "--duration", "4", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "controller_1: completed" in text and "attenuation" in text and "convergence" in text
+    assert (out / "tone.png").stat().st_size > 10_000
+    assert (out / "controller_1.npz").exists()
+    figs = json.loads((out / "tone.json").read_text())
+    print(f"tone CLI: attenuation {figs['attenuation_db']} dB, convergence {figs['convergence_time_s']:.2f} s")
+    assert {"attenuation_db", "convergence_time_s", "channels", "force_amplitude_n"} <= set(figs)
+    assert figs["channels"] == ["pilot_seat:z", "copilot_seat:z"]
+    assert len(figs["attenuation_db"]) == 2
+    # 3 s of control at the shipped tau = 12 periods: the seats are already quieter (about -10 dB)
+    assert max(figs["attenuation_db"]) < -3.0
+    assert 0.0 <= figs["convergence_time_s"] <= 3.0
+    assert set(figs["force_amplitude_n"]) == ACTUATORS
+
+
+def test_study(tmp_path):
+    out = tmp_path / "study"
+    argv = ["study", "--preset", "coarse", "--duration", "1.5", "--controllers", "1,3", "--jobs", "2",
+            "--out", str(out)]
+    assert main(argv) == 0
+    study = json.loads((out / "study.json").read_text())
+    assert set(study["controllers"]) == {"passive", "1", "3"}
+    assert study["controllers"]["passive"]["status"] == "completed"
+    zones = {"cockpit", "cabin", "global"}
+    assert set(study["controllers"]["passive"]["rms_m_s2"]) == zones
+    for cid, sensors in (("1", ["pilot_seat:z", "copilot_seat:z"]),
+                         ("3", ["fitting_FR:z", "fitting_FL:z", "fitting_RR:z", "fitting_RL:z"])):
+        entry = study["controllers"][cid]
+        assert entry["status"] == "completed"
+        assert entry["error_sensors"] == sensors
+        assert set(entry["rms_change_pct"]) == zones
+        assert set(entry["optimal_rms_change_pct"]) == zones
+        for key in ("max_force_n", "power_w", "voltage_v", "current_a"):
+            assert set(entry[key]) == ACTUATORS, key
+            assert all(v >= 0 for v in entry[key].values()), key
+        # the optimum of a controller with E <= R cancels its own error sensors at every bΩ: it is a reduction
+        assert entry["optimal_rms_change_pct"]["global"] < 0
+    for name in ("rms_maps.png", "time_histories.png", "passive.npz", "controller_1.npz", "controller_3.npz"):
+        assert (out / name).stat().st_size > 0, name

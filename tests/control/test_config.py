@@ -1,0 +1,119 @@
+"""Controller configurations (data/control.toml) and channel expansion: validation only, no Exudyn.
+
+Every bad file is the shipped one with a single edit, so each test checks exactly one rule;
+errors must name the file and the dotted key (DESIGN: "rejects unknown keys and out-of-range
+values with the file, the key and the allowed range").
+"""
+import re
+
+import pytest
+
+from davi.control.config import CONTROLLER_IDS, ControllerConfig, controller_config, load_control
+from davi.control.secondary_path import expand_channels
+from davi.model.params_base import ParameterError
+from davi.model.paths import data_dir
+
+SHIPPED = data_dir() / "control.toml"
+SENSORS = ("pilot_seat", "copilot_seat", "deck_1", "fitting_FR")   # a stand-in list of accelerometer names
+
+
+def edited(tmp_path, old: str, new: str, count: int = 1):
+    """The shipped control.toml with the first ``count`` occurrences of ``old`` replaced by ``new``."""
+    text = SHIPPED.read_text()
+    assert old in text, f"test setup: {old!r} not in {SHIPPED}"
+    path = tmp_path / "control.toml"
+    path.write_text(text.replace(old, new, count))
+    return path
+
+
+def test_shipped_file_loads():
+    c = load_control()
+    assert set(c.controllers) == set(CONTROLLER_IDS)
+    assert all(isinstance(v, ControllerConfig) and v.channels and v.mu_scale > 0 for v in c.controllers.values())
+    assert c.fxlms.band_hz[0] < c.fxlms.band_hz[1]
+    assert 0.0 < c.fxlms.leak <= 1.0
+    assert c.controllers["1"].channels == ("pilot_seat", "copilot_seat")
+    assert c.controllers["5"].channels == ("strut_FR", "strut_FL", "strut_RR", "strut_RL")
+    assert c.controllers["6"].channels == ("*",)
+    assert load_control(SHIPPED) == c      # explicit path = default path
+
+
+@pytest.mark.parametrize("old, new, pattern", [
+    # an unknown table is rejected with the list of allowed ones
+    ("[controller_6]", "[controller_7]", r"unknown table \[controller_7\].*allowed: .*controller_6"),
+    # a missing table: [controller_6] renamed away is both unknown and missing; drop it instead (below)
+    ("normalized = true", "normalized = true\nstep_rule = \"nlms\"", r"unknown key fxlms\.step_rule"),
+    ("mu_scale = 1.0", "mu_scale = 0.0", r"controller_1\.mu_scale = 0\.0 is outside the allowed range \(0, inf\)"),
+    ("mu_scale = 1.0", "mu_scale = -2.0", r"controller_1\.mu_scale = -2\.0 is outside the allowed range"),
+    ("leak = 0.999999", "leak = 1.5", r"fxlms\.leak = 1\.5 is outside the allowed range \(0, 1\]"),
+    ("leak = 0.999999", "leak = 0.0", r"fxlms\.leak = 0\.0 is outside the allowed range \(0, 1\]"),
+    ('channels = ["pilot_seat", "copilot_seat"]', "channels = []", r"controller_1\.channels must name at least 1"),
+    ('channels = ["pilot_seat", "copilot_seat"]', 'channels = "pilot_seat"', r"controller_1\.channels must be a list"),
+    ("band_hz = [14.0, 20.0]", "band_hz = [20.0, 14.0]", r"\[fxlms\] band_hz = \[20\.0, 14\.0\] must be increasing"),
+    ("band_hz = [14.0, 20.0]", "band_hz = [14.0]", r"fxlms\.band_hz must be a list of 2 numbers"),
+    ("band_points = 241", "band_points = 1", r"fxlms\.band_points = 1 is outside the allowed range \[2, 100000\]"),
+    ("time_constant_periods = 12.0", "time_constant_periods = -1.0", r"fxlms\.time_constant_periods = -1\.0"),
+    ("force_limit = 400.0", "force_limit = \"big\"", r"fxlms\.force_limit must be a number"),
+])
+def test_bad_file_names_file_and_key(tmp_path, old, new, pattern):
+    path = edited(tmp_path, old, new)
+    with pytest.raises(ParameterError, match=pattern) as err:
+        load_control(path)
+    assert str(path) in str(err.value)
+
+
+def test_missing_table_and_key(tmp_path):
+    text = SHIPPED.read_text()
+    path = tmp_path / "control.toml"
+    path.write_text(text[:text.index("[controller_6]")])
+    with pytest.raises(ParameterError, match=re.escape(f"{path}: table [controller_6] is missing")):
+        load_control(path)
+    path = edited(tmp_path, "switch_on_time = 0.0", "")
+    with pytest.raises(ParameterError, match=r"fxlms\.switch_on_time is missing \(\[0, inf\) s\)"):
+        load_control(path)
+
+
+def test_missing_file_is_a_parameter_error(tmp_path):
+    with pytest.raises(ParameterError, match="parameter file not found"):
+        load_control(tmp_path / "nope.toml")
+
+
+@pytest.mark.parametrize("cid", [7, "7", "0", "passive", None])
+def test_unknown_controller_id(cid):
+    with pytest.raises(ParameterError, match=rf"unknown controller {re.escape(repr(cid))}: choose one of 1, 2, 3, 4, 5, 6"):
+        controller_config(load_control(), cid)
+
+
+def test_controller_id_int_or_str():
+    c = load_control()
+    assert controller_config(c, 3) is controller_config(c, "3") is c.controllers["3"]
+
+
+def test_expand_star_gives_every_vertical_accelerometer():
+    assert expand_channels(["*"], SENSORS) == [f"{n}:z" for n in SENSORS]
+    # "*" mixes with explicit channels, the default axis is z, strut channels pass unchanged
+    assert expand_channels(["deck_1:x", "*", "strut_RL", "pilot_seat"], SENSORS) == \
+        ["deck_1:x", *[f"{n}:z" for n in SENSORS], "strut_RL", "pilot_seat:z"]
+
+
+@pytest.mark.parametrize("channels, pattern", [
+    (["cabin_ceiling"], r"unknown sensor channel 'cabin_ceiling': use a point of \['pilot_seat'"),
+    (["pilot_seat:w"], r"unknown sensor channel 'pilot_seat:w'.*optional :x/:y/:z"),
+    (["strut_XX"], r"unknown sensor channel 'strut_XX'.*strut_FR/FL/RR/RL"),
+    (["strut_FR:z"], r"unknown sensor channel 'strut_FR:z'"),
+    ([], r"the controller has no error sensors \(empty channel list\)"),
+])
+def test_expand_rejects_bad_channels(channels, pattern):
+    with pytest.raises(ValueError, match=pattern):
+        expand_channels(channels, SENSORS)
+
+
+@pytest.mark.slow
+def test_shipped_channels_expand_on_the_real_sensor_set(coarse_linear):
+    """Every controller of the shipped file names existing points of the built plant; "*" gives all of them."""
+    names = coarse_linear.sensor_names
+    c = load_control()
+    for cid, cfg in c.controllers.items():
+        assert expand_channels(cfg.channels, names), cid
+    assert expand_channels(c.controllers["6"].channels, names) == [f"{n}:z" for n in names]
+    assert len(names) == 23
