@@ -52,7 +52,8 @@ def cmd_tone(a) -> int:
     figs = tone_figures(res, a.switch_on)
     for ch, db in zip(figs["channels"], figs["attenuation_db"]):
         print(f"  {ch:18s} attenuation {db:+7.2f} dB")
-    print(f"  convergence (within 1 dB of the final level) {figs['convergence_time_s']:.2f} s after switch-on")
+    print(f"  convergence: error level within 1 dB of its final value {figs['convergence_time_s']:.2f} s, "
+          f"weights within 10 % of their final value {figs['weights_settling_time_s']:.2f} s after switch-on")
     print("  force amplitudes " + ", ".join(f"{k} {v:.1f} N" for k, v in figs["force_amplitude_n"].items())
           + f"; front/rear ratio {figs['front_to_rear_force_ratio']:.2f}")
     (path.parent / "tone.json").write_text(json.dumps(figs, indent=1))

@@ -31,8 +31,19 @@ def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0) -
     return {"channels": list(res.error_sensor_names),
             "attenuation_db": (20 * np.log10(rms_a / rms_b)).tolist(),
             "convergence_time_s": converged,
+            "weights_settling_time_s": weights_settling_time(res, switch_on),
             "force_amplitude_n": dict(zip(res.actuator_names, amp.tolist())),
             "front_to_rear_force_ratio": float(amp[list(FRONT)].mean() / max(amp[list(REAR)].mean(), 1e-300))}
+
+
+def weights_settling_time(res: SimulationResult, switch_on: float, fraction: float = 0.1) -> float:
+    """Time after switch-on from which the weight vector stays within ``fraction`` of its final value [s]."""
+    if not len(res.controller_time):
+        return float("nan")
+    w = res.controller_state
+    dist = np.linalg.norm(w - w[-1], axis=1) / max(np.linalg.norm(w[-1]), 1e-300)
+    outside = np.flatnonzero(dist > fraction)
+    return float(res.controller_time[outside[-1]] - switch_on) if len(outside) else 0.0
 
 
 def tone_plot(res: SimulationResult, switch_on: float, path: Path) -> Path:
