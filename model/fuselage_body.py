@@ -25,6 +25,7 @@ class FuselageHandles:
     node_rigid: object               # NodeIndex of the reference frame (Rxyz)
     node_modal: object               # NodeIndex of the modal coordinates (NodeGenericODE2)
     markers: dict                    # pad name -> MarkerIndex (MarkerSuperElementRigid)
+    marker_nodes: dict               # pad name -> mesh node indices of that marker
     attach_points: dict              # pad name -> (3,) mean of the marker nodes [m]
     sensors: dict                    # point name -> SensorIndex (global acceleration)
     n_modes: int
@@ -122,9 +123,9 @@ def add_fuselage(mbs, exu, reduced, damping_ratio: float, log=print) -> Fuselage
     mc.SetWithDenseMatrix(damping, useDenseMatrix=False)
     mbs.SetObjectParameter(body, "dampingMatrixReduced", mc)
     positions = reduced.node_positions
-    markers, attach = {}, {}
+    markers, attach, chosen = {}, {}, {}
     for name, patch in reduced.interfaces.items():
-        nodes = marker_nodes(positions, np.asarray(patch))
+        nodes = chosen[name] = marker_nodes(positions, np.asarray(patch))
         attach[name] = positions[nodes].mean(axis=0)
         markers[name] = mbs.AddMarker(eii.MarkerSuperElementRigid(
             bodyNumber=body, offset=[0.0, 0.0, 0.0], meshNodeNumbers=[int(i) for i in nodes],
@@ -133,5 +134,5 @@ def add_fuselage(mbs, exu, reduced, damping_ratio: float, log=print) -> Fuselage
         bodyNumber=body, meshNodeNumber=int(node), storeInternal=True,
         outputVariableType=exu.OutputVariableType.Acceleration))
         for name, node in reduced.points.items()}
-    return FuselageHandles(body, items["nRigidBody"], items["nGenericODE2"], markers, attach,
+    return FuselageHandles(body, items["nRigidBody"], items["nGenericODE2"], markers, chosen, attach,
                            sensors, cms.nModes)

@@ -87,9 +87,7 @@ class CoordinateMap:
 
 def _pad_rows(cmap: CoordinateMap, pad: str) -> np.ndarray:
     """(3, n): mean displacement of the marker nodes of a pad (the attachment point motion)."""
-    from .fuselage_body import marker_nodes
-    red = cmap.plant.reduced
-    nodes = marker_nodes(red.node_positions, np.asarray(red.interfaces[pad]))
+    nodes = cmap.plant.fuselage.marker_nodes[pad]
     return cmap.fuselage_rows(nodes).reshape(len(nodes), 3, -1).mean(axis=0)
 
 
