@@ -52,7 +52,7 @@ def test_shipped_file_loads():
     ("band_hz = [14.0, 20.0]", "band_hz = [20.0, 14.0]", r"\[fxlms\] band_hz = \[20\.0, 14\.0\] must be increasing"),
     ("band_hz = [14.0, 20.0]", "band_hz = [14.0]", r"fxlms\.band_hz must be a list of 2 numbers"),
     ("band_points = 241", "band_points = 1", r"fxlms\.band_points = 1 is outside the allowed range \[2, 100000\]"),
-    ("time_constant_periods = 12.0", "time_constant_periods = -1.0", r"fxlms\.time_constant_periods = -1\.0"),
+    ("time_constant_periods = 16.0", "time_constant_periods = -1.0", r"fxlms\.time_constant_periods = -1\.0"),
     ("force_limit = 400.0", "force_limit = \"big\"", r"fxlms\.force_limit must be a number"),
 ])
 def test_bad_file_names_file_and_key(tmp_path, old, new, pattern):
