@@ -215,9 +215,10 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
     bar.update(duration, force=True)
     meta = {"label": label, "preset": sc.preset, "mesh_hash": plant.reduced.cache_key,
             "n_coordinates": mbs.systemData.ODE2Size(),
-            "n_fuselage_vertices": int(len(np.unique(plant.reduced.surface_faces))), "wall_time_s": elapsed, "duration_s": duration,
-            "step_size_s": sc.solver.step_size,
-            "exudyn_build": "fast" if is_fast(plant.exu) else "normal", "load_case": sc.rotor_load.case, "status": "completed"}
+            "n_fuselage_vertices": int(len(np.unique(plant.reduced.surface_faces))),
+            "wall_time_s": elapsed, "duration_s": duration, "step_size_s": sc.solver.step_size,
+            "exudyn_build": "fast" if is_fast(plant.exu) else "normal", "load_case": sc.rotor_load.case,
+            "status": "completed"}
     res = _collect(plant, load, log_t, log_f, log_e, channels, meta)
     if hasattr(controller, "state_history"):
         res.controller_time, res.controller_state = controller.state_history()
