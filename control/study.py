@@ -70,8 +70,9 @@ def tables(out: Path, infos: list[dict], preset: str, params=None, control_file=
         res, cfg = results[info["label"]], controller_config(control, cid)
         channels = expand_channels(cfg.channels, lp.sensor_names)
         bound = optimal_zone_change(lp, channels, zones, RotorLoad(load).harmonic_phasor(), freq)
+        rms = zone_rms(res, zones)
         entry = {"label": cfg.label, "error_sensors": channels, "status": res.meta["status"],
-                 "rms_m_s2": zone_rms(res, zones), "rms_change_pct": rms_change_pct(zone_rms(res, zones), rms_passive),
+                 "rms_m_s2": rms, "rms_change_pct": rms_change_pct(rms, rms_passive),
                  "optimal_rms_change_pct": bound["rms_change_pct"],
                  "optimal_max_force_n": dict(zip(ACTUATORS, bound["force_amplitude_n"].max(axis=0).tolist())),
                  "wall_time_s": res.meta["wall_time_s"]}
