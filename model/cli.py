@@ -1,6 +1,7 @@
 """``davi-model``: linearised checks of the plant and the viewer's scene artifact.
 
-    davi-model modes [--preset coarse|default] [--params FILE] [--json PATH] [--export PATH.npz] [--no-nonlinear]
+    davi-model modes [--preset coarse|default] [--params FILE] [--json PATH] [--export PATH.npz] [--plot PATH.png]
+                     [--no-nonlinear]
     davi-model scene [--preset coarse|default] [--params FILE] [--out PATH]
 """
 from __future__ import annotations
@@ -42,7 +43,7 @@ def export_matrices(lp, path: Path) -> Path:
 
 
 def cmd_modes(args) -> int:
-    from .report import format_report, modes_report
+    from .report import format_report, modes_report, plot_transmissibility
     log = lambda m: print(m, file=sys.stderr, flush=True)
     plant, lp = _plant(args, log)
     report = modes_report(plant, lp, nonlinear=not args.no_nonlinear, log=log)
@@ -53,6 +54,9 @@ def cmd_modes(args) -> int:
         print(f"wrote {args.json}")
     if args.export:
         print(f"wrote {export_matrices(lp, Path(args.export))}")
+    if args.plot:
+        plot_transmissibility(report, args.plot)
+        print(f"wrote {args.plot}")
     return 0
 
 
@@ -80,6 +84,7 @@ def main(argv=None) -> int:
         p.add_argument("--params", help="TOML file overriding parameters of the preset")
     sub.choices["modes"].add_argument("--json", help="write the figures as JSON")
     sub.choices["modes"].add_argument("--export", help="write M, K, D, B, C as NPZ")
+    sub.choices["modes"].add_argument("--plot", help="PNG of the passive transmissibility and accelerance")
     sub.choices["modes"].add_argument("--no-nonlinear", action="store_true", help="skip the nonlinear 17 Hz run")
     sub.choices["scene"].add_argument("--out", help="scene file to write (default: the cache)")
     args = ap.parse_args(argv)

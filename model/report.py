@@ -29,6 +29,8 @@ def modes_report(plant: Plant, lp: LinearPlant, nonlinear: bool = True, log=prin
     log("checking Craig-Bampton against the full FE model")
     cb = craig_bampton_check(plant.reduced)
     out = {
+        "transmissibility_curve": {k: tr[k].tolist() for k in ("freq_hz", "transmissibility", "cabin_accelerance",
+                                                               "global_accelerance")},
         "preset": plant.scenario.preset, "n_coordinates": lp.n, "mesh_hash": lp.mesh_hash,
         "frequencies_hz": modes.frequencies_hz.tolist(),
         "n_rigid_body_modes": int(np.sum(np.abs(modes.frequencies_hz) < 0.5)),
@@ -75,3 +77,27 @@ def format_report(r: dict) -> str:
             lines.append(f"  {name:14s} nonlinear {an:9.4f}  linear {al:9.4f} m/s^2   {100 * e:.3f} %  {p:.3f} deg")
         lines.append(f"  max: {100 * c['max_amplitude_rel_error']:.3f} %, {c['max_phase_error_deg']:.3f} deg")
     return "\n".join(lines)
+
+
+def plot_transmissibility(r: dict, path) -> None:
+    """PNG of the passive transmissibility and cabin accelerance over the band, notch and unit tuning marked."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    c = r["transmissibility_curve"]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    a1.semilogy(c["freq_hz"], c["transmissibility"], lw=1.2)
+    a1.set_ylabel("|sum of fitting forces| / |hub Fz|")
+    a2.semilogy(c["freq_hz"], c["cabin_accelerance"], lw=1.2, label="cabin (RMS over points)")
+    a2.semilogy(c["freq_hz"], c["global_accelerance"], lw=1.2, label="all accelerometers")
+    a2.set_ylabel("accelerance [m/s² per N]")
+    a2.set_xlabel("hub force frequency [Hz]")
+    a2.legend(fontsize=8)
+    for ax in (a1, a2):
+        ax.axvline(r["antiresonance_hz"]["model"], color="k", ls="--", lw=0.8, label="isolated unit anti-resonance")
+        ax.axvspan(15.0, 19.0, color="0.9", zorder=0)
+        ax.grid(alpha=0.3, which="both")
+    a1.set_title(f"passive suspension, {r['preset']} preset: notch at {r['passive_notch_hz']['transmitted_force']:.2f} Hz")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

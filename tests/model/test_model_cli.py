@@ -8,7 +8,10 @@ from davi.model.cli import main
 
 def test_modes_json_and_export(tmp_path, capsys):
     out_json, out_npz = tmp_path / "modes.json", tmp_path / "lin.npz"
-    assert main(["modes", "--preset", "coarse", "--json", str(out_json), "--export", str(out_npz)]) == 0
+    plot = tmp_path / "tr.png"
+    assert main(["modes", "--preset", "coarse", "--json", str(out_json), "--export", str(out_npz),
+                 "--plot", str(plot)]) == 0
+    assert plot.stat().st_size > 10_000
     text = capsys.readouterr().out
     assert "Isolated SARIB unit anti-resonance" in text and "Craig-Bampton vs full FE" in text
     r = json.loads(out_json.read_text())
