@@ -16,7 +16,7 @@ def _controllers(study: dict):
 def format_tables(study: dict) -> str:
     rms = study["controllers"]["passive"]["rms_m_s2"]
     lines = ["", "Table 4: RMS acceleration change vs passive [%] (optimal harmonic bound in brackets)",
-             f"  passive RMS [m/s^2]: " + ", ".join(f"{z} {rms[z]:.4f}" for z in ZONES),
+             "  passive RMS [m/s^2]: " + ", ".join(f"{z} {rms[z]:.4f}" for z in ZONES),
              f"  {'controller':28s}" + "".join(f"{z:>20s}" for z in ZONES)]
     for k, v in _controllers(study):
         cells = "".join(f"{v['rms_change_pct'][z]:+9.2f} ({v['optimal_rms_change_pct'][z]:+7.2f})" for z in ZONES)

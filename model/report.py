@@ -8,7 +8,7 @@ import numpy as np
 from .build import Plant
 from .checks import linear_vs_nonlinear, transmissibility
 from .linear import LinearPlant
-from .modes import Modes, describe, eigen
+from .modes import describe, eigen
 from .unit_rig import isolated_unit_antiresonance
 
 REPORT_MAX_HZ = 60.0

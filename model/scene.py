@@ -25,7 +25,7 @@ def box(center, size, frame=np.eye(3)) -> np.ndarray:
     return np.asarray(center) + (signs * half) @ np.asarray(frame).T
 
 
-def _bodies(plant: Plant, cmap: CoordinateMap):
+def _bodies(plant: Plant):
     """(name, colour, node, corners) of every rigid body's drawing box."""
     s = plant.scenario
     g, out = s.gearbox, []
@@ -66,7 +66,7 @@ def scene_arrays(plant: Plant, lp: LinearPlant) -> dict:
     verts = np.unique(red.surface_faces)
     remap = np.full(len(red.node_positions), -1, dtype=np.int64)
     remap[verts] = np.arange(len(verts))
-    bodies = _bodies(plant, cmap)
+    bodies = _bodies(plant)
     b_vert = np.vstack([c for *_, c in bodies])
     b_c = np.vstack([cmap.rigid_rows(node, p) for _, _, node, c in bodies for p in c])
     b_faces = np.vstack([_BOX_FACES + 8 * i for i in range(len(bodies))])

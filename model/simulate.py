@@ -7,7 +7,6 @@ channels, asks the controller for the actuator forces, and writes them and the h
 """
 from __future__ import annotations
 
-import math
 import sys
 import time as wall
 from typing import Protocol, Sequence
@@ -174,7 +173,7 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
     read = channel_reader(plant, channels) if controller is not None else None
     bar = Progress(label, duration, sc.solver.progress if progress is None else progress)
     log_t, log_f, log_e, stop = [], [], [], []
-    zero = [0.0, 0.0, 0.0]
+    zero, n_act = [0.0, 0.0, 0.0], len(plant.units)
 
     def hook(mbs_, t):
         f_hub = load.hub_load(t)
@@ -186,14 +185,16 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
                 stop.append(f"error signals out of bounds ({np.max(np.abs(signals)):.3g}) at t = {t - sc.solver.step_size:.4f} s")
                 return False
             try:
-                forces = controller.update(t, load.phase_rad(t), load.frequency_hz(t), signals)
+                forces = np.asarray(controller.update(t, load.phase_rad(t), load.frequency_hz(t), signals), dtype=float)
+                if forces.shape != (n_act,) or not np.all(np.isfinite(forces)):
+                    raise ValueError(f"update() must return {n_act} finite actuator forces [N], got {forces!r}")
             except Exception as exc:          # the controller's own message says why
                 stop.append(f"controller stopped at t = {t:.4f} s: {exc}")
                 return False
             for u, f in zip(plant.units, forces):
                 set_load(u.load_bob, "loadVector", [0.0, 0.0, float(f)])
                 set_load(u.load_mgb, "loadVector", [0.0, 0.0, -float(f)])
-            log_t.append(t), log_f.append(np.array(forces, dtype=float)), log_e.append(signals)
+            log_t.append(t), log_f.append(forces), log_e.append(signals)
         bar.update(t)
         return True
 

@@ -139,3 +139,12 @@ def test_unknown_channel_is_rejected(coarse_plant):
             return np.zeros(4)
     with pytest.raises(ValueError, match="unknown sensor channel 'cabin_ceiling'"):
         simulate(coarse_plant, Bad(), duration=0.1, progress=False)
+
+
+def test_controller_with_wrong_output_shape_is_stopped(coarse_plant):
+    class TwoForces:
+        channels = ["pilot_seat"]
+        def update(self, t, phase, f, signals):
+            return np.zeros(2)
+    with pytest.raises(SimulationError, match=r"update\(\) must return 4 finite actuator forces"):
+        simulate(coarse_plant, TwoForces(), duration=0.05, progress=False)
