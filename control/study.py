@@ -39,27 +39,32 @@ def run_jobs(specs: list[RunSpec], jobs: int, log=print) -> list[dict]:
     return sorted(done, key=lambda d: order.index(d["label"]))
 
 
-def tables(out: Path, infos: list[dict], preset: str, params=None, control_file=None, log=print) -> dict:
-    """study.json content from the saved results, plus the optimal bounds from the linear plant."""
+def linear_plant(preset: str, params=None, control_file=None, duration=None, log=print):
+    """(scenario of the sweep, its linearised plant); building it also fills the mesh/reduction cache."""
+    from davi.model.build import build
+    from davi.model.linear import linearize
+    scenario = scenario_for(RunSpec("passive", None, "", preset, params, control_file, case="sweep",
+                                    duration=duration))
+    return scenario, linearize(build(scenario, log=log))
+
+
+def tables(out: Path, infos: list[dict], scenario, lp, control_file=None, log=print) -> dict:
+    """study.json content from the saved results, plus the optimal bounds from the linear plant ``lp``."""
     from davi.control.bound import optimal_zone_change
     from davi.control.config import controller_config
     from davi.control.metrics import actuator_figures, rms_change_pct, zone_points, zone_rms
     from davi.control.secondary_path import expand_channels
-    from davi.model.build import build
-    from davi.model.linear import linearize
     from davi.model.loads import RotorLoad
     from davi.model.results import SimulationResult
     control = load_control(control_file)
-    scenario = scenario_for(RunSpec("passive", None, "", preset, params, control_file, case="sweep"))
     results = {i["label"]: SimulationResult.load(i["path"]) for i in infos}
     passive = results["passive"]
     zones = zone_points(control.zones, passive.sensor_names)
     rms_passive = zone_rms(passive, zones)
     log("optimal bounds from the linearised plant")
-    lp = linearize(build(scenario, log=lambda m: None))
     load = scenario.rotor_load
     freq = np.linspace(load.sweep_start_hz, load.sweep_end_hz, 81)
-    study = {"preset": preset, "zones": zones, "load_case": {"sweep_hz": [load.sweep_start_hz, load.sweep_end_hz],
+    study = {"preset": scenario.preset, "zones": zones, "load_case": {"sweep_hz": [load.sweep_start_hz, load.sweep_end_hz],
              "duration_s": load.duration, "hub_amplitudes": list(load.amplitudes)},
              "controllers": {"passive": {"rms_m_s2": rms_passive, "status": passive.meta["status"],
                                          "wall_time_s": passive.meta["wall_time_s"]}}}
@@ -96,8 +101,9 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
                         progress=True if jobs == 1 else "lines")
     t0 = time.perf_counter()
     log(f"study: {len(specs)} runs on {jobs} process(es), results in {out}")
+    scenario, lp = linear_plant(preset, params, control_file, duration, log)  # fills the cache before the jobs
     infos = run_jobs(specs, jobs, log)
-    study = tables(out, infos, preset, params, control_file, log)
+    study = tables(out, infos, scenario, lp, control_file, log)
     study["wall_time_s"] = time.perf_counter() - t0
     tmp = out / ".study.json.tmp"
     tmp.write_text(json.dumps(study, indent=1))
