@@ -148,3 +148,22 @@ def test_controller_with_wrong_output_shape_is_stopped(coarse_plant):
             return np.zeros(2)
     with pytest.raises(SimulationError, match=r"update\(\) must return 4 finite actuator forces"):
         simulate(coarse_plant, TwoForces(), duration=0.05, progress=False)
+
+
+def test_fuselage_modal_damping_is_two_percent_on_every_free_free_mode(coarse_plant):
+    """Seed eqs. 4-6 on the fuselage: the Exudyn-linearised free body has ξ = damping_ratio on each elastic mode."""
+    import scipy.linalg as sla
+    from davi.model.fuselage_body import add_fuselage
+    exu = coarse_plant.exu
+    mbs = exu.SystemContainer().AddSystem()
+    ratio = coarse_plant.scenario.fuselage.damping_ratio
+    add_fuselage(mbs, exu, coarse_plant.reduced, ratio, log=lambda m: None)
+    mbs.Assemble()
+    m, k, d = (np.asarray(x) for x in mbs.ComputeLinearizedSystem())
+    n = len(m)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, d)]])
+    lam = sla.eigvals(a)
+    lam = lam[lam.imag > 2 * np.pi * 1.0]                       # elastic modes above 1 Hz
+    zeta = -lam.real / np.abs(lam)
+    assert len(zeta) == n - 6
+    assert np.allclose(zeta, ratio, atol=1e-6)
