@@ -172,26 +172,29 @@ GLOBAL_DURATION = 5.0
 GLOBAL_LEAK = 0.9993     # 1 - alpha = 7e-4 per step: every mode converges within 1/(7e-4) steps = 0.7 s
 
 
-def test_global_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linear, control):
+@pytest.mark.parametrize("cid", ["6", "1"])
+def test_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linear, control, cid):
     """23 vertical channels, 4 actuators. The unregularised optimum (about -37 dB) hinges on modes
     with lambda/p = 6e-5 .. 0.02 of ĜᴴG, i.e. time constants of 800 to 3e5 periods at tau = 16: no
     run of seconds gets there. The leak bounds every mode's time constant (0.7 s here) and is
     equivalent to the effort weight beta = 2 (1 - alpha) / mu_eff (Elliott), so the loop must reach
     optimal_harmonic_control(G, d, effort_weight=beta). 1 dB on the total error power at bΩ and
     10 % on the forces: the remaining transient after 4 s (5.7 leak time constants) is < 1 % and the
-    2-phi ripple bias is O(1 / (4 pi tau)) = 0.5 %; measured 0.03 dB and 1.6 %."""
+    2-phi ripple bias is O(1 / (4 pi tau)) = 0.5 %; measured 0.03 dB and 1.6 %.
+    Controller 1 (E = 2 < R = 4) cancels exactly without effort weight; with the same leak its
+    bound is finite and the same 1 dB applies."""
     plant = tone_plant(coarse_plant, GLOBAL_DURATION)
     cfg = with_fxlms(control, time_constant_periods=16.0, leak=GLOBAL_LEAK)
-    ctrl = make_controller(coarse_linear, plant.scenario, cfg, "6", switch_on=SWITCH_ON)
-    assert len(ctrl.channels) == len(coarse_linear.sensor_names) > 4
-    res = simulate(plant, ctrl, duration=GLOBAL_DURATION, label="controller_6", progress=False)
+    ctrl = make_controller(coarse_linear, plant.scenario, cfg, cid, switch_on=SWITCH_ON)
+    assert len(ctrl.channels) == (len(coarse_linear.sensor_names) if cid == "6" else 2)
+    res = simulate(plant, ctrl, duration=GLOBAL_DURATION, label=f"controller_{cid}", progress=False)
     d, G = disturbance_and_path(coarse_linear, plant, ctrl.channels)
     beta = leak_effort_weight(ctrl.fxlms.effective_mu(ctrl.path(TONE_HZ)), GLOBAL_LEAK)
     bound = optimal_harmonic_control(G, d, effort_weight=beta)
     unregularised = optimal_harmonic_control(G, d)
     e = harmonic_error(res)
     measured_db = 10 * np.log10(np.sum(np.abs(e) ** 2) / np.sum(np.abs(d) ** 2))
-    print(f"controller 6: {measured_db:.2f} dB at bΩ, bound {bound.total_attenuation_db:.2f} dB (beta {beta:.3g}), "
+    print(f"controller {cid}: {measured_db:.2f} dB at bΩ, bound {bound.total_attenuation_db:.2f} dB (beta {beta:.3g}), "
           f"unregularised bound {unregularised.total_attenuation_db:.2f} dB; "
           f"convergence {tone_figures(res, SWITCH_ON)['convergence_time_s']:.2f} s")
     assert bound.total_attenuation_db < -3.0                 # a real reduction, not a trivial bound
