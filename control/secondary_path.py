@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from davi.model.build import UNIT_NAMES
 from davi.model.linear import LinearPlant, frequency_response
-
-AXES = {"x": 0, "y": 1, "z": 2}
-STRUTS = ("FR", "FL", "RR", "RL")
+from davi.model.simulate import parse_channel
 
 
 def expand_channels(channels, sensor_names) -> list[str]:
@@ -21,14 +20,12 @@ def expand_channels(channels, sensor_names) -> list[str]:
         if ch == "*":
             out += [f"{n}:z" for n in sensor_names]
             continue
-        name, sep, axis = ch.partition(":")
-        if name.startswith("strut_") and name[6:] in STRUTS and not sep:
-            out.append(ch)
-        elif name in sensor_names and (axis if sep else "z") in AXES:
-            out.append(f"{name}:{axis if sep else 'z'}")
-        else:
+        try:
+            kind, name, axis = parse_channel(ch, sensor_names)
+        except ValueError:       # controllers also accept "*"
             raise ValueError(f"unknown sensor channel {ch!r}: use a point of {list(sensor_names)} with "
-                             "optional :x/:y/:z, strut_FR/FL/RR/RL, or *")
+                             "optional :x/:y/:z, strut_FR/FL/RR/RL, or *") from None
+        out.append(ch if kind == "strut" else f"{name}:{'xyz'[axis]}")
     if not out:
         raise ValueError("the controller has no error sensors (empty channel list)")
     return out
@@ -41,12 +38,12 @@ def channel_response(lp: LinearPlant, channels, freq_hz, inputs: np.ndarray) -> 
     w = 2 * np.pi * freq_hz
     rows, factors = [], []
     for ch in channels:
-        name, _, axis = ch.partition(":")
-        if name.startswith("strut_"):
-            rows.append(lp.C_strut[STRUTS.index(name[6:])])
+        kind, name, axis = parse_channel(ch, lp.sensor_names)
+        if kind == "strut":
+            rows.append(lp.C_strut[UNIT_NAMES.index(name)])
             factors.append(lp.strut_stiffness + 1j * w * lp.strut_damping)
         else:
-            rows.append(lp.C_acc[3 * lp.sensor_names.index(name) + AXES[axis]])
+            rows.append(lp.C_acc[3 * lp.sensor_names.index(name) + axis])
             factors.append(-(w ** 2) + 0j)
     c = np.array(rows)                                              # (E, n)
     return np.array(factors).T[:, :, None] * np.einsum("en,fnk->fek", c, q)

@@ -14,7 +14,7 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from .actuator import coil_signals
-from .build import Plant
+from .build import UNIT_NAMES, Plant
 from .exu import is_fast
 from .loads import RotorLoad
 from .results import SimulationResult
@@ -43,20 +43,29 @@ class SimulationError(RuntimeError):
         self.partial = partial
 
 
+def parse_channel(ch: str, sensor_names) -> tuple[str, str, int]:
+    """("strut", unit, 2) for "strut_FR".."strut_RL", ("acc", point, axis index) for "point[:x|y|z]"
+    (default z); a ValueError naming the allowed channels otherwise."""
+    name, sep, axis = ch.partition(":")
+    if name.startswith("strut_") and name[6:] in UNIT_NAMES and not sep:
+        return "strut", name[6:], 2
+    if name in sensor_names and (axis if sep else "z") in AXES:
+        return "acc", name, AXES[axis if sep else "z"]
+    raise ValueError(f"unknown sensor channel {ch!r}: use one of {list(sensor_names)} "
+                     "with optional :x/:y/:z, or strut_FR/FL/RR/RL")
+
+
 def channel_reader(plant: Plant, channels: Sequence[str]):
     """A function () -> (E,) reading the named channels from Exudyn's current sensor values."""
     get = plant.mbs.GetSensorValues
     units = {u.name: u for u in plant.units}
     plan = []
     for ch in channels:
-        name, sep, axis = ch.partition(":")
-        if name.startswith("strut_") and name[6:] in units and not sep:
-            plan.append((units[name[6:]].strut_force, 2, -1.0))       # tension + (ForceLocal z is compression +)
-        elif name in plant.fuselage.sensors and (axis if sep else "z") in AXES:
-            plan.append((plant.fuselage.sensors[name], AXES[axis if sep else "z"], 1.0))
+        kind, name, axis = parse_channel(ch, plant.fuselage.sensors)
+        if kind == "strut":
+            plan.append((units[name].strut_force, axis, -1.0))      # tension + (ForceLocal z is compression +)
         else:
-            raise ValueError(f"unknown sensor channel {ch!r}: use one of {list(plant.fuselage.sensors)} "
-                             "with optional :x/:y/:z, or strut_FR/FL/RR/RL")
+            plan.append((plant.fuselage.sensors[name], axis, 1.0))
     return lambda: np.array([sign * get(s)[i] for s, i, sign in plan])
 
 
