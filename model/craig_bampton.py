@@ -207,13 +207,20 @@ def full_free_free_hz(K, M, f_max_hz: float, n_start: int = 24) -> np.ndarray:
         k = min(int(1.6 * k), K.shape[0] - 1)
 
 
-def reduced_free_free(red: ReducedFuselage) -> tuple[np.ndarray, np.ndarray]:
-    """Free-free modes of the basis [Phi_rigid, Phi_CB]: (frequencies [Hz] (n,), shapes (3 n_nodes, n))."""
-    from scipy.linalg import eigh
+def free_free_matrices(red: ReducedFuselage) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(K, M, basis) of the floating body in [6 rigid fields about the centre of mass, CB modes]:
+    what the FFRF body linearises to (its frame coordinates are a linear change of the first six)."""
     phi = np.hstack([rigid_fields(red.node_positions, red.center_of_mass), red.modes])
     K, M = red.fem.GetStiffnessMatrix(), red.fem.GetMassMatrix()
     kr, mr = phi.T @ (K @ phi), phi.T @ (M @ phi)
-    w2, q = eigh(0.5 * (kr + kr.T), 0.5 * (mr + mr.T))
+    return 0.5 * (kr + kr.T), 0.5 * (mr + mr.T), phi
+
+
+def reduced_free_free(red: ReducedFuselage) -> tuple[np.ndarray, np.ndarray]:
+    """Free-free modes of the basis [Phi_rigid, Phi_CB]: (frequencies [Hz] (n,), shapes (3 n_nodes, n))."""
+    from scipy.linalg import eigh
+    kr, mr, phi = free_free_matrices(red)
+    w2, q = eigh(kr, mr)
     return np.sqrt(np.abs(w2)) / (2 * np.pi), phi @ q
 
 

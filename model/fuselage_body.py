@@ -31,33 +31,6 @@ class FuselageHandles:
     n_modes: int
 
 
-def rigid_fields(positions: np.ndarray) -> np.ndarray:
-    """(3*n_nodes, 6) nodal displacement fields of the 3 translations and 3 small rotations about the origin."""
-    n = len(positions)
-    phi = np.zeros((3 * n, 6))
-    for i in range(3):
-        phi[i::3, i] = 1.0
-    x, y, z = positions[:, 0], positions[:, 1], positions[:, 2]
-    phi[1::3, 3], phi[2::3, 3] = -z, y          # rotation about x: (0, -z, y)
-    phi[0::3, 4], phi[2::3, 4] = z, -x          # rotation about y: (z, 0, -x)
-    phi[0::3, 5], phi[1::3, 5] = -y, x          # rotation about z: (-y, x, 0)
-    return phi
-
-
-def free_free_matrices(fem) -> tuple[np.ndarray, np.ndarray]:
-    """Linearised (M, K) of the floating body in [6 frame coordinates, modal coordinates]."""
-    basis = np.hstack([rigid_fields(fem.GetNodePositionsAsArray()), fem.modeBasis["matrix"]])
-    m_fe, k_fe = _sparse(fem.GetMassMatrix(sparse=True)), _sparse(fem.GetStiffnessMatrix(sparse=True))
-    m = basis.T @ (m_fe @ basis)
-    k = basis.T @ (k_fe @ basis)
-    return 0.5 * (m + m.T), 0.5 * (k + k.T)
-
-
-def _sparse(data):
-    from exudyn.FEM import CSRtoScipySparseCSR
-    return data if hasattr(data, "tocsr") else CSRtoScipySparseCSR(data)
-
-
 def modal_damping(m: np.ndarray, k: np.ndarray, ratio: float) -> np.ndarray:
     """Seed eqs. (4)-(6): D = M Φ diag(2 ξ ω) Φᵀ M over the elastic free-free modes (mass-normalised Φ).
 
@@ -79,6 +52,7 @@ def modal_damping(m: np.ndarray, k: np.ndarray, ratio: float) -> np.ndarray:
 def ffrf_interface(reduced, damping_ratio: float, log=print):
     """The ObjectFFRFreducedOrderInterface of the fuselage (Rxyz frame node) and its modal damping, cached."""
     from exudyn.FEM import ObjectFFRFreducedOrderInterface
+    from .craig_bampton import free_free_matrices
     stem = str(Path(cache_dir()) / f"ffrf-{reduced.cache_key}")
     damping_file = f"{stem}-damping-{damping_ratio:.6g}.npz"
     cms = ObjectFFRFreducedOrderInterface()
@@ -90,7 +64,8 @@ def ffrf_interface(reduced, damping_ratio: float, log=print):
         cms.SaveToFile(stem + "-tmp")
         os.replace(stem + "-tmp.npz", stem + ".npz")
     if not os.path.exists(damping_file):
-        damping = modal_damping(*free_free_matrices(reduced.fem), damping_ratio)
+        k, m, _ = free_free_matrices(reduced)
+        damping = modal_damping(m, k, damping_ratio)
         np.savez(damping_file + ".tmp.npz", damping=damping)
         os.replace(damping_file + ".tmp.npz", damping_file)
     with np.load(damping_file) as z:
