@@ -4,8 +4,9 @@
 ``FEMinterface`` and computes the RBE2 Craig-Bampton basis with one rigid interface per pad
 (the six pads in ``fuselage.PADS`` order). The first interface (``fitting_FR``) is excluded
 from the static modes: its rigid motion is the floating frame's, so the FFRF body adds the six
-rigid-body coordinates back. The result is cached under ``cache_dir()/fuselage/<key>.*`` and
-a second call only loads the files.
+rigid-body coordinates back. The result is cached as plain arrays (model/cache.py: keyed on
+the parameters, this module's and fuselage.py's source and the library versions; a damaged
+entry is rebuilt) and a second call only loads them.
 
 ``craig_bampton_check(red)`` compares the full FE free-free frequencies with those of the
 reduced basis ``[Phi_rigid, Phi_CB]`` (what the FFRF body linearises to).
@@ -13,8 +14,6 @@ reduced basis ``[Phi_rigid, Phi_CB]`` (what the FFRF body linearises to).
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import json
 import os
 import time
 from dataclasses import dataclass
@@ -23,10 +22,10 @@ from pathlib import Path
 import numpy as np
 
 from . import fuselage as fz
+from . import cache
 from .params_base import to_table
-from .paths import cache_dir as default_cache_dir
 
-CACHE_FORMAT = 1  # bump when the cached layout changes
+CACHE_FORMAT = 2  # bump when the cached layout changes
 
 
 @dataclass(frozen=True)
@@ -62,15 +61,16 @@ class ReducedFuselage:
         return self.zone_mask[:, [fz.ZONES.index(z) for z in zones]].any(axis=1)
 
 
+SOURCES = "davi.model.craig_bampton"   # and what it imports (fuselage.py, params_base.py)
+
+
+def _inputs(p: fz.FuselageParams) -> dict:
+    return {"fuselage": to_table(p), "layout": CACHE_FORMAT}
+
+
 def cache_key(p: fz.FuselageParams) -> str:
-    """Hash of the parameters, the source of the two modules and the Exudyn/NGsolve versions."""
-    import exudyn
-    import ngsolve
-    h = hashlib.sha256(json.dumps(to_table(p), sort_keys=True).encode())
-    for module in (fz.__file__, __file__):
-        h.update(Path(module).read_bytes())
-    h.update(f"{exudyn.__version__} {ngsolve.__version__} {CACHE_FORMAT}".encode())
-    return h.hexdigest()[:20]
+    """Key of the reduction: the parameters, the sources it depends on, the library versions."""
+    return cache.entry_key("fuselage", _inputs(p), cache.source_files(SOURCES))[0]
 
 
 @contextlib.contextmanager
@@ -143,55 +143,65 @@ def _compute(p: fz.FuselageParams, log) -> tuple[object, dict]:
     return fem, meta
 
 
-def _save(directory: Path, key: str, fem, meta: dict) -> None:
-    """Atomic write of ``<key>.fem.npz`` then ``<key>.meta.npz`` (its presence marks completeness)."""
-    directory.mkdir(parents=True, exist_ok=True)
-    tmp = directory / f".{key}.{os.getpid()}.fem.tmp.npz"
-    fem.SaveToFile(str(tmp))
-    os.replace(tmp, directory / f"{key}.fem.npz")
-    names = {"interfaces": {k: v.tolist() for k, v in meta["interfaces"].items()},
-             "weights": {k: v.tolist() for k, v in meta["weights"].items()},
-             "points": meta["points"], "snap": meta["snap"], "volumes": meta["volumes"]}
-    tmp = directory / f".{key}.{os.getpid()}.meta.tmp"
-    with open(tmp, "wb") as fh:
-        np.savez(fh, names=np.array(json.dumps(names)), surface=meta["surface"], zone_mask=meta["zone_mask"])
-    os.replace(tmp, directory / f"{key}.meta.npz")
+def _csr_arrays(prefix: str, m) -> dict:
+    m = m.tocsr()
+    return {f"{prefix}_data": m.data, f"{prefix}_indices": m.indices, f"{prefix}_indptr": m.indptr,
+            f"{prefix}_shape": np.array(m.shape)}
 
 
-def _load(directory: Path, key: str) -> tuple[object, dict] | None:
+def _csr(prefix: str, a: dict):
+    from scipy.sparse import csr_matrix
+    return csr_matrix((a[f"{prefix}_data"], a[f"{prefix}_indices"], a[f"{prefix}_indptr"]),
+                      shape=tuple(int(x) for x in a[f"{prefix}_shape"]))
+
+
+def _to_arrays(fem, meta: dict) -> dict:
+    """Everything the reduced fuselage needs, as plain arrays (no pickled Exudyn objects)."""
+    trigs6 = fem.GetSurfaceTriangles6()
+    arrays = {"positions": fem.GetNodePositionsAsArray(), "modes": fem.modeBasis["matrix"],
+              "eigenvalues": np.asarray(fem.eigenValues, dtype=float),
+              "surface": meta["surface"], "surface6": np.asarray(trigs6, dtype=np.int64).reshape(-1, 6),
+              "zone_mask": meta["zone_mask"],
+              "names": cache.json_array({"points": meta["points"], "snap": meta["snap"],
+                                         "volumes": meta["volumes"], "mode_type": str(fem.modeBasis["type"])})}
+    arrays |= _csr_arrays("M", fem.GetMassMatrix()) | _csr_arrays("K", fem.GetStiffnessMatrix())
+    for n in fz.PADS:
+        arrays[f"interface_{n}"], arrays[f"weights_{n}"] = meta["interfaces"][n], meta["weights"][n]
+    return arrays
+
+
+def _from_arrays(a: dict) -> tuple[object, dict]:
+    """(FEMinterface holding nodes, M, K, surface and the mode basis, metadata) from plain arrays."""
     from exudyn.FEM import FEMinterface
-    meta_path, fem_path = directory / f"{key}.meta.npz", directory / f"{key}.fem.npz"
-    if not (meta_path.exists() and fem_path.exists()):
-        return None
-    with np.load(meta_path) as data:
-        names = json.loads(str(data["names"]))
-        meta = {"surface": data["surface"], "zone_mask": data["zone_mask"]}
-    meta["interfaces"] = {k: np.asarray(v, dtype=np.int64) for k, v in names["interfaces"].items()}
-    meta["weights"] = {k: np.asarray(v) for k, v in names["weights"].items()}
-    meta |= {"points": names["points"], "snap": names["snap"], "volumes": names["volumes"]}
+    names = cache.from_json(a["names"])
     fem = FEMinterface()
-    with quiet():
-        fem.LoadFromFile(str(fem_path))
+    fem.nodes = {"Position": a["positions"]}
+    fem.massMatrix, fem.stiffnessMatrix = _csr("M", a), _csr("K", a)
+    surface = {"Name": "meshSurface", "Trigs": a["surface"]}
+    if len(a["surface6"]):
+        surface["Trigs6"] = a["surface6"]
+    fem.surface = [surface]
+    fem.modeBasis = {"matrix": a["modes"], "type": names["mode_type"]}
+    fem.eigenValues = a["eigenvalues"]
+    meta = {"surface": a["surface"], "zone_mask": a["zone_mask"], "points": names["points"],
+            "snap": names["snap"], "volumes": names["volumes"],
+            "interfaces": {n: a[f"interface_{n}"].astype(np.int64) for n in fz.PADS},
+            "weights": {n: a[f"weights_{n}"] for n in fz.PADS}}
     return fem, meta
 
 
 def reduce_fuselage(p: fz.FuselageParams, cache_dir: Path | None = None, log=print) -> ReducedFuselage:
-    """Reduced fuselage for ``p``, from the cache when present (``cache_dir()/fuselage``)."""
-    directory = Path(cache_dir if cache_dir is not None else default_cache_dir()) / "fuselage"
-    key = cache_key(p)
-    loaded = _load(directory, key)
-    if loaded is None:
-        fem, meta = _compute(p, log)
-        _save(directory, key, fem, meta)
-    else:
-        fem, meta = loaded
+    """Reduced fuselage for ``p``, from the cache (model/cache.py) when present."""
+    arrays = cache.get_or_compute("fuselage", _inputs(p), cache.source_files(SOURCES),
+                                  lambda: _to_arrays(*_compute(p, log)), log=log, folder=cache_dir)
+    fem, meta = _from_arrays(arrays)
     pos = fem.GetNodePositionsAsArray()
     mass, com, inertia = mass_properties(fem.GetMassMatrix(), pos)
     return ReducedFuselage(
         fem=fem, params=p, node_positions=pos, interfaces=meta["interfaces"], interface_weights=meta["weights"],
         points={k: int(v) for k, v in meta["points"].items()}, snap_distance=meta["snap"],
         surface_faces=meta["surface"], zone_mask=meta["zone_mask"], mass=mass, center_of_mass=com,
-        inertia=inertia, cache_key=key)
+        inertia=inertia, cache_key=cache_key(p))
 
 
 def full_free_free_hz(K, M, f_max_hz: float, n_start: int = 24) -> np.ndarray:
@@ -239,10 +249,14 @@ def craig_bampton_check(red: ReducedFuselage, f_max_hz: float = 40.0, cache_dir:
     ``f_max_hz`` of the full model, reduced ones paired by order; the fractions (kinetic energy in
     the cockpit zones x < 2.0, resp. boom + tail) belong to the reduced modes.
     """
-    directory = Path(cache_dir if cache_dir is not None else default_cache_dir()) / "fuselage"
-    path = directory / f"{red.cache_key}.check_{f_max_hz:g}Hz.json"
-    if path.exists():
-        return json.loads(path.read_text())
+    def compute():
+        return {"check": cache.json_array(_check(red, f_max_hz, log))}
+    arrays = cache.get_or_compute("cb-check", {"reduction": red.cache_key, "f_max_hz": f_max_hz},
+                                  cache.source_files(SOURCES), compute, log=log, folder=cache_dir)
+    return cache.from_json(arrays["check"])
+
+
+def _check(red: ReducedFuselage, f_max_hz: float, log) -> dict:
     t0 = time.perf_counter()
     log(f"fuselage: full FE free-free eigenvalues ({3 * red.n_nodes} dof) ...")
     K, M = red.fem.GetStiffnessMatrix(), red.fem.GetMassMatrix()
@@ -257,9 +271,5 @@ def craig_bampton_check(red: ReducedFuselage, f_max_hz: float = 40.0, cache_dir:
            "nose_energy_fraction": energy_fraction(M, shapes, red.zone_nodes("cockpit", "cockpit_joint")).tolist(),
            "boom_energy_fraction": energy_fraction(M, shapes, red.zone_nodes("boom", "tail")).tolist(),
            "f_max_hz": f_max_hz}
-    directory.mkdir(parents=True, exist_ok=True)
-    tmp = directory / f".{path.name}.{os.getpid()}.tmp"
-    tmp.write_text(json.dumps(out, indent=1))
-    os.replace(tmp, path)
     log(f"fuselage: check done, max CB error {100 * out['max_rel_error']:.3f} % ({time.perf_counter() - t0:.1f} s)")
     return out

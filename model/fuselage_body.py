@@ -7,14 +7,11 @@ acceleration sensors on its named points.
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
 
-from .paths import cache_dir
 
 RIGID_FIELDS = 6
 
@@ -49,27 +46,48 @@ def modal_damping(m: np.ndarray, k: np.ndarray, ratio: float) -> np.ndarray:
     return d[RIGID_FIELDS:, RIGID_FIELDS:]
 
 
-def ffrf_interface(reduced, damping_ratio: float, log=print):
-    """The ObjectFFRFreducedOrderInterface of the fuselage (Rxyz frame node) and its modal damping, cached."""
+SOURCES = "davi.model.fuselage_body"   # and what it imports (craig_bampton.py, fuselage.py, ...)
+
+
+def _interface_arrays(cms) -> dict:
+    data = cms.GetDictionary()
+    if data.pop("postProcessingModes"):
+        raise RuntimeError("the FFRF interface has post-processing modes, which the cache does not store")
+    data["rigidBodyNodeType"] = np.array(str(data["rigidBodyNodeType"]))
+    return {k: np.asarray(v) for k, v in data.items()}
+
+
+def _interface_from_arrays(a: dict):
+    """The interface from plain arrays, as Exudyn's own loader sets it up (without unpickling)."""
     from exudyn.FEM import ObjectFFRFreducedOrderInterface
-    from .craig_bampton import free_free_matrices
-    stem = str(Path(cache_dir()) / f"ffrf-{reduced.cache_key}")
-    damping_file = f"{stem}-damping-{damping_ratio:.6g}.npz"
     cms = ObjectFFRFreducedOrderInterface()
-    if os.path.exists(stem + ".npz"):
-        cms.LoadFromFile(stem, mode="NPZ")
-    else:
+    cms.SetWithDictionary({**a, "rigidBodyNodeType": str(a["rigidBodyNodeType"]), "postProcessingModes": {}})
+    cms.massMatrixFFRFreduced = np.zeros((cms.nODE2FFRFreduced, cms.nODE2FFRFreduced))
+    cms.massMatrixFFRFreduced[0:3, 0:3] = cms.Mtt
+    cms.massMatrixFFRFreduced[cms.nODE2rigid:, cms.nODE2rigid:] = cms.massMatrixReduced
+    return cms
+
+
+def ffrf_interface(reduced, damping_ratio: float, log=print):
+    """The ObjectFFRFreducedOrderInterface of the fuselage (Rxyz frame node) and its modal damping,
+    both cached as plain arrays (model/cache.py)."""
+    from exudyn.FEM import ObjectFFRFreducedOrderInterface
+    from . import cache
+    from .craig_bampton import free_free_matrices
+    sources = cache.source_files(SOURCES)
+
+    def interface():
         log("fuselage: building the FFRF body interface (once per mesh)")
-        cms = ObjectFFRFreducedOrderInterface(reduced.fem, rigidBodyNodeType="NodeType.RotationRxyz")
-        cms.SaveToFile(stem + "-tmp")
-        os.replace(stem + "-tmp.npz", stem + ".npz")
-    if not os.path.exists(damping_file):
+        return _interface_arrays(ObjectFFRFreducedOrderInterface(reduced.fem, rigidBodyNodeType="NodeType.RotationRxyz"))
+
+    def damping():
         k, m, _ = free_free_matrices(reduced)
-        damping = modal_damping(m, k, damping_ratio)
-        np.savez(damping_file + ".tmp.npz", damping=damping)
-        os.replace(damping_file + ".tmp.npz", damping_file)
-    with np.load(damping_file) as z:
-        return cms, z["damping"]
+        return {"damping": modal_damping(m, k, damping_ratio)}
+    cms = _interface_from_arrays(cache.get_or_compute("ffrf", {"reduction": reduced.cache_key}, sources,
+                                                      interface, log=log))
+    d = cache.get_or_compute("damping", {"reduction": reduced.cache_key, "ratio": damping_ratio}, sources,
+                             damping, log=log)
+    return cms, d["damping"]
 
 
 def marker_nodes(positions: np.ndarray, patch: np.ndarray, count: int = 4) -> np.ndarray:

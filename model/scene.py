@@ -2,7 +2,6 @@
 every part plus linear maps C from the ODE2 coordinates, the modes and the passive transmissibility."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +10,7 @@ from .build import Plant
 from .checks import transmissibility
 from .linear import CoordinateMap, LinearPlant
 from .modes import RIGID_HZ, describe, eigen, sensor_zone
+from .provenance import plant_hash
 
 FORMAT = "davi-scene-1"
 SCENE_MAX_HZ = 80.0
@@ -79,6 +79,7 @@ def scene_arrays(plant: Plant, lp: LinearPlant) -> dict:
     from .unit_rig import isolated_unit_antiresonance
     return {
         "format": np.array(FORMAT), "mesh_hash": np.array(red.cache_key),
+        "plant_hash": np.array(plant_hash(plant.scenario)),
         "fuselage_vertices": red.node_positions[verts], "fuselage_faces": remap[red.surface_faces].astype(np.int32),
         "fuselage_C": cmap.fuselage_rows(verts).astype(np.float32),
         "body_vertices": b_vert, "body_faces": b_faces.astype(np.int32), "body_C": b_c.astype(np.float32),
@@ -98,28 +99,29 @@ def scene_arrays(plant: Plant, lp: LinearPlant) -> dict:
 
 
 def write_scene(plant: Plant, lp: LinearPlant, path: str | Path) -> Path:
-    """Write the scene NPZ atomically."""
+    """Write the scene NPZ atomically (unique temporary name, removed if interrupted)."""
+    from .cache import write_atomic
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
-    np.savez(tmp, **scene_arrays(plant, lp))
-    os.replace(tmp, path)
-    return path
-
-
-def scene_path(scenario) -> Path:
-    """Cache location of the scene of ``scenario`` (keyed by its plant parameters)."""
-    from .paths import cache_dir
-    return cache_dir() / f"scene_{scenario.preset}_{scenario.key(FORMAT)}.npz"
+    arrays = scene_arrays(plant, lp)
+    return write_atomic(path, lambda fh: np.savez(fh, allow_pickle=False, **arrays))
 
 
 def ensure_scene(scenario, log=print) -> Path:
-    """The cached scene of ``scenario``, built (plant, linearisation, modes) when missing."""
-    path = scene_path(scenario)
-    if not path.exists():
+    """The cached scene of ``scenario``, built (plant, linearisation, modes) when missing or damaged.
+
+    Keyed (model/cache.py) on the plant parameters (:func:`provenance.plant_table`), the sources
+    this module depends on (build, linear, modes, checks, ... but not the cache plumbing) and the
+    library versions, so an edit to the model rebuilds the scene instead of reusing stale maps.
+    """
+    from . import cache
+    from .provenance import plant_table
+
+    def compute():
         from .build import build
         from .linear import linearize
         log(f"building the {scenario.preset} plant for the scene")
         plant = build(scenario, log=log)
-        write_scene(plant, linearize(plant), path)
-    return path
+        return scene_arrays(plant, linearize(plant))
+    inputs = {"format": FORMAT, "preset": scenario.preset, "plant": plant_table(scenario)}
+    return cache.ensure_file("scene", inputs, cache.source_files("davi.model.scene"), compute, log=log)

@@ -1,7 +1,32 @@
-"""Shared fixtures: the coarse plant, built once per test session (reduction cached in DAVI_CACHE)."""
+"""Shared fixtures: the coarse plant, built once per test session.
+
+The tests use a cache of their own, never the user's ``~/.cache/davi`` (where a stale or
+damaged entry could pass or fail them): a fresh private folder per session, removed at the
+end, or ``$DAVI_TEST_CACHE`` when set (to keep the coarse reduction between local sessions).
+Subprocesses started by the tests inherit it through ``DAVI_CACHE``.
+"""
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
+
 import pytest
+
+_OWN = not os.environ.get("DAVI_TEST_CACHE")
+SESSION_CACHE = os.environ.get("DAVI_TEST_CACHE") or tempfile.mkdtemp(prefix="davi-test-cache-")
+os.environ["DAVI_CACHE"] = SESSION_CACHE
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if _OWN:
+        shutil.rmtree(SESSION_CACHE, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def session_cache():
+    from pathlib import Path
+    return Path(SESSION_CACHE)
 
 
 @pytest.fixture(scope="session")

@@ -17,8 +17,8 @@ SENSORS = ["pilot_seat", "copilot_seat", "pilot_feet", "copilot_feet", "frame6_r
 
 
 @pytest.fixture(scope="session")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("davi_cache")
+def cache(session_cache):
+    return session_cache
 
 
 @pytest.fixture(scope="session")

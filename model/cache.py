@@ -1,0 +1,225 @@
+"""On-disk cache of computed arrays that can neither run code nor go stale.
+
+One entry is a dict of plain numpy arrays, computed once and reused::
+
+    arrays = get_or_compute("fuselage", inputs={...}, sources=source_files("davi.model.craig_bampton"),
+                            compute=lambda: {...}, log=print)
+
+- **No code from the cache.** Entries are written with ``np.savez`` of plain (non-object) arrays
+  and read with ``np.load(allow_pickle=False)``: a planted pickle is an unreadable entry, never
+  executed. Text and nested lists go in as JSON strings (:func:`json_array`, :func:`from_json`).
+- **Never stale.** The key hashes the entry's ``inputs`` (JSON), the contents of the ``sources``
+  it depends on (the modules it imports inside ``davi.model``, see :func:`source_files`, not all
+  of model/: an edit to the time stepper keeps the fuselage reduction) and the versions of
+  Exudyn, NGsolve, numpy and scipy.
+- **A damaged entry is a miss.** Each entry has a manifest (written last) with the key material
+  and the SHA-256 of the array file; an entry that is missing, truncated, altered or fails to load
+  is reported with its path and rebuilt.
+- **Concurrency.** A lock (``fcntl.flock``) around each computation: a second process waits for
+  the first and then loads its result. Temporary files carry the pid and a random suffix.
+- **Private.** The folder is created 0700 and refused when other users may write to it
+  (:func:`davi.model.paths.cache_dir`).
+"""
+from __future__ import annotations
+
+import ast
+import contextlib
+import fcntl
+import hashlib
+import json
+import os
+import secrets
+from importlib import metadata, util
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .paths import cache_dir, private_folder
+
+FORMAT = "davi-cache-1"
+VERSIONED = ("exudyn", "ngsolve", "numpy", "scipy")
+# infrastructure that does not change what an entry contains
+_NOT_A_DEPENDENCY = ("davi.model.paths", "davi.model.cache")
+
+
+def versions() -> dict[str, str]:
+    """Installed versions of the libraries every entry depends on ("absent" when not installed)."""
+    out = {}
+    for name in VERSIONED:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "absent"
+    return out
+
+
+def _imports(module: str, path: Path) -> set[str]:
+    """``davi.model`` modules imported anywhere in ``path`` (top level and inside functions)."""
+    package = module.rsplit(".", 1)[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = package + ("." + base if base else "")
+            if base == "davi.model":
+                found |= {f"davi.model.{a.name}" for a in node.names}
+            elif base.startswith("davi.model."):
+                found.add(base)
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name.startswith("davi.model.")}
+    return found
+
+
+def source_files(*modules: str) -> list[Path]:
+    """Source files of ``modules`` and of every ``davi.model`` module they import, transitively."""
+    todo, seen, files = list(modules), set(), []
+    while todo:
+        name = todo.pop()
+        if name in seen or name in _NOT_A_DEPENDENCY:
+            continue
+        seen.add(name)
+        spec = util.find_spec(name)
+        if spec is None or not spec.origin or not spec.origin.endswith(".py"):
+            continue
+        path = Path(spec.origin)
+        files.append(path)
+        todo.extend(_imports(name, path))
+    return sorted(files)
+
+
+def entry_key(name: str, inputs, sources) -> tuple[str, dict]:
+    """(key, key material) of an entry: its inputs, the source contents and the library versions."""
+    material = {"format": FORMAT, "name": name, "inputs": inputs, "versions": versions(),
+                "sources": {Path(p).name: hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in sources}}
+    text = json.dumps(material, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:24], material
+
+
+def json_array(obj) -> np.ndarray:
+    """A 0-d unicode array holding ``obj`` as JSON (loads without pickle)."""
+    return np.array(json.dumps(obj))
+
+
+def from_json(a: np.ndarray):
+    return json.loads(str(a))
+
+
+def _digest(path: Path) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def _tmp_name(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+
+
+def write_atomic(path: Path, write: Callable[[object], None]) -> Path:
+    """Call ``write(file object)`` on a unique temporary file next to ``path``, then rename it;
+    the temporary file is removed if anything (a signal included) interrupts the write."""
+    tmp = _tmp_name(path)
+    try:
+        with open(tmp, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+    return path
+
+
+def _plain(arrays: dict) -> dict[str, np.ndarray]:
+    out = {}
+    for k, v in arrays.items():
+        a = np.asarray(v)
+        if a.dtype.hasobject:
+            raise TypeError(f"cache entry array {k!r} has dtype object; store it with json_array()")
+        out[k] = a
+    return out
+
+
+class Entry:
+    """Paths of one entry: ``<folder>/<name>-<key>.npz`` (arrays), ``.json`` (manifest), ``.lock``."""
+
+    def __init__(self, folder: Path, name: str, key: str):
+        stem = f"{name}-{key}"
+        self.arrays, self.manifest, self.lock = (folder / f"{stem}.npz", folder / f"{stem}.json",
+                                                 folder / f"{stem}.lock")
+
+    def load(self, material: dict) -> dict[str, np.ndarray]:
+        """The arrays, or ValueError saying why the entry cannot be used."""
+        try:
+            manifest = json.loads(self.manifest.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"unreadable manifest ({exc})") from None
+        if manifest.get("key") != material:
+            raise ValueError("manifest does not match the inputs, sources and versions")
+        try:
+            size, digest = self.arrays.stat().st_size, _digest(self.arrays)
+        except OSError as exc:
+            raise ValueError(f"array file unreadable ({exc})") from None
+        if size != manifest.get("size") or digest != manifest.get("sha256"):
+            raise ValueError(f"array file damaged (size {size} B, expected {manifest.get('size')} B, "
+                             "or its SHA-256 differs)")
+        try:
+            with np.load(self.arrays, allow_pickle=False) as z:
+                return {k: z[k] for k in z.files}
+        except Exception as exc:  # noqa: BLE001 - any failure to read is a miss
+            raise ValueError(f"array file unreadable ({type(exc).__name__}: {exc})") from None
+
+    def save(self, arrays: dict[str, np.ndarray], material: dict) -> None:
+        """Arrays first, the manifest last (an entry without a valid manifest is a miss)."""
+        with contextlib.suppress(FileNotFoundError):
+            self.manifest.unlink()
+        write_atomic(self.arrays, lambda fh: np.savez(fh, allow_pickle=False, **arrays))
+        manifest = {"key": material, "size": self.arrays.stat().st_size, "sha256": _digest(self.arrays),
+                    "arrays": sorted(arrays)}
+        write_atomic(self.manifest, lambda fh: fh.write(json.dumps(manifest, indent=1).encode()))
+
+
+@contextlib.contextmanager
+def _locked(path: Path, log, what: str):
+    with open(path, "a+b") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log(f"cache: waiting for another process computing {what} ({path})")
+            fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _ensure(name: str, inputs, sources, compute: Callable[[], dict], log, folder) -> tuple[Path, dict | None]:
+    folder = private_folder(Path(folder)) if folder is not None else cache_dir()
+    key, material = entry_key(name, inputs, sources)
+    entry = Entry(folder, name, key)
+    material = json.loads(json.dumps(material, sort_keys=True, default=str))  # as the manifest holds it
+    with _locked(entry.lock, log, name):
+        if entry.manifest.exists() or entry.arrays.exists():
+            try:
+                return entry.arrays, entry.load(material)
+            except ValueError as why:
+                log(f"cache: {entry.arrays}: {why}; rebuilding it")
+        arrays = _plain(compute())
+        entry.save(arrays, material)
+        return entry.arrays, arrays
+
+
+def get_or_compute(name: str, inputs, sources, compute: Callable[[], dict], log=print,
+                   folder: Path | None = None) -> dict[str, np.ndarray]:
+    """The arrays of entry ``name`` for ``inputs`` (JSON-able) and ``sources`` (files), computed by
+    ``compute()`` (a dict of arrays) when the cache has no usable entry; see the module docstring."""
+    return _ensure(name, inputs, sources, compute, log, folder)[1]
+
+
+def ensure_file(name: str, inputs, sources, compute: Callable[[], dict], log=print,
+                folder: Path | None = None) -> Path:
+    """Like :func:`get_or_compute`, but returns the path of the entry's (verified) NPZ file, for
+    readers in another process (the viewer's scene)."""
+    return _ensure(name, inputs, sources, compute, log, folder)[0]
