@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from davi.control.config import ControlParams, controller_config, load_control
+from davi.model.params_base import ParameterError
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,7 @@ def scenario_for(spec: RunSpec):
         load = dataclasses.replace(s.rotor_load, **changes)
         problem = load.check()
         if problem:
-            raise ValueError(f"run {spec.label}: {problem}")
+            raise ParameterError(f"run {spec.label}: {problem}")
         s = dataclasses.replace(s, rotor_load=load)
     return s
 
@@ -44,7 +45,7 @@ def check_band(scenario, control: ControlParams) -> None:
     f, load = control.fxlms, scenario.rotor_load
     lo, hi = sorted((load.sweep_start_hz, load.sweep_end_hz)) if load.case == "sweep" else (load.tone_hz,) * 2
     if lo < f.band_hz[0] or hi > f.band_hz[1]:
-        raise ValueError(f"the load case spans {lo:g}-{hi:g} Hz, outside the tabulated secondary path "
+        raise ParameterError(f"the load case spans {lo:g}-{hi:g} Hz, outside the tabulated secondary path "
                          f"{list(f.band_hz)} Hz (control.toml fxlms.band_hz)")
 
 
@@ -70,6 +71,8 @@ def run_one(spec: RunSpec) -> dict:
     """
     from davi.model.build import build
     from davi.model.linear import linearize
+    from davi.model import interrupt
+    from davi.model.provenance import record_provenance
     from davi.model.simulate import SimulationError, simulate
     scenario = scenario_for(spec)
     control = load_control(spec.control_file)
@@ -81,15 +84,17 @@ def run_one(spec: RunSpec) -> dict:
     if spec.controller_id is not None:
         controller = make_controller(linearize(plant), scenario, control, spec.controller_id,
                                      spec.switch_on, spec.mu_scale)
-    try:
-        res = simulate(plant, controller, label=spec.label, progress=spec.progress)
-        message = None
-    except SimulationError as exc:
-        res, message = exc.partial, str(exc)
-    res.meta["controller_id"] = spec.controller_id
-    if controller is not None:
-        res.meta["controller_label"] = controller_config(control, spec.controller_id).label
-    path = res.save(spec.out)
+    with interrupt.deferred():          # a signal stops the run at its next step; the result is kept
+        try:
+            res = simulate(plant, controller, label=spec.label, progress=spec.progress)
+            message = None
+        except SimulationError as exc:
+            res, message = exc.partial, str(exc)
+        res.meta["controller_id"] = spec.controller_id
+        if controller is not None:
+            res.meta["controller_label"] = controller_config(control, spec.controller_id).label
+        record_provenance(res.meta, scenario, control)
+        path = res.save(spec.out)
     info = {"label": spec.label, "path": str(Path(path)), "status": res.meta["status"],
             "wall_time_s": res.meta["wall_time_s"]}
     if message:

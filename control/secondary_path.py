@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from davi.model.build import UNIT_NAMES
+from davi.model.channels import UNIT_NAMES, parse_channel
 from davi.model.linear import LinearPlant, frequency_response
-from davi.model.simulate import parse_channel
+from davi.model.params_base import ParameterError
 
 
 def expand_channels(channels, sensor_names) -> list[str]:
@@ -22,12 +22,12 @@ def expand_channels(channels, sensor_names) -> list[str]:
             continue
         try:
             kind, name, axis = parse_channel(ch, sensor_names)
-        except ValueError:       # controllers also accept "*"
-            raise ValueError(f"unknown sensor channel {ch!r}: use a point of {list(sensor_names)} with "
+        except ParameterError:   # controllers also accept "*"
+            raise ParameterError(f"unknown sensor channel {ch!r}: use a point of {list(sensor_names)} with "
                              "optional :x/:y/:z, strut_FR/FL/RR/RL, or *") from None
         out.append(ch if kind == "strut" else f"{name}:{'xyz'[axis]}")
     if not out:
-        raise ValueError("the controller has no error sensors (empty channel list)")
+        raise ParameterError("the controller has no error sensors (empty channel list)")
     return out
 
 

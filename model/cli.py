@@ -74,7 +74,7 @@ def cmd_scene(args) -> int:
 
 
 def main(argv=None) -> int:
-    from .params_base import ParameterError
+    from .cli_args import add_debug, input_file, output_folder, run_main
     ap = argparse.ArgumentParser(prog="davi-model", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     for name, helptext in (("modes", "eigenfrequencies, anti-resonance, notch, CB and linear-vs-nonlinear checks"),
@@ -82,17 +82,21 @@ def main(argv=None) -> int:
         p = sub.add_parser(name, help=helptext)
         p.add_argument("--preset", default="default", choices=["default", "coarse"])
         p.add_argument("--params", help="TOML file overriding parameters of the preset")
+        add_debug(p)
     sub.choices["modes"].add_argument("--json", help="write the figures as JSON")
     sub.choices["modes"].add_argument("--export", help="write M, K, D, B, C as NPZ")
     sub.choices["modes"].add_argument("--plot", help="PNG of the passive transmissibility and accelerance")
     sub.choices["modes"].add_argument("--no-nonlinear", action="store_true", help="skip the nonlinear 17 Hz run")
     sub.choices["scene"].add_argument("--out", help="scene file to write (default: the cache)")
     args = ap.parse_args(argv)
-    try:
+
+    def command():
+        input_file(args.params, "--params")
+        for flag in ("json", "export", "plot", "out"):     # output files: their folders are writable
+            if getattr(args, flag, None):
+                output_folder(Path(getattr(args, flag)).parent, f"--{flag}")
         return {"modes": cmd_modes, "scene": cmd_scene}[args.cmd](args)
-    except ParameterError as exc:
-        print(f"davi-model: {exc}", file=sys.stderr)
-        return 2
+    return run_main("davi-model", command, args.debug)
 
 
 if __name__ == "__main__":

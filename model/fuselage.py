@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params_base import from_table, integer, merge, quantity, read_toml
+from .params_base import apply_layers, from_table, integer, preset_files, quantity, read_toml
 from .paths import data_dir
 
 # --- layout fixed by the project (the suspension and the sensors refer to it) -------------
@@ -110,13 +110,9 @@ def load_fuselage_params(path: str | Path | None = None, preset: str = "default"
     """Read ``[fuselage]`` from ``path`` (default data/fuselage.toml), merged with
     ``data/presets/<preset>.toml`` when ``preset != "default"``; errors name file and key."""
     path = Path(path) if path is not None else data_dir() / "fuselage.toml"
-    table = read_toml(path).get("fuselage", {})
-    where = str(path)
-    if preset != "default":
-        preset_path = data_dir() / "presets" / f"{preset}.toml"
-        table = merge(table, read_toml(preset_path).get("fuselage", {}))
-        where = f"{path} + {preset_path}"
-    return from_table(FuselageParams, table, where, "fuselage.")
+    layers = preset_files(preset, data_dir())
+    table, _ = apply_layers({"fuselage": read_toml(path).get("fuselage", {})}, {}, layers, only="fuselage")
+    return from_table(FuselageParams, table["fuselage"], " + ".join(map(str, [path, *layers])), "fuselage.")
 
 
 def with_changes(p: FuselageParams, **changes) -> FuselageParams:

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .fuselage import FuselageParams
-from .params_base import (ParameterError, flag, from_table, integer, merge, positive, quantity,
-                          read_toml, text, to_table, vector)
+from .params_base import (ParameterError, apply_layers, flag, from_table, integer, positive, preset_files,
+                          quantity, read_toml, text, to_table, vector)
 
 PLANT_FILES = ("fuselage.toml", "suspension.toml", "loads.toml", "actuator.toml", "solver.toml")
 PRESETS = ("default", "coarse")
@@ -23,12 +23,12 @@ PRESETS = ("default", "coarse")
 class GearboxParams:
     """Main gearbox and rotor hub (one rigid body each, joined by a stiff 6x6 spring)."""
     axis_x: float = quantity("m", 0.0, 20.0, doc="station of the rotor axis")
-    mgb_mass: float = positive("kg", "main gearbox mass")
-    mgb_inertia: tuple = vector("kg m^2", 3, 1e-3, None, doc="principal inertias about the MGB centre of mass (x, y, z)")
+    mgb_mass: float = positive("kg", "main gearbox mass (plausible: up to 10 t)", hi=1e4)
+    mgb_inertia: tuple = vector("kg m^2", 3, 1e-3, 1e5, doc="principal inertias about the MGB centre of mass (x, y, z)")
     mgb_cg_height: float = positive("m", "height of the MGB centre of mass above the fitting pads")
     mgb_size: tuple = vector("m", 3, 0.05, 5.0, doc="drawing box of the MGB (x, y, z)")
-    hub_mass: float = positive("kg", "rotor hub plus blades (lumped) mass")
-    hub_inertia: tuple = vector("kg m^2", 3, 1e-3, None, doc="principal inertias of hub plus blades")
+    hub_mass: float = positive("kg", "rotor hub plus blades (lumped) mass (plausible: up to 10 t)", hi=1e4)
+    hub_inertia: tuple = vector("kg m^2", 3, 1e-3, 1e5, doc="principal inertias of hub plus blades")
     hub_height: float = positive("m", "height of the hub centre (load point) above the fitting pads")
 
 
@@ -44,27 +44,27 @@ class SaribParams:
     antiresonance_hz: float = quantity("Hz", 1.0, 100.0, doc="tuning target of the isolated unit")
     strut_arm: float = positive("m", "a: pivot to strut attachment along the arm", hi=2.0)
     lever_ratio: float = quantity("-", 1.0, 20.0, lo_open=True, doc="R: pivot-to-bob over pivot-to-strut distance (> 1)")
-    bob_mass: float = positive("kg", "bob (flapper) mass incl. voice-coil magnet")
-    arm_mass: float = positive("kg", "flapper arm mass (uniform bar from P to the bob)")
+    bob_mass: float = positive("kg", "bob (flapper) mass incl. voice-coil magnet (plausible: up to 200 kg)", hi=200.0)
+    arm_mass: float = positive("kg", "flapper arm mass (uniform bar from P to the bob; plausible: up to 200 kg)", hi=200.0)
     strut_length: float = positive("m", "vertical strut length from arm to MGB attachment", hi=3.0)
-    strut_stiffness: float = positive("N/m", "k_b: strut axial stiffness")
+    strut_stiffness: float = quantity("N/m", 1e5, 1e10, doc="k_b: strut axial stiffness (plausible: [1e5, 1e10] N/m)")
     strut_shear_ratio: float = quantity("-", 0.0, 1.0, doc="strut lateral and rotational stiffness / axial (rod-end elastomer)")
-    fitting_stiffness: tuple = vector("N/m | N m/rad", 2, 1e3, None, doc="k_f: fitting translational, rotational (not about the hinge)")
-    hinge_stiffness: float = quantity("N m/rad", 0.0, None, doc="fitting rotational stiffness about the hinge axis (ideal hinge: 0)")
-    leaf_translation_stiffness: tuple = vector("N/m", 2, 0.0, None, doc="leaf spring: horizontal, vertical")
-    leaf_rotation_stiffness: float = quantity("N m/rad", 0.0, None, doc="leaf spring rotational stiffness about the non-hinge axes")
+    fitting_stiffness: tuple = vector("N/m | N m/rad", 2, 1e3, 1e11, doc="k_f: fitting translational, rotational (not about the hinge)")
+    hinge_stiffness: float = quantity("N m/rad", 0.0, 1e9, doc="fitting rotational stiffness about the hinge axis (ideal hinge: 0)")
+    leaf_translation_stiffness: tuple = vector("N/m", 2, 0.0, 1e10, doc="leaf spring: horizontal, vertical")
+    leaf_rotation_stiffness: float = quantity("N m/rad", 0.0, 1e9, doc="leaf spring rotational stiffness about the non-hinge axes")
     joint_damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="stiffness-proportional damping of every joint, as a ratio at antiresonance_hz")
 
 
 @dataclass(frozen=True)
 class EngineParams:
     """The two engines: each mounted on its fuselage pad, coupled to the MGB by the drive shaft."""
-    mass: float = positive("kg", "engine mass (RTM322 class)")
-    inertia: tuple = vector("kg m^2", 3, 1e-3, None, doc="principal inertias")
+    mass: float = positive("kg", "engine mass (RTM322 class; plausible: up to 2 t)", hi=2000.0)
+    inertia: tuple = vector("kg m^2", 3, 1e-3, 1e4, doc="principal inertias")
     cg_height: float = positive("m", "centre of mass height above the mount pad")
     size: tuple = vector("m", 3, 0.05, 5.0, doc="drawing box (x, y, z)")
-    mount_stiffness: tuple = vector("N/m | N m/rad", 2, 1e3, None, doc="engine mount translational, rotational")
-    shaft_stiffness: tuple = vector("N/m | N m/rad", 2, 0.0, None, doc="drive-shaft coupling to the MGB: translational, rotational")
+    mount_stiffness: tuple = vector("N/m | N m/rad", 2, 1e3, 1e10, doc="engine mount translational, rotational")
+    shaft_stiffness: tuple = vector("N/m | N m/rad", 2, 0.0, 1e10, doc="drive-shaft coupling to the MGB: translational, rotational")
     damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="stiffness-proportional damping ratio at 17 Hz")
 
 
@@ -72,14 +72,14 @@ class EngineParams:
 class RotorLoadParams:
     """Hub loads of the seed's eq. (12): harmonics i·bΩ of six components (Fx Fy Fz Mx My Mz)."""
     case: str = text(("sweep", "tone"), "sweep: bΩ from sweep_start_hz to sweep_end_hz over duration; tone: fixed")
-    tone_hz: float = quantity("Hz", 0.1, 200.0, doc="bΩ of the tone case")
-    sweep_start_hz: float = quantity("Hz", 0.1, 200.0, doc="bΩ at t = 0 of the sweep")
-    sweep_end_hz: float = quantity("Hz", 0.1, 200.0, doc="bΩ at t = duration of the sweep")
+    tone_hz: float = quantity("Hz", 1.0, 40.0, doc="bΩ of the tone case, [1, 40] Hz (the band where the reduced fuselage is checked against the full FE)")
+    sweep_start_hz: float = quantity("Hz", 1.0, 40.0, doc="bΩ at t = 0 of the sweep")
+    sweep_end_hz: float = quantity("Hz", 1.0, 40.0, doc="bΩ at t = duration of the sweep")
     duration: float = positive("s", "simulated time", hi=600.0)
     ramp_time: float = quantity("s", 0.0, 60.0, doc="(1 - cos) fade-in of the load, avoids a free-flight drift")
-    amplitudes: tuple = vector("N | N m", 6, None, None, doc="harmonic 1 (bΩ): Fx Fy Fz Mx My Mz amplitudes")
+    amplitudes: tuple = vector("N | N m", 6, -1e6, 1e6, doc="harmonic 1 (bΩ): Fx Fy Fz Mx My Mz amplitudes")
     phases_deg: tuple = vector("deg", 6, -360.0, 360.0, doc="harmonic 1 phases φ of eq. (12)")
-    amplitudes_2: tuple = vector("N | N m", 6, None, None, doc="harmonic 2 (2bΩ) amplitudes")
+    amplitudes_2: tuple = vector("N | N m", 6, -1e6, 1e6, doc="harmonic 2 (2bΩ) amplitudes")
     phases_2_deg: tuple = vector("deg", 6, -360.0, 360.0, doc="harmonic 2 phases")
 
     def check(self):
@@ -151,14 +151,7 @@ def load_scenario(preset: str = "default", overrides: Path | str | None = None,
     if preset not in PRESETS:
         raise ParameterError(f"preset {preset!r} is not one of {list(PRESETS)}")
     table, origin = _plant_table(data)
-    for extra in ([data / "presets" / f"{preset}.toml"] if preset != "default" else []) + \
-                 ([Path(overrides)] if overrides else []):
-        part = read_toml(extra)
-        for k in part:
-            if k not in table:
-                raise ParameterError(f"{extra}: unknown table [{k}] (allowed: {', '.join(table)})")
-            origin[k] = extra
-        table = merge(table, part)
+    table, origin = apply_layers(table, origin, preset_files(preset, data) + ([Path(overrides)] if overrides else []))
     fields = {f.name: f for f in dataclasses.fields(Scenario) if f.name != "preset"}
     missing = [k for k in fields if k not in table]
     if missing:

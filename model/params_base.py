@@ -76,6 +76,12 @@ def _check_range(x: float, m: dict, where: str) -> None:
         raise ParameterError(f"{where} = {x!r} is outside the allowed range {range_text(m)}")
 
 
+def check_value(value: Any, m: dict, where: str):
+    """``value`` converted and checked against field metadata ``m`` (a command-line option goes
+    through the same checks as a TOML key); ParameterError naming ``where`` otherwise."""
+    return _convert(value, m, where)
+
+
 def _convert(value: Any, m: dict, where: str):
     kind = m["kind"]
     if kind == "float":
@@ -142,14 +148,24 @@ def from_table(cls, table: dict, file: str | Path, prefix: str = ""):
 
 
 def read_toml(path: str | Path) -> dict:
+    """The TOML table of ``path``; a ParameterError naming the file when it is missing, a folder,
+    unreadable, not UTF-8 or not valid TOML."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError:
         raise ParameterError(f"{path}: parameter file not found") from None
+    except IsADirectoryError:
+        raise ParameterError(f"{path}: is a folder, expected a TOML parameter file") from None
+    except PermissionError:
+        raise ParameterError(f"{path}: parameter file not readable (permissions)") from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{path}: not a UTF-8 text file (byte {exc.start}: {exc.reason})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read the parameter file ({exc.strerror})") from None
 
 
 def merge(base: dict, override: dict) -> dict:
@@ -158,6 +174,33 @@ def merge(base: dict, override: dict) -> dict:
     for k, v in override.items():
         out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
     return out
+
+
+def preset_files(preset: str, data: Path) -> list[Path]:
+    """The override files of ``preset``: none for "default", else ``data/presets/<preset>.toml``."""
+    if preset == "default":
+        return []
+    path = Path(data) / "presets" / f"{preset}.toml"
+    if not path.is_file():
+        known = sorted(p.stem for p in (Path(data) / "presets").glob("*.toml"))
+        raise ParameterError(f"preset {preset!r} is not one of {['default', *known]} ({path} does not exist)")
+    return [path]
+
+
+def apply_layers(table: dict, origin: dict, files, only: str | None = None) -> tuple[dict, dict]:
+    """Merge each TOML file of ``files`` into ``table`` in order (a preset, then an override file):
+    its tables must exist in ``table``; ``origin`` (table -> file) records the last file per table.
+    With ``only``, just that table of each file is used."""
+    for path in files:
+        part = read_toml(path)
+        if only is not None:
+            part = {only: part[only]} if only in part else {}
+        for k in part:
+            if k not in table:
+                raise ParameterError(f"{path}: unknown table [{k}] (allowed: {', '.join(table)})")
+            origin[k] = path
+        table = merge(table, part)
+    return table, origin
 
 
 def to_table(obj) -> dict:

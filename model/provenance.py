@@ -62,3 +62,10 @@ def code_version() -> dict:
     status = _git(here, "status", "--porcelain", "--untracked-files=no") if commit else None
     return {"package": version, "git_commit": commit.strip() if commit else None,
             "git_dirty": bool(status.strip()) if status is not None else None}
+
+
+def record_provenance(meta: dict, scenario, control=None) -> dict:
+    """Add ``code_version``, ``parameters_hash`` and ``plant_hash`` to a result's metadata."""
+    meta.update(code_version=code_version(), parameters_hash=parameters_hash(scenario, control),
+                plant_hash=plant_hash(scenario))
+    return meta

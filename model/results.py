@@ -10,7 +10,6 @@ The file format ("davi-result-1") is the contract with the viewer (viewer/artifa
 from __future__ import annotations
 
 import json
-import os
 import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -65,10 +64,8 @@ class SimulationResult:
             else:
                 arrays[f.name] = value
         arrays["format"] = np.array(FORMAT)
-        tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-        return path
+        from .cache import write_atomic      # unique temporary name, removed if interrupted
+        return write_atomic(path, lambda fh: np.savez(fh, allow_pickle=False, **arrays))
 
     @classmethod
     def load(cls, path: str | Path) -> "SimulationResult":

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .params import SaribParams
+from .params_base import ParameterError
 
 ARM_WIDTH = 0.06   # m, arm bar cross-section side (inertia about its own axis, drawing)
 
@@ -54,7 +55,7 @@ def antiresonance_hz(p: SaribParams, k_theta: float) -> float:
     num = k_t * (k_b + k_lv) + k_lv * k_b * a * a
     den = i_p * (k_b + k_lv) - s * k_b * a
     if den <= 0:
-        raise ValueError("sarib: the lever gives no anti-resonance (I_P (k_b + k_lv) <= S k_b a); "
+        raise ParameterError("sarib: the lever gives no anti-resonance (I_P (k_b + k_lv) <= S k_b a); "
                          "increase lever_ratio above 1")
     return math.sqrt(num / den) / (2 * math.pi)
 
@@ -67,7 +68,7 @@ def tuned_leaf_stiffness(p: SaribParams) -> float:
     k_t = (w2 * (i_p * (k_b + k_lv) - s * k_b * a) - k_lv * k_b * a * a) / (k_b + k_lv)
     k_theta = k_t - p.hinge_stiffness
     if k_theta <= 0:
-        raise ValueError(f"sarib: antiresonance_hz = {p.antiresonance_hz} cannot be reached with "
+        raise ParameterError(f"sarib: antiresonance_hz = {p.antiresonance_hz} cannot be reached with "
                          f"positive leaf stiffness (needed k_theta = {k_theta:.4g} N m/rad); lower "
                          "leaf_translation_stiffness[1] or hinge_stiffness")
     return k_theta

@@ -14,13 +14,14 @@ from typing import Protocol, Sequence
 import numpy as np
 
 from .actuator import coil_signals
-from .build import UNIT_NAMES, Plant
+from .build import Plant
+from .channels import parse_channel
+from . import interrupt
 from .exu import is_fast
 from .loads import RotorLoad
 from .results import SimulationResult
 
 ACC_LIMIT = 1.0e4      # m/s², an accelerometer beyond this means the run diverged
-AXES = {"x": 0, "y": 1, "z": 2}
 
 
 class Controller(Protocol):
@@ -41,18 +42,6 @@ class SimulationError(RuntimeError):
         super().__init__(message)
         self.t_reached = t_reached
         self.partial = partial
-
-
-def parse_channel(ch: str, sensor_names) -> tuple[str, str, int]:
-    """("strut", unit, 2) for "strut_FR".."strut_RL", ("acc", point, axis index) for "point[:x|y|z]"
-    (default z); a ValueError naming the allowed channels otherwise."""
-    name, sep, axis = ch.partition(":")
-    if name.startswith("strut_") and name[6:] in UNIT_NAMES and not sep:
-        return "strut", name[6:], 2
-    if name in sensor_names and (axis if sep else "z") in AXES:
-        return "acc", name, AXES[axis if sep else "z"]
-    raise ValueError(f"unknown sensor channel {ch!r}: use one of {list(sensor_names)} "
-                     "with optional :x/:y/:z, or strut_FR/FL/RR/RL")
 
 
 def channel_reader(plant: Plant, channels: Sequence[str]):
@@ -185,6 +174,9 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
     zero, n_act = [0.0, 0.0, 0.0], len(plant.units)
 
     def hook(mbs_, t):
+        if interrupt.requested() is not None:     # SIGINT/SIGTERM: stop before this step
+            stop.append(f"interrupted at t = {t - sc.solver.step_size:.4f} s")
+            return False
         f_hub = load.hub_load(t)
         set_load(plant.hub_force, "loadVector", [f_hub[0], f_hub[1], f_hub[2]])
         set_load(plant.hub_torque, "loadVector", [f_hub[3], f_hub[4], f_hub[5]])
@@ -216,13 +208,13 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
     mbs.SetPreStepUserFunction(hook)
     start = wall.perf_counter()
     try:
-        mbs.SolveDynamic(_settings(plant, duration))
+        with interrupt.deferred():
+            mbs.SolveDynamic(_settings(plant, duration))
     except Exception as exc:   # exudyn.SolverError or a failure inside the hook
         stop.append(f"Exudyn stopped: {exc}")
     finally:
         mbs.SetPreStepUserFunction(0)
     elapsed = wall.perf_counter() - start
-    bar.update(duration, force=True)
     meta = {"label": label, "preset": sc.preset, "mesh_hash": plant.reduced.cache_key,
             "n_coordinates": mbs.systemData.ODE2Size(),
             "n_fuselage_vertices": int(len(np.unique(plant.reduced.surface_faces))),
@@ -230,13 +222,14 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
             "exudyn_build": "fast" if is_fast(plant.exu) else "normal", "load_case": sc.rotor_load.case,
             "status": "completed"}
     res = _collect(plant, load, log_t, log_f, log_e, channels, meta)
+    bar.update(float(res.time[-1]) if len(res.time) else 0.0, force=True)   # the time reached
     if hasattr(controller, "state_history"):
         res.controller_time, res.controller_state = controller.state_history()
     t_bad = _first_bad_time(res)
     if t_bad is not None and not stop:
         stop.append(f"the state became non-finite or unbounded at t = {t_bad:.4f} s")
     if stop:
-        res.meta["status"] = "stopped: " + stop[0]
+        res.meta["status"] = stop[0] if stop[0].startswith("interrupted") else "stopped: " + stop[0]
         t_end = float(res.time[-1]) if len(res.time) else 0.0
         raise SimulationError(f"{label}: {stop[0]} (simulated time reached {t_end:.4f} s of {duration} s)",
                               t_end, res)

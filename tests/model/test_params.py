@@ -31,8 +31,8 @@ def test_default_and_coarse_load():
 
 
 @pytest.mark.parametrize("old,new,expect", [
-    ("bob_mass = 18.0", "bob_mass = -18.0", ["suspension.toml", "sarib.bob_mass", "(0, inf) kg"]),
-    ("strut_stiffness = 1.5e8", "strut_stiffness = 0.0", ["sarib.strut_stiffness", "(0, inf) N/m"]),
+    ("bob_mass = 18.0", "bob_mass = -18.0", ["suspension.toml", "sarib.bob_mass", "(0, 200] kg"]),
+    ("strut_stiffness = 1.5e8", "strut_stiffness = 0.0", ["sarib.strut_stiffness", "[100000, 1e+10] N/m"]),
     ("joint_damping_ratio = 0.01", "joint_damping_ratio = 1.0", ["sarib.joint_damping_ratio", "[0, 1)"]),
     ("bob_mass = 18.0", 'bob_mass = "heavy"', ["sarib.bob_mass", "must be a number"]),
     ("bob_mass = 18.0", "bob_mass = 18.0\nbob_colour = 3", ["unknown key sarib.bob_colour"]),
