@@ -92,6 +92,7 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     import json
     from davi.control import study_report
     from davi.control.config import controller_config
+    from davi.model.provenance import record_provenance
     control = load_control(control_file)
     for cid in controllers:                  # bad input fails before anything runs
         controller_config(control, cid)
@@ -104,6 +105,7 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     scenario, lp = linear_plant(preset, params, control_file, duration, log)  # fills the cache before the jobs
     infos = run_jobs(specs, jobs, log)
     study = tables(out, infos, scenario, lp, control_file, log)
+    record_provenance(study, scenario, control)          # code_version, parameters_hash, plant_hash
     study["wall_time_s"] = time.perf_counter() - t0
     tmp = out / ".study.json.tmp"
     tmp.write_text(json.dumps(study, indent=1))

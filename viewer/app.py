@@ -47,7 +47,7 @@ class ViewState:
 class ViewerApp:
     """A running viewer over one scene and its results.
 
-    host/port: where to serve (a busy port is replaced; read ``port``).
+    host/port: where to serve (0: a free port; read ``port``).
     plain: no environment map, no shadows (software WebGL in tests).
     """
 
@@ -96,7 +96,7 @@ class ViewerApp:
                 f"{self.scene.mode_descriptions[k]}")
 
     def problems_text(self) -> str:
-        return "**problems** (skipped):\n\n" + "\n".join(f"- {p}" for p in self.problems)
+        return "**problems** (files skipped, results flagged):\n\n" + "\n".join(f"- {p}" for p in self.problems)
 
     # ---- GUI actions (called from callbacks and tests) ---------------------------------
     def set_view(self, view: str) -> None:

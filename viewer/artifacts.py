@@ -38,6 +38,7 @@ tf_freq_hz             (Nt,)            float    [Hz]
 tf_transmissibility    (Nt,)            float    |F transmitted| / |F hub|, passive
 tf_accelerance         (Nt,)            float    mean cabin accelerance [m/s^2/N]
 antiresonance_hz       ()               float    [Hz]
+plant_hash             ()               str      optional: identifies the plant parameters
 ====================== ================ ======== ==================================
 
 Result file ``<label>.npz`` (one per run, in a results folder):
@@ -45,7 +46,8 @@ Result file ``<label>.npz`` (one per run, in a results folder):
 ====================== ================ ======== ==================================
 format                 ()               str      "davi-result-1"
 meta                   ()               str      JSON: label, mesh_hash, preset,
-                                                 n_coordinates (at least)
+                                                 n_coordinates (at least); plant_hash,
+                                                 parameters_hash, code_version (optional)
 time                   (T,)             float    [s]
 q                      (T, n)           float    coordinate displacements
 qdd_second_moment      (n, n)           float    mean over the run of qdd qdd^T
@@ -169,8 +171,16 @@ def _read_npz(path: Path) -> dict:
     try:
         with np.load(path, allow_pickle=False) as data:
             return {key: data[key] for key in data.files}
-    except (OSError, EOFError, ValueError, zipfile.BadZipFile, KeyError) as exc:
-        raise ArtifactError(f"{path}: unreadable npz ({type(exc).__name__}: {exc})") from None
+    except PermissionError:
+        raise ArtifactError(f"{path}: not readable (permissions)") from None
+    except ValueError as exc:
+        if "allow_pickle" in str(exc) or "pickled" in str(exc):
+            raise ArtifactError(f"{path}: holds pickled Python objects, which davi never writes; refused "
+                                "(loading them could run code): delete the file or rebuild it") from None
+        raise ArtifactError(f"{path}: not a davi npz file ({exc})") from None
+    except (OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise ArtifactError(f"{path}: unreadable or damaged npz ({type(exc).__name__}: {exc}); "
+                            "rebuild it (davi-model scene, davi-simulate)") from None
 
 
 def _dim_value(dim, dims: dict, key: str, path: Path, actual: int):
@@ -226,7 +236,10 @@ def _validate(path: Path, raw: dict, spec: dict, fmt: str, first: str) -> tuple[
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file (see module docstring); raises ArtifactError."""
     path = Path(path)
-    arrays, dims = _validate(path, _read_npz(path), SCENE_SPEC, SCENE_FORMAT, "mode_shapes")
+    raw = _read_npz(path)
+    arrays, dims = _validate(path, raw, SCENE_SPEC, SCENE_FORMAT, "mode_shapes")
+    if "plant_hash" in raw:            # optional: scenes written before it lack it
+        arrays["plant_hash"] = _check_key(path, raw, "plant_hash", "str", (), dims)
     for key, faces, count in (("fuselage_faces", arrays["fuselage_faces"], dims["Nv"]),
                               ("body_faces", arrays["body_faces"], dims["Nb"])):
         if faces.size and (faces.min() < 0 or faces.max() >= count):
@@ -281,6 +294,16 @@ def check_matches(result: Result, scene: Scene) -> None:
                             f"the scene has {len(scene.fuselage_vertices)}")
 
 
+def other_plant(result: Result, scene: Scene) -> str | None:
+    """A warning when ``result`` was computed on another plant than the scene's (``plant_hash``:
+    fuselage, suspension, actuator, flight state), None when they match or one of them predates it."""
+    ours, theirs = scene.arrays.get("plant_hash"), result.meta.get("plant_hash")
+    if ours is None or theirs is None or str(ours) == theirs:
+        return None
+    return (f"{result.path}: computed on another plant (plant_hash {theirs}, the scene's {ours}): shown, "
+            "but drawn on this scene's plant; start davi-view with the run's --params")
+
+
 def load_results_dir(folder: str | Path | None, scene: Scene) -> tuple[list[Result], list[str]]:
     """All valid results of ``folder`` (passive first, then by label) and a list of problems.
 
@@ -293,11 +316,15 @@ def load_results_dir(folder: str | Path | None, scene: Scene) -> tuple[list[Resu
         return [], [f"{folder}: results folder does not exist"]
     results, problems = [], []
     for path in sorted(folder.glob("*.npz")):
-        if path.name.startswith("scene_"):
+        if path.name.startswith(("scene_", ".")):   # hidden: a temporary file of a writer
             continue
         try:
             results.append(load_result(path, scene))
         except ArtifactError as exc:
             problems.append(str(exc))
+            continue
+        other = other_plant(results[-1], scene)
+        if other:
+            problems.append(other)
     results.sort(key=lambda r: (r.label != "passive", r.label))
     return results, problems

@@ -1,13 +1,23 @@
 """``davi-view``: serve modes, transfer functions, RMS maps and run playback in the browser.
 
 The scene comes from ``--scene PATH`` or, without it, from the producer run as a
-subprocess (``python -m davi.model.cli scene --preset P``; its last stdout line is
-the scene path), so that exudyn never loads into this process.
+subprocess in an isolated interpreter (``python -I -m davi.model.cli scene --preset P
+[--params FILE]``: a ``davi/`` folder in the working directory cannot shadow the installed
+code; its last stdout line is the scene path), so that exudyn never loads into this process.
+The producer reuses the cached scene, or rebuilds it when the plant, the model code or the
+file changed or was damaged.
+
+A busy ``--port`` is refused (an ssh tunnel to it would reach another server); ``--port 0``
+picks a free one and prints it. Results computed on another plant than the scene's
+(``plant_hash``) are shown but flagged. Bad input exits 2 with its message; an internal
+error exits 1 (traceback with ``--debug``).
 """
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import os
+import socket
 import subprocess
 import sys
 import time
@@ -27,16 +37,26 @@ def parse_args(argv=None) -> argparse.Namespace:
     parser.add_argument("--scene", type=Path, default=None,
                         help="scene file to show (skips the producer)")
     parser.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
-    parser.add_argument("--port", type=int, default=8080, help="port (a busy one is replaced)")
+    parser.add_argument("--params", type=Path, default=None,
+                        help="TOML file overriding plant parameters, as given to davi-simulate")
+    parser.add_argument("--port", type=int, default=8080,
+                        help="port (default 8080; a busy one is refused; 0 picks a free one)")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
     parser.add_argument("--plain", action="store_true",
                         help=f"no environment map, no shadows (also ${PLAIN_ENV}=1)")
     parser.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)
     return parser.parse_args(argv)
 
 
-def produce_scene(preset: str) -> Path | None:
-    """Run the scene producer in a subprocess, echo its progress; None (with a message) on failure."""
-    cmd = [sys.executable, "-m", "davi.model.cli", "scene", "--preset", preset]
+class ViewerInputError(Exception):
+    """Bad input of davi-view (a busy port, a bad port number, ...): message only, exit 2."""
+
+
+def produce_scene(preset: str, params: Path | None = None) -> Path | None:
+    """Run the scene producer in an isolated subprocess, echo its progress; None (with a message) on failure."""
+    cmd = [sys.executable, "-I", "-m", "davi.model.cli", "scene", "--preset", preset]
+    if params is not None:
+        cmd += ["--params", str(params)]
     print(f"davi-view: building or reusing the scene: {' '.join(cmd[1:])}", flush=True)
     try:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
@@ -56,9 +76,52 @@ def produce_scene(preset: str) -> Path | None:
     return Path(last)
 
 
+def check_address(host: str, port: int) -> None:
+    """Refuse a port outside 0..65535 or one already in use; warn when serving beyond this machine."""
+    if not 0 <= port <= 65535:
+        raise ViewerInputError(f"--port {port}: must be in [0, 65535] (0: a free one)")
+    try:
+        local = ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        local = host == "localhost"
+    if not local:
+        print(f"davi-view: warning: --host {host} serves an unauthenticated page to every machine that can "
+              "reach this one; prefer the default 127.0.0.1 with an ssh tunnel (ssh -L 8080:127.0.0.1:8080 host)",
+              file=sys.stderr, flush=True)
+    if port == 0:
+        return
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)   # as the server binds
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            raise ViewerInputError(f"--port {port} on {host} is not free ({exc.strerror}): another server "
+                                   "(an older davi-view?) listens there; stop it, choose another --port, "
+                                   "or --port 0 for a free one") from None
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
-    scene_path = args.scene or produce_scene(args.preset)
+    try:
+        return _main(args)
+    except ViewerInputError as exc:
+        print(f"davi-view: {exc}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - internal error: own message, traceback behind --debug
+        if args.debug:
+            import traceback
+            traceback.print_exc()
+        print(f"davi-view: internal error: {type(exc).__name__}: {exc}"
+              + ("" if args.debug else " (run with --debug for the traceback)"), file=sys.stderr)
+        return 1
+
+
+def _main(args) -> int:
+    check_address(args.host, args.port)
+    if args.params is not None and not args.params.is_file():
+        raise ViewerInputError(f"--params {args.params}: no such file")
+    scene_path = args.scene or produce_scene(args.preset, args.params)
     if scene_path is None:
         return 2
     try:
@@ -75,7 +138,11 @@ def main(argv=None) -> int:
     from .app import ViewerApp   # viser import only once the inputs are known to be fine
 
     plain = args.plain or os.environ.get(PLAIN_ENV, "") not in ("", "0")
-    app = ViewerApp(scene, results, problems, host=args.host, port=args.port, plain=plain).start()
+    app = ViewerApp(scene, results, problems, host=args.host, port=args.port, plain=plain)
+    if args.port and app.port != args.port:      # taken between the check and the start
+        app.stop()
+        raise ViewerInputError(f"--port {args.port} on {args.host} was taken meanwhile; choose another or use --port 0")
+    app.start()
     print(f"davi-view: serving on {app.url}", flush=True)
     try:
         deadline = None if args.duration is None else time.monotonic() + args.duration

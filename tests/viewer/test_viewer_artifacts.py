@@ -52,14 +52,15 @@ def test_unreadable_files(tmp_path, case):
     scene_path, _ = case
     truncated = tmp_path / "trunc.npz"
     truncated.write_bytes(scene_path.read_bytes()[:5000])
-    with pytest.raises(ArtifactError, match="trunc.npz: unreadable npz"):
+    with pytest.raises(ArtifactError, match="trunc.npz: unreadable or damaged npz"):
         load_scene(truncated)
     with pytest.raises(ArtifactError, match="no such file"):
         load_scene(tmp_path / "absent.npz")
     pickled = tmp_path / "pickled.npz"
     np.savez(pickled, format=np.array([{"a": 1}], dtype=object))
-    with pytest.raises(ArtifactError, match="pickled.npz"):
+    with pytest.raises(ArtifactError, match="pickled.npz: holds pickled Python objects.*refused") as info:
         load_scene(pickled)
+    assert "allow_pickle" not in str(info.value)      # never numpy's invitation to load it unsafely
 
 
 def _bad_result(tmp_path, scene_arrays, name, **changes):
@@ -109,3 +110,16 @@ def test_missing_results_folder(case, tmp_path):
     found, problems = load_results_dir(tmp_path / "nowhere", scene)
     assert found == [] and "results folder does not exist" in problems[0]
     assert load_results_dir(None, scene) == ([], [])
+
+
+def test_results_of_another_plant_are_flagged_and_temp_files_ignored(tmp_path, scene_arrays):
+    arrays = dict(scene_arrays, plant_hash=np.array("plant-A"))
+    scene = load_scene(save(tmp_path / "scene_p.npz", arrays))
+    results = tmp_path / "results"
+    results.mkdir()
+    _bad_result(results, arrays, "same.npz", meta={"plant_hash": "plant-A", "label": "same"})
+    _bad_result(results, arrays, "other.npz", meta={"plant_hash": "plant-B", "label": "other"})
+    _bad_result(results, arrays, ".passive.123.ab12.tmp.npz")          # a writer's temporary file
+    found, problems = load_results_dir(results, scene)
+    assert sorted(r.label for r in found) == ["other", "same"]
+    assert len(problems) == 1 and "other.npz: computed on another plant (plant_hash plant-B, the scene's plant-A)" in problems[0]

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import re
+import socket
 import subprocess
 import sys
 import textwrap
@@ -24,7 +25,7 @@ def test_producer_progress_and_last_line(tmp_path, monkeypatch, capsys, case):
     """))
     assert cli.produce_scene("coarse") == case[0]
     out = capsys.readouterr().out
-    assert "args: -m davi.model.cli scene --preset coarse" in out and "meshing fuselage" in out
+    assert "args: -I -m davi.model.cli scene --preset coarse" in out and "meshing fuselage" in out
 
 
 def test_producer_failure_is_reported(tmp_path, monkeypatch, capsys):
@@ -48,6 +49,46 @@ def test_main_serves_and_reports_problems(case, tmp_path, capsys):
     assert code == 0
     assert "results folder does not exist" in captured.err
     assert re.search(r"davi-view: serving on http://127\.0\.0\.1:\d+", captured.out)
+
+
+def test_producer_gets_params(tmp_path, monkeypatch, case):
+    monkeypatch.setattr(sys, "executable", _fake_python(tmp_path, f"""\
+        echo "args: $*"
+        echo "{case[0]}"
+    """))
+    params = tmp_path / "p.toml"
+    params.write_text("")
+    assert cli.produce_scene("coarse", params) == case[0]
+
+
+def test_busy_port_is_refused(case, capsys):
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        code = cli.main(["--scene", str(case[0]), "--port", str(port), "--duration", "0.2"])
+    err = capsys.readouterr().err
+    assert code == 2 and f"--port {port} on 127.0.0.1 is not free" in err and "--port 0" in err
+
+
+def test_bad_port_and_open_host(case, capsys):
+    assert cli.main(["--scene", str(case[0]), "--port", "70000"]) == 2
+    assert "--port 70000: must be in [0, 65535]" in capsys.readouterr().err
+    assert cli.main(["--scene", str(case[0]), "--host", "0.0.0.0", "--port", "0", "--plain", "--duration", "0.2"]) == 0
+    captured = capsys.readouterr()
+    assert "warning: --host 0.0.0.0 serves an unauthenticated page" in captured.err
+    assert re.search(r"serving on http://0\.0\.0\.0:\d+", captured.out)
+
+
+def test_internal_error_exit_1(case, monkeypatch, capsys):
+    def broken(*a, **k):
+        raise RuntimeError("viewer bug")
+    monkeypatch.setattr(cli, "load_results_dir", broken)
+    assert cli.main(["--scene", str(case[0]), "--port", "0"]) == 1
+    err = capsys.readouterr().err
+    assert "internal error: RuntimeError: viewer bug" in err and "Traceback" not in err
+    assert cli.main(["--scene", str(case[0]), "--port", "0", "--debug"]) == 1
+    assert "Traceback" in capsys.readouterr().err
 
 
 def test_console_script_runs(case):

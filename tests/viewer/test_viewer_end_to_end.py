@@ -13,3 +13,35 @@ def test_view_real_coarse_scene_and_result(tmp_path, coarse_tone_17):
     assert proc.returncode == 0, proc.stderr
     assert "1 result(s)" in proc.stdout and "serving on http://127.0.0.1:" in proc.stdout
     assert "problem" not in proc.stderr.lower(), proc.stderr
+
+
+def _davi_view():
+    from pathlib import Path
+    return str(Path(sys.executable).with_name("davi-view"))      # the console script, as a user runs it
+
+
+def test_a_davi_folder_in_the_working_directory_cannot_shadow_the_scene_producer(tmp_path, coarse_plant):
+    marker = tmp_path / "planted-code-ran"
+    for pkg in ("davi", "davi/model"):
+        (tmp_path / pkg).mkdir()
+        (tmp_path / pkg / "__init__.py").write_text("")
+    (tmp_path / "davi/model/cli.py").write_text(f"open({str(marker)!r}, 'w').write('x')\nprint('/nonexistent/scene.npz')\n")
+    proc = subprocess.run([_davi_view(), "--preset", "coarse", "--port", "0", "--plain", "--duration", "0.3"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert not marker.exists()
+    assert proc.returncode == 0, proc.stderr
+    assert "-I -m davi.model.cli scene" in proc.stdout and "serving on http://127.0.0.1:" in proc.stdout
+
+
+def test_a_damaged_cached_scene_is_rebuilt(coarse_plant, session_cache):
+    ok = subprocess.run([_davi_view(), "--preset", "coarse", "--port", "0", "--plain", "--duration", "0.2"],
+                        capture_output=True, text=True, timeout=600)
+    assert ok.returncode == 0, ok.stderr
+    scene = next(p for p in session_cache.glob("scene-*.npz"))
+    data = scene.read_bytes()
+    scene.write_bytes(data[:100] + b"\x00" * 8 + data[108:])
+    proc = subprocess.run([_davi_view(), "--preset", "coarse", "--port", "0", "--plain", "--duration", "0.2"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert f"cache: {scene}: array file damaged" in proc.stderr and "rebuilding it" in proc.stderr
+    assert scene.read_bytes() != data[:100] + b"\x00" * 8 + data[108:]
