@@ -1,10 +1,12 @@
-"""``davi-simulate`` end to end on the coarse preset (DESIGN: every entry point runs in CI once).
+"""``davi-simulate`` end to end on the coarse preset (every entry point runs in CI once).
 
-The runs are short (tone: 4 s, study: 1.5 s sweep), so only the presence and shape of the
-outputs are checked; the physics of the loop is in test_loop.py.
+The runs are short (tone: 4 s, study: 1.5 s sweep): the outputs are checked against the saved
+result files they come from and against the loop's convergence rate; the physics of the loop is
+in test_loop.py.
 """
 import json
 
+import numpy as np
 import pytest
 
 from davi.control.cli import main
@@ -56,8 +58,11 @@ def test_tone(tmp_path, capsys):
     assert figs["channels"] == ["pilot_seat:z", "copilot_seat:z"]
     assert len(figs["attenuation_db"]) == 2
     # 3 s of control at the shipped tau = 12 periods: the seats are already quieter (about -10 dB)
-    assert max(figs["attenuation_db"]) < -3.0
-    assert 0.0 <= figs["convergence_time_s"] <= 3.0
+    # tau = 16 periods: the fast mode decays ~6 dB/s (test_loop), measured -23 dB after 3 s of control
+    assert max(figs["attenuation_db"]) < -15.0
+    # the convergence time is the run length here (the level is still falling); the weights settle
+    # (within 10 % of their final value) before the end: measured 2.3 s of the 3 s
+    assert 0.5 < figs["weights_settling_time_s"] < 2.8
     assert set(figs["force_amplitude_n"]) == ACTUATORS
 
 
@@ -85,3 +90,24 @@ def test_study(tmp_path):
         assert entry["optimal_rms_change_pct"]["global"] < 0
     for name in ("rms_maps.png", "time_histories.png", "passive.npz", "controller_1.npz", "controller_3.npz"):
         assert (out / name).stat().st_size > 0, name
+    # the tables are the result files' figures: recompute them from the saved runs
+    from davi.control.config import load_control
+    from davi.model.results import SimulationResult
+    runs = {k: SimulationResult.load(out / f"{k}.npz") for k in ("passive", "controller_1", "controller_3")}
+    cabin = ["deck_1", "deck_2", "deck_3", "deck_4", "deck_5", "deck_6", "deck_7", "deck_8", "frame6_right", "frame6_left"]
+    for label, key in (("passive", "passive"), ("controller_1", "1"), ("controller_3", "3")):
+        res = runs[label]
+        a = res.sensor_acc[:, [res.sensor_names.index(p) for p in cabin], :]
+        assert study["controllers"][key]["rms_m_s2"]["cabin"] == pytest.approx(np.sqrt(np.mean(a ** 2) * 3), rel=1e-9)
+        assert res.meta["parameters_hash"] == study["parameters_hash"]       # same parameters, same code
+        assert res.meta["code_version"] == study["code_version"]
+    passive = study["controllers"]["passive"]["rms_m_s2"]
+    limit = load_control().fxlms.force_limit
+    for key in ("1", "3"):
+        entry, res = study["controllers"][key], runs[f"controller_{key}"]
+        for zone in zones:
+            assert entry["rms_change_pct"][zone] == pytest.approx(100 * (entry["rms_m_s2"][zone] / passive[zone] - 1))
+        forces = np.abs(res.actuator_force).max(axis=0)
+        assert [entry["max_force_n"][a] for a in ("FR", "FL", "RR", "RL")] == pytest.approx(forces.tolist())
+        assert forces.max() <= limit * (1 + 1e-9) and forces.max() > 1.0          # on, within the limit
+    assert study["code_version"]["package"] and len(study["parameters_hash"]) == 16

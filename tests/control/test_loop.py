@@ -130,9 +130,20 @@ def test_seats_cancelled(seats_run, record_property):
           f"convergence {figs['convergence_time_s']:.2f} s after switch-on, forces {figs['force_amplitude_n']}")
     assert figs["channels"] == ["pilot_seat:z", "copilot_seat:z"]
     assert max(figs["attenuation_db"]) <= -20.0
-    # tone_figures' convergence time (level within 1 dB of the last second's from then on) is close to
-    # the run length here: the level still falls ~7 dB/s (the fast mode, tau p / lambda = 17.6 periods)
-    assert 0.0 < figs["convergence_time_s"] <= SEATS_DURATION - SWITCH_ON
+    # tone_figures' convergence time (level within 1 dB of the last second's) is the run length here,
+    # since the level is still falling: test the rate instead. The fast mode (lambda/p = 0.91) has the
+    # time constant tau p / lambda = 17.6 periods = 1.04 s, i.e. 8.4 dB/s; the slow mode (0.09) and
+    # the plant's ringing slow the total: measured 6.1 dB/s from 0.5 s to 4.5 s after switch-on.
+    t, e = res.time, res.error_signals
+
+    def level(a):
+        window = (t >= a) & (t < a + 0.5)
+        return 10 * np.log10(np.mean(np.sum(e[window] ** 2, axis=1)))
+    rate = (level(SWITCH_ON + 0.5) - level(SWITCH_ON + 4.5)) / 4.0
+    record_property("decay_db_per_s", rate)
+    assert 4.0 < rate < 9.0, rate
+    # the weights have settled (within 10 % of their final value) well before the end (measured 2.4 s)
+    assert 0.5 < figs["weights_settling_time_s"] < SEATS_DURATION - SWITCH_ON - 1.5
 
 
 def test_seats_forces_match_minimum_norm_optimum(seats_run, coarse_linear):
@@ -199,13 +210,18 @@ def test_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linea
           f"convergence {tone_figures(res, SWITCH_ON)['convergence_time_s']:.2f} s")
     assert bound.total_attenuation_db < -3.0                 # a real reduction, not a trivial bound
     assert abs(measured_db - bound.total_attenuation_db) < 1.0
-    assert measured_db > unregularised.total_attenuation_db   # nothing beats the optimum
     u = ctrl.fxlms.amplitudes
     assert np.linalg.norm(u - bound.u) / np.linalg.norm(bound.u) < 0.10
+    # the tolerances discriminate: the bounds of half and twice the leak's effort weight are each
+    # more than 1 dB and 10 % away (measured 1.9-2.9 dB, 29-58 %), and the unregularised one farther
+    for other in (optimal_harmonic_control(G, d, effort_weight=k * beta) for k in (0.5, 2.0)):
+        assert abs(measured_db - other.total_attenuation_db) > 1.0
+        assert np.linalg.norm(u - other.u) / np.linalg.norm(other.u) > 0.10
+    assert measured_db - unregularised.total_attenuation_db > 3.0
 
 
 # --- controller 5: strut forces --------------------------------------------------------------
-def test_strut_channels_have_the_sign_of_the_linear_model(coarse_plant):
+def test_strut_channels_have_the_sign_of_the_linear_model(coarse_plant, coarse_linear):
     """The hook's strut_XX signal must be the result's strut_force (which test_plant checks against
     (k_b + jω c_b) C_strut q of the linear model, the basis of Ŝ), one step earlier."""
     class Probe:
@@ -219,9 +235,16 @@ def test_strut_channels_have_the_sign_of_the_linear_model(coarse_plant):
     keep = slice(200, None)          # after the first 0.1 s
     assert np.abs(res.strut_force[keep, 0]).max() > 50.0     # N magnitude: a force, not an acceleration
     sensor = res.sensor_names.index("pilot_seat")
-    for col, signal in ((0, res.strut_force[:, 0]), (1, res.strut_force[:, 3]), (2, res.sensor_acc[:, sensor, 2])):
-        hook, result = res.error_signals[keep, col][1:], signal[keep][:-1]
-        assert np.corrcoef(hook, result)[0, 1] > 0.99, res.error_sensor_names[col]
+    # against the linear model's strut force k_b C_strut q + c_b C_strut q' computed from the run's
+    # coordinates (independent of the sign the result file and the hook apply to Exudyn's force)
+    lp = coarse_linear
+    elong = res.q.astype(float) @ lp.C_strut.T                         # (T, 4) elongation [m]
+    linear_force = lp.strut_stiffness * elong + lp.strut_damping * np.gradient(elong, res.time, axis=0)
+    for col, signal in ((0, linear_force[:, 0]), (1, linear_force[:, 3]), (2, res.sensor_acc[:, sensor, 2])):
+        hook, reference = res.error_signals[keep, col][1:], signal[keep][:-1]
+        assert np.corrcoef(hook, reference)[0, 1] > 0.99, res.error_sensor_names[col]
+        ratio = np.dot(hook, reference) / np.dot(reference, reference)      # same sign and size
+        assert 0.95 < ratio < 1.05, (res.error_sensor_names[col], ratio)
 
 
 STRUT_DURATION = 3.5

@@ -64,13 +64,36 @@ def _result(n_t=50, n=7):
         qdd_second_moment=np.eye(n), meta={"label": "x", "status": "completed"})
 
 
-def test_result_round_trip_is_atomic(tmp_path):
+def test_result_round_trip(tmp_path):
     res = _result()
     path = res.save(tmp_path / "run")
     assert path.name == "run.npz" and [p.name for p in tmp_path.iterdir()] == ["run.npz"]
     back = SimulationResult.load(path)
     assert back.meta == res.meta and back.sensor_names == ["a", "b"]
     assert np.array_equal(back.sensor_acc, res.sensor_acc) and np.array_equal(back.q, res.q)
+
+
+@pytest.mark.parametrize("failure", [KeyboardInterrupt, OSError])
+def test_result_write_is_atomic(tmp_path, monkeypatch, failure):
+    """A write interrupted half-way (a signal, a full disk) keeps the previous file intact and
+    readable, and leaves no temporary file."""
+    old = _result()
+    path = old.save(tmp_path / "run")
+    real_savez = np.savez
+
+    def half_then_fail(fh, *args, **kwargs):
+        real_savez(fh, *args, **kwargs)
+        fh.seek(fh.tell() // 2)
+        fh.truncate()
+        raise failure("interrupted in the middle of the write")
+    monkeypatch.setattr(np, "savez", half_then_fail)
+    new = _result(n_t=80)
+    with pytest.raises(failure):
+        new.save(path)
+    monkeypatch.undo()
+    assert [p.name for p in tmp_path.iterdir()] == ["run.npz"]
+    back = SimulationResult.load(path)
+    assert len(back.time) == 50 and np.array_equal(back.q, old.q)
 
 
 def test_truncated_result_gives_clear_error(tmp_path):
