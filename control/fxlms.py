@@ -27,7 +27,7 @@ the 2-phi ripple averaged out; D, Y phasors, S the true path)::
   ``G = -S`` (see :func:`leak_effort_weight`).
 * Mode lambda of ``s_hat^H Q S`` (alpha = 1): factor ``1 - mu_eff lambda / 2``
   per sample, stable for ``0 < mu_eff < 4 Re(lambda) / |lambda|^2`` (the
-  DESIGN bound ``2 Re/|.|^2`` is for the per-period phasor iteration, whose
+  textbook bound ``2 Re/|.|^2`` (Elliott) is for the per-period phasor iteration, whose
   step is ``mu_eff N / 2``); hence tolerance of +-90 deg phase error in s_hat.
   Time constant ``tau = 2 / (mu_eff Re(lambda) N)`` periods.
 * Beyond averaging: the update also carries ``conj(E) e^{-2j phi}``, so when

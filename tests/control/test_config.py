@@ -1,8 +1,8 @@
 """Controller configurations (data/control.toml) and channel expansion: validation only, no Exudyn.
 
 Every bad file is the shipped one with a single edit, so each test checks exactly one rule;
-errors must name the file and the dotted key (DESIGN: "rejects unknown keys and out-of-range
-values with the file, the key and the allowed range").
+errors must name the file and the dotted key (model/params_base.py: unknown keys and out-of-range
+values are rejected with the file, the key and the allowed range).
 """
 import re
 

@@ -33,9 +33,9 @@ def test_matches_closed_form_and_design_jmin(beta):
     u_ref = -np.linalg.solve(A, G.conj().T @ Q @ d)
     np.testing.assert_allclose(res.u, u_ref, rtol=1e-9)
     np.testing.assert_allclose(res.residual, d + G @ res.u, rtol=1e-12)
-    # DESIGN.md: J_min = d^H [Q - Q G (G^H Q G + beta I)^-1 G^H Q] d
-    j_design = (d.conj() @ (Q - Q @ G @ np.linalg.solve(A, G.conj().T @ Q)) @ d).real
-    assert res.j_min == pytest.approx(j_design, rel=1e-9)
+    # Elliott's closed form of the minimum: J_min = d^H [Q - Q G (G^H Q G + beta I)^-1 G^H Q] d
+    j_closed = (d.conj() @ (Q - Q @ G @ np.linalg.solve(A, G.conj().T @ Q)) @ d).real
+    assert res.j_min == pytest.approx(j_closed, rel=1e-9)
     assert res.j_min == pytest.approx(harmonic_cost(G, d, res.u, q, beta), rel=1e-12)
     # Normal equations (stationarity): G^H Q e + beta u = 0.
     grad = G.conj().T @ (q * res.residual) + beta * res.u
