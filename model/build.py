@@ -11,12 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import sarib as sr
-from .channels import UNIT_NAMES
 from .exu import load_exudyn
 from .fuselage_body import FuselageHandles, add_fuselage
+from .layout import ENGINE_PADS, UNIT_NAMES
 from .params import Scenario
 
-ENGINE_PADS = {"R": "engine_mount_R", "L": "engine_mount_L"}
 
 
 @dataclass(frozen=True)

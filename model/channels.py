@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from .params_base import ParameterError
 
-UNIT_NAMES = ("FR", "FL", "RR", "RL")   # the four SARIB units: front/rear, right/left
+from .layout import UNIT_NAMES  # noqa: F401 (the four SARIB units: front/rear, right/left)
 AXES = {"x": 0, "y": 1, "z": 2}
 
 

@@ -21,28 +21,9 @@ import numpy as np
 from .params_base import apply_layers, from_table, integer, preset_files, quantity, read_toml
 from .paths import data_dir
 
-# --- layout fixed by the project (the suspension and the sensors refer to it) -------------
-NOSE_END = 2.0                      # x where the cockpit joins the cabin [m]
-CABIN_X = (2.0, 7.2)                # cabin stations [m]
-CABIN_HALF_WIDTH = 1.3              # [m]
-ROOF_Z = 2.0                        # roof outer surface [m]
-DECK_X = (3.0, 6.5)                 # upper deck (thick roof carrying the gearbox) [m]
-X_GEARBOX = 4.4                     # gearbox axis and frame 6 station [m]
-BOOM_X = (7.2, 13.0)                # tail boom [m]
-BOOM_ZONE_X = 6.8                   # the boom zone includes the aft cabin (rear wall, boom junction) [m]
-BOOM_RADIUS = 0.4                   # [m]
-BOOM_AXIS_Z = 1.4                   # [m]
-TAIL_X = 12.4                       # start of the tail zone (fin, tail rotor station) [m]
-FIN = ((12.6, 13.2), 0.06, (1.0, 2.6))  # fin x range, half thickness, z range [m]
-PAD_HEIGHT = 0.06                   # pads stand on the roof, top face at z = 2.06 [m]
-PAD_RADIUS = 0.60                   # fitting pads at 0.60 m from the gearbox axis [m]
-_S = PAD_RADIUS / np.sqrt(2.0)
-PADS = {  # name -> (x, y, side length); the top face carries the name
-    "fitting_FR": (X_GEARBOX - _S, +_S, 0.16), "fitting_FL": (X_GEARBOX - _S, -_S, 0.16),
-    "fitting_RR": (X_GEARBOX + _S, +_S, 0.16), "fitting_RL": (X_GEARBOX + _S, -_S, 0.16),
-    "engine_mount_R": (6.3, +0.55, 0.20), "engine_mount_L": (6.3, -0.55, 0.20),
-}
-ZONES = ("cockpit", "cockpit_joint", "cabin", "deck", "frame6", "boom", "tail", "pads")
+from .layout import (BOOM_AXIS_Z, BOOM_RADIUS, BOOM_X, BOOM_ZONE_X, CABIN_HALF_WIDTH, CABIN_X, DECK_X, FIN,  # noqa: F401
+                     NOSE_END, PAD_HEIGHT, PADS, ROOF_Z, TAIL_X, X_GEARBOX, ZONES, point_targets)
+
 # nose side profile (x, z) and plan view (x, y), outer surface
 NOSE_SIDE = [(0.35, 0.0), (NOSE_END, 0.0), (NOSE_END, ROOF_Z), (1.5, ROOF_Z), (0.3, 1.0),
              (0.0, 0.7), (0.0, 0.35)]
@@ -271,25 +252,7 @@ def node_zone_mask(mesh) -> np.ndarray:
     return mask
 
 
-# --- named points (sensor locations) -------------------------------------------------------
-def point_targets(p: FuselageParams) -> dict[str, tuple[tuple[float, float, float], tuple[str, ...]]]:
-    """Sensor name -> (target position [m], zones the node must belong to); the pads are separate."""
-    floor = p.floor_thickness  # the top of the floor, where seats and feet rest
-    ring_y = CABIN_HALF_WIDTH - p.skin_thickness - p.frame_depth / 2
-    out = {
-        "pilot_seat": ((1.4, 0.45, floor), ("cockpit",)), "copilot_seat": ((1.4, -0.45, floor), ("cockpit",)),
-        "pilot_feet": ((0.6, 0.45, floor), ("cockpit",)), "copilot_feet": ((0.6, -0.45, floor), ("cockpit",)),
-        "frame6_right": ((X_GEARBOX, ring_y, 1.0), ("frame6",)),
-        "frame6_left": ((X_GEARBOX, -ring_y, 1.0), ("frame6",)),
-        "nose_right": ((0.0, 0.3, 0.5), ("cockpit",)), "nose_left": ((0.0, -0.3, 0.5), ("cockpit",)),
-        "tail_rotor": ((0.5 * sum(FIN[0]), FIN[1], 2.2), ("tail",)),
-    }
-    for i, x in enumerate((2.6, 3.9, 5.2, 6.5)):
-        out[f"deck_{2 * i + 1}"] = ((x, 0.8, floor), ("cabin", "frame6"))
-        out[f"deck_{2 * i + 2}"] = ((x, -0.8, floor), ("cabin", "frame6"))
-    return out
-
-
+# --- named points (sensor locations): targets in model/layout.py ---------------------------
 def snap_points(positions: np.ndarray, zone_mask: np.ndarray, surface_nodes: np.ndarray,
                 targets: dict) -> tuple[dict[str, int], dict[str, float]]:
     """Nearest surface node of the allowed zones for each target: (name -> index, name -> distance [m])."""

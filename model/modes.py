@@ -7,18 +7,10 @@ import numpy as np
 import scipy.linalg as sla
 
 from .build import Plant
+from .layout import point_zone as sensor_zone  # noqa: F401 (used here and by checks, scene)
 from .linear import LinearPlant
 
 RIGID_HZ = 0.5      # modes below this are rigid-body modes of the free-flying aircraft
-
-
-def sensor_zone(name: str) -> str:
-    """Zone of a named fuselage point: cockpit, nose, cabin, fitting, engine, tail."""
-    for prefix, zone in (("pilot", "cockpit"), ("copilot", "cockpit"), ("nose", "nose"), ("deck", "cabin"),
-                         ("frame6", "cabin"), ("fitting", "fitting"), ("engine", "engine"), ("tail", "tail")):
-        if name.startswith(prefix):
-            return zone
-    return "other"
 
 
 @dataclass(frozen=True)

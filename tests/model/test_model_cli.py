@@ -32,7 +32,7 @@ def test_bad_parameter_file_exit_code(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text("[sarib]\nbob_mass = -1.0\n")
     assert main(["modes", "--preset", "coarse", "--params", str(bad)]) == 2
-    assert "bad.toml: sarib.bob_mass = -1.0 is outside the allowed range (0, inf) kg" in capsys.readouterr().err
+    assert "bad.toml: sarib.bob_mass = -1.0 is outside the allowed range (0, 200] kg" in capsys.readouterr().err
 
 
 def test_scene_and_result_pass_the_viewer_reader(tmp_path, capsys, coarse_plant, coarse_tone_17):
