@@ -12,6 +12,9 @@ import sys
 from pathlib import Path
 
 
+TONE_WINDOW_S = 1.0    # tone_figures' attenuation windows before switch-on and at the end
+
+
 def _common(p: argparse.ArgumentParser, out_default: str):
     from davi.model.cli_args import add_debug, field_type
     from davi.model.params import RotorLoadParams
@@ -27,11 +30,14 @@ def _common(p: argparse.ArgumentParser, out_default: str):
 def _check_inputs(a) -> None:
     """Input files readable and --out a writable folder, before any work."""
     from davi.model.cli_args import input_file, output_folder
+    from davi.model.params_base import ParameterError
     switch_on = getattr(a, "switch_on", None)
     if switch_on is not None and a.duration is not None and switch_on >= a.duration:
-        from davi.model.params_base import ParameterError
         raise ParameterError(f"--switch-on = {switch_on} s must be earlier than the end of the run "
                              f"(--duration = {a.duration} s)")
+    if a.cmd == "tone" and (a.switch_on < TONE_WINDOW_S or a.duration - a.switch_on <= TONE_WINDOW_S):
+        raise ParameterError(f"tone: --switch-on = {a.switch_on} s needs {TONE_WINDOW_S:g} s before it and more than "
+                             f"{TONE_WINDOW_S:g} s after it before --duration = {a.duration} s (the attenuation windows)")
     input_file(a.params, "--params")
     input_file(a.control, "--control")
     output_folder(a.out)

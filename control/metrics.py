@@ -5,6 +5,7 @@ import numpy as np
 
 from davi.model.actuator import CoilSignals, coil_summary
 from davi.model.params import ActuatorParams
+from davi.model.params_base import ParameterError
 from davi.model.results import SimulationResult
 
 
@@ -14,7 +15,7 @@ def zone_points(zones, sensor_names) -> dict[str, list[str]]:
     for zone, points in out.items():
         missing = [p for p in points if p not in sensor_names]
         if missing:
-            raise ValueError(f"control.toml zones.{zone}: unknown points {missing} (known: {list(sensor_names)})")
+            raise ParameterError(f"control.toml zones.{zone}: unknown points {missing} (known: {list(sensor_names)})")
     return out
 
 

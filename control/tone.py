@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from davi.control.study_report import moving_rms
+from davi.model.params_base import ParameterError
 from davi.model.results import SimulationResult
 
 FRONT, REAR = (0, 1), (2, 3)     # FR FL | RR RL
@@ -17,7 +18,7 @@ def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0) -
     then on), and the ratio of front to rear actuator force amplitude at the end."""
     t, e = res.time, res.error_signals
     if switch_on - window < 0 or t[-1] - window <= switch_on:
-        raise ValueError(f"tone run of {t[-1]:.2f} s too short for switch-on at {switch_on} s and a {window} s window")
+        raise ParameterError(f"tone run of {t[-1]:.2f} s too short for switch-on at {switch_on} s and a {window} s window")
     before = (t >= switch_on - window) & (t < switch_on)
     after = t >= t[-1] - window
     rms_b = np.sqrt(np.mean(e[before] ** 2, axis=0))

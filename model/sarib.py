@@ -93,7 +93,7 @@ def unit_geometry(name: str, pad_center: np.ndarray, axis_x: float, p: SaribPara
     pivot = np.asarray(pad_center, dtype=float)
     radial = np.array([pivot[0] - axis_x, pivot[1], 0.0])
     if np.linalg.norm(radial) < 1e-6:
-        raise ValueError(f"sarib {name}: fitting pad lies on the rotor axis")
+        raise ParameterError(f"sarib {name}: fitting pad lies on the rotor axis")
     e_r = radial / np.linalg.norm(radial)
     e_z = np.array([0.0, 0.0, 1.0])
     e_t = np.cross(e_z, e_r)

@@ -19,6 +19,7 @@ from .channels import parse_channel
 from . import interrupt
 from .exu import is_fast
 from .loads import RotorLoad
+from .provenance import record_provenance
 from .results import SimulationResult
 
 ACC_LIMIT = 1.0e4      # m/s², an accelerometer beyond this means the run diverged
@@ -221,6 +222,7 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
             "wall_time_s": elapsed, "duration_s": duration, "step_size_s": sc.solver.step_size,
             "exudyn_build": "fast" if is_fast(plant.exu) else "normal", "load_case": sc.rotor_load.case,
             "status": "completed"}
+    record_provenance(meta, sc)          # code_version, parameters_hash, plant_hash
     res = _collect(plant, load, log_t, log_f, log_e, channels, meta)
     bar.update(float(res.time[-1]) if len(res.time) else 0.0, force=True)   # the time reached
     if hasattr(controller, "state_history"):

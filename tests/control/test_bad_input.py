@@ -26,6 +26,8 @@ def _refused(capsys, main, argv):
     (["run", "--case", "tone", "--frequency", "50"], "--frequency = 50.0 is outside the allowed range [1, 40] Hz"),
     (["tone", "--switch-on", "-1"], "--switch-on = -1.0 is outside the allowed range [0, inf) s"),
     (["tone", "--switch-on", "5", "--duration", "3"], "--switch-on = 5.0 s must be earlier than the end of the run"),
+    (["tone", "--switch-on", "0.5"], "tone: --switch-on = 0.5 s needs 1 s before it"),
+    (["tone", "--switch-on", "3", "--duration", "3.5"], "more than 1 s after it before --duration = 3.5 s"),
     (["study", "--jobs", "-3"], "--jobs = -3 is outside the allowed range [1, 256]"),
     (["study", "--jobs", "0"], "--jobs = 0 is outside the allowed range [1, 256]"),
 ])
