@@ -1,29 +1,37 @@
-"""``davi-simulate``: the seed's study of the controllers, the switch-on tone case, single runs.
+"""davi-simulate: the seed's study of the controllers, the switch-on tone case and single runs.
 
-    davi-simulate study [--preset coarse|default] [--out DIR] [--jobs N] [--controllers 1,2,..] [--duration S]
-    davi-simulate tone  [--frequency 17] [--switch-on 4] [--controller 1] [--duration 12] [--out DIR]
-    davi-simulate run   [--controller passive|1..6] [--case sweep|tone] [--frequency F] [--out DIR] ...
+commands:
+  study   passive suspension + controllers 1-6 on the 8 kN vertical 15 -> 19 Hz sweep in 10 s:
+          Tables 4-6 on the console and in study.json, rms_maps.png, time_histories.png
+  tone    a fixed bΩ tone, the controller switched on during the run (the seed's Fig. 10): tone.png
+  run     one scenario, saved for the viewer (davi-view --results DIR)
+
+bΩ is the blade-passing frequency (number of blades b times the rotor speed Ω), 17 Hz nominal.
+Run "davi-simulate COMMAND --help" for the options of each command.
 """
 from __future__ import annotations
 
-import argparse
 import json
+import os
 import sys
 from pathlib import Path
+
+from davi.model.cli_options import add_model_options, add_store_option, add_subparser, parser
 
 
 TONE_WINDOW_S = 1.0    # tone_figures' attenuation windows before switch-on and at the end
 
 
-def _common(p: argparse.ArgumentParser, out_default: str):
+def _common(p, out_default: str, duration_help: str):
     from davi.model.cli_args import add_debug, field_type
     from davi.model.params import RotorLoadParams
-    p.add_argument("--preset", default="default", choices=["default", "coarse"])
-    p.add_argument("--params", help="TOML file overriding plant parameters (data/*.toml keys)")
-    p.add_argument("--control", help="controller TOML (default data/control.toml)")
-    p.add_argument("--out", default=out_default, help=f"output folder (default {out_default})")
-    p.add_argument("--duration", type=field_type(RotorLoadParams, "duration", "--duration"),
-                   help="simulated time [s] (default: the load case's)")
+    add_model_options(p)
+    p.add_argument("--control", metavar="FILE",
+                   help="controller TOML (default: data/control.toml shipped with davi)")
+    p.add_argument("--out", metavar="DIR", default=out_default, help=f"output folder (default: {out_default})")
+    p.add_argument("--duration", metavar="S", type=field_type(RotorLoadParams, "duration", "--duration"),
+                   help=duration_help)
+    add_store_option(p)
     add_debug(p)
 
 
@@ -48,7 +56,7 @@ def cmd_study(a) -> int:
     ids = tuple(x.strip() for x in a.controllers.split(",")) if a.controllers else None
     kwargs = {"controllers": ids} if ids else {}
     study = run_study(Path(a.out), a.preset, a.params, a.control, a.jobs, duration=a.duration,
-                      log=lambda m: print(m, flush=True), **kwargs)
+                      log=lambda m: print(m, flush=True), store=a.store, **kwargs)
     bad = [k for k, v in study["controllers"].items() if v["status"] != "completed"]
     return 1 if bad else 0
 
@@ -59,7 +67,7 @@ def _run(a, controller_id, case, **extra) -> tuple[dict, Path]:
     label = "passive" if controller_id is None else f"controller_{controller_id}"
     out = Path(a.out)
     spec = RunSpec(label, controller_id, str(out / f"{label}.npz"), a.preset, a.params, a.control, case=case,
-                   duration=a.duration, **extra)
+                   duration=a.duration, store=a.store, **extra)
     info = run_one(spec)
     print(f"{label}: {info['status']} in {info['wall_time_s']:.1f} s wall -> {info['path']}")
     if info["status"] != "completed":
@@ -69,17 +77,12 @@ def _run(a, controller_id, case, **extra) -> tuple[dict, Path]:
 
 
 def cmd_tone(a) -> int:
-    from davi.control.tone import tone_figures, tone_plot
+    from davi.control.tone import format_tone, tone_figures, tone_plot
     from davi.model.results import SimulationResult
     info, path = _run(a, a.controller, "tone", tone_hz=a.frequency, switch_on=a.switch_on)
     res = SimulationResult.load(path)
     figs = tone_figures(res, a.switch_on)
-    for ch, db in zip(figs["channels"], figs["attenuation_db"]):
-        print(f"  {ch:18s} attenuation {db:+7.2f} dB")
-    print(f"  convergence: error level within 1 dB of its final value {figs['convergence_time_s']:.2f} s, "
-          f"weights within 10 % of their final value {figs['weights_settling_time_s']:.2f} s after switch-on")
-    print("  force amplitudes " + ", ".join(f"{k} {v:.1f} N" for k, v in figs["force_amplitude_n"].items())
-          + f"; front/rear ratio {figs['front_to_rear_force_ratio']:.2f}")
+    print(format_tone(figs))
     (path.parent / "tone.json").write_text(json.dumps(figs, indent=1))
     print(f"wrote {tone_plot(res, a.switch_on, path.with_name('tone.png'))}")
     return 0 if info["status"] == "completed" else 1
@@ -91,32 +94,42 @@ def cmd_run(a) -> int:
     return 0 if info["status"] == "completed" else 1
 
 
-def main(argv=None) -> int:
+def build_parser():
     from davi.control.config import FxlmsParams
-    from davi.model.cli_args import field_type, run_main, value_type
+    from davi.model.cli_args import field_type, value_type
     from davi.model.params import RotorLoadParams
     from davi.model.params_base import integer
     frequency = field_type(RotorLoadParams, "tone_hz", "--frequency")
     switch_on = field_type(FxlmsParams, "switch_on_time", "--switch-on")
-    ap = argparse.ArgumentParser(prog="davi-simulate", description=__doc__.split("\n")[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    st = sub.add_parser("study", help="passive + controllers 1-6 on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)")
-    _common(st, "results/study")
-    st.add_argument("--jobs", type=value_type(integer(1, 256), "--jobs"),
-                    help="parallel processes, [1, 256] (default: number of cores)")
-    st.add_argument("--controllers", help="comma-separated subset of 1-6 (default all)")
-    to = sub.add_parser("tone", help="fixed tone, controller switched on (Fig. 10)")
-    _common(to, "results/tone")
-    to.add_argument("--frequency", type=frequency, default=17.0, help="bΩ [Hz] (default 17)")
-    to.add_argument("--switch-on", type=switch_on, default=4.0, help="controller switch-on time [s] (default 4)")
-    to.add_argument("--controller", default="1", help="controller 1-6 (default 1)")
-    ru = sub.add_parser("run", help="one scenario, result saved for the viewer")
-    _common(ru, "results/run")
-    ru.add_argument("--controller", default="passive", help="passive or 1-6")
-    ru.add_argument("--case", choices=["sweep", "tone"], help="load case (default: the parameter file's)")
-    ru.add_argument("--frequency", type=frequency, help="bΩ of the tone case [Hz]")
-    ru.add_argument("--switch-on", type=switch_on, help="controller switch-on time [s]")
-    a = ap.parse_args(argv)
+    ap = parser("davi-simulate", __doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="{study,tone,run}")
+    st = add_subparser(sub, "study", "passive + controllers 1-6 on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)")
+    _common(st, "results/study", "duration of the sweep [s]; bΩ still runs 15 -> 19 Hz "
+                                  "(default: data/loads.toml's, 10 s)")
+    st.add_argument("--jobs", metavar="N", type=value_type(integer(1, 256), "--jobs"),
+                    help=f"parallel processes, 1-256 (default: the number of cores, {os.cpu_count()} here)")
+    st.add_argument("--controllers", metavar="LIST", help="comma-separated subset of 1-6 (default: 1,2,3,4,5,6)")
+    to = add_subparser(sub, "tone", "fixed bΩ tone, controller switched on during the run (Fig. 10)")
+    _common(to, "results/tone", "simulated time [s] (default: switch-on time + 8 s)")
+    to.add_argument("--frequency", metavar="HZ", type=frequency, default=17.0, help="bΩ of the tone [Hz] (default: 17)")
+    to.add_argument("--switch-on", metavar="S", type=switch_on, default=4.0,
+                    help="controller switch-on time [s] (default: 4)")
+    to.add_argument("--controller", metavar="ID", default="1", help="controller 1-6 (default: 1)")
+    ru = add_subparser(sub, "run", "one scenario, result saved for the viewer")
+    _common(ru, "results/run", "simulated time [s] (default: the load case's, 10 s)")
+    ru.add_argument("--controller", metavar="ID", default="passive", help="passive or 1-6 (default: passive)")
+    ru.add_argument("--case", choices=["sweep", "tone"],
+                    help="load case (default: data/loads.toml's, sweep 15 -> 19 Hz)")
+    ru.add_argument("--frequency", metavar="HZ", type=frequency,
+                    help="bΩ of the tone case [Hz] (default: data/loads.toml's, 17)")
+    ru.add_argument("--switch-on", metavar="S", type=switch_on,
+                    help="controller switch-on time [s] (default: control.toml fxlms.switch_on_time, 0)")
+    return ap
+
+
+def main(argv=None) -> int:
+    from davi.model.cli_args import run_main
+    a = build_parser().parse_args(argv)
 
     def command():
         if a.cmd == "tone":

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from davi.model.actuator import CoilSignals, coil_summary
+from davi.model.actuator import coil_figures
 from davi.model.params import ActuatorParams
 from davi.model.params_base import ParameterError
 from davi.model.results import SimulationResult
@@ -21,11 +21,11 @@ def zone_points(zones, sensor_names) -> dict[str, list[str]]:
 
 def zone_rms(res: SimulationResult, zones: dict[str, list[str]]) -> dict[str, float]:
     """sqrt(mean over the zone's points and over the run of |a|², all three axes) [m/s²]."""
+    mean_square = res.stat("mean_square", "sensor_acc")          # (Ns, 3), over every solver step
     out = {}
     for zone, points in zones.items():
         idx = [res.sensor_names.index(p) for p in points]
-        a = res.sensor_acc[:, idx, :]
-        out[zone] = float(np.sqrt(np.mean(np.sum(a * a, axis=2))))
+        out[zone] = float(np.sqrt(np.mean(np.sum(mean_square[idx], axis=1))))
     return out
 
 
@@ -35,9 +35,10 @@ def rms_change_pct(controlled: dict, passive: dict) -> dict[str, float]:
 
 
 def actuator_figures(res: SimulationResult, p: ActuatorParams) -> dict[str, dict[str, float]]:
-    """Tables 5-6 per actuator: max force [N], peak Joule power [W], mean power, voltage [V], current [A]."""
-    coil = coil_summary(p, CoilSignals(res.current, res.voltage, res.power))
-    figures = {"max_force_n": np.max(np.abs(res.actuator_force), axis=0), **coil}
+    """Tables 5-6 per actuator: max force [N], peak Joule power [W], mean power, voltage [V], current [A],
+    from the run's statistics over every solver step (exact for compact files too)."""
+    coil = coil_figures(p, res.stat("abs_max", "current"), res.stat("abs_max", "voltage"), res.stat("mean", "power"))
+    figures = {"max_force_n": res.stat("abs_max", "actuator_force"), **coil}
     return {k: {name: float(v[i]) for i, name in enumerate(res.actuator_names)} for k, v in figures.items()}
 
 
@@ -45,3 +46,11 @@ def vertex_rms(fuselage_c: np.ndarray, qdd_second_moment: np.ndarray) -> np.ndar
     """(Nv,) RMS acceleration magnitude per mesh vertex [m/s²] from C (3 Nv, n) and E[q̈ q̈ᵀ]."""
     per_row = np.einsum("ij,jk,ik->i", fuselage_c, qdd_second_moment, fuselage_c, optimize=True)
     return np.sqrt(np.maximum(per_row.reshape(-1, 3).sum(axis=1), 0.0))
+
+
+def moving_rms(t: np.ndarray, y: np.ndarray, window: float) -> np.ndarray:
+    """Moving RMS over ``window`` seconds of y (T, ...) along time (uniform steps); NaN for the first window."""
+    n = max(int(round(window / max(t[1] - t[0], 1e-12))), 1)
+    sq = np.cumsum(np.concatenate([np.zeros((1,) + y.shape[1:]), y * y]), axis=0)
+    out = np.sqrt(np.maximum(sq[n:] - sq[:-n], 0.0) / n)
+    return np.concatenate([np.full((n - 1,) + y.shape[1:], np.nan), out])

@@ -23,6 +23,7 @@ class RunSpec:
     switch_on: float | None = None   # s (default: control.toml fxlms.switch_on_time)
     mu_scale: float | None = None    # overrides the controller's mu_scale
     progress: bool | str = True      # True: bar, "lines": a line per 10 % (parallel jobs), False
+    store: str = "compact"           # result file: "compact" (thinned, float32) or "full" (model/results.py)
 
 
 def scenario_for(spec: RunSpec):
@@ -94,7 +95,7 @@ def run_one(spec: RunSpec) -> dict:
         if controller is not None:
             res.meta["controller_label"] = controller_config(control, spec.controller_id).label
         record_provenance(res.meta, scenario, control)
-        path = res.save(spec.out)
+        path = res.save(spec.out, store=spec.store)
     info = {"label": spec.label, "path": str(Path(path)), "status": res.meta["status"],
             "wall_time_s": res.meta["wall_time_s"]}
     if message:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -16,9 +17,9 @@ ACTUATORS = ("FR", "FL", "RR", "RL")
 
 
 def study_specs(out: Path, preset: str, params=None, control_file=None, controllers=CONTROLLER_IDS,
-                duration=None, progress=True) -> list[RunSpec]:
+                duration=None, progress=True, store="compact") -> list[RunSpec]:
     base = dict(preset=preset, params=params, control_file=control_file, case="sweep", duration=duration,
-                progress=progress)
+                progress=progress, store=store)
     specs = [RunSpec("passive", None, str(out / "passive.npz"), **base)]
     specs += [RunSpec(f"controller_{c}", str(c), str(out / f"controller_{c}.npz"), **base) for c in controllers]
     return specs
@@ -61,7 +62,6 @@ def tables(out: Path, infos: list[dict], scenario, lp, control_file=None, log=pr
     passive = results["passive"]
     zones = zone_points(control.zones, passive.sensor_names)
     rms_passive = zone_rms(passive, zones)
-    log("optimal bounds from the linearised plant")
     load = scenario.rotor_load
     freq = np.linspace(load.sweep_start_hz, load.sweep_end_hz, 81)
     study = {"preset": scenario.preset, "zones": zones, "load_case": {"sweep_hz": [load.sweep_start_hz, load.sweep_end_hz],
@@ -87,7 +87,7 @@ def tables(out: Path, infos: list[dict], scenario, lp, control_file=None, log=pr
 
 
 def run_study(out: Path, preset="default", params=None, control_file=None, jobs=None, controllers=CONTROLLER_IDS,
-              duration=None, log=print) -> dict:
+              duration=None, log=print, store="compact") -> dict:
     """Run everything, write results, study.json and figures into ``out``; returns the study dict."""
     import json
     from davi.control import study_report
@@ -99,10 +99,11 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     out.mkdir(parents=True, exist_ok=True)
     jobs = jobs or os.cpu_count() or 1
     specs = study_specs(out, preset, params, control_file, controllers, duration,
-                        progress=True if jobs == 1 else "lines")
+                        progress=True if jobs == 1 else "lines", store=store)
     t0 = time.perf_counter()
     log(f"study: {len(specs)} runs on {jobs} process(es), results in {out}")
-    scenario, lp = linear_plant(preset, params, control_file, duration, log)  # fills the cache before the jobs
+    scenario, lp = linear_plant(preset, params, control_file, duration,  # fills the cache before the jobs
+                                lambda m: print(m, file=sys.stderr, flush=True))
     infos = run_jobs(specs, jobs, log)
     study = tables(out, infos, scenario, lp, control_file, log)
     record_provenance(study, scenario, control)          # code_version, parameters_hash, plant_hash

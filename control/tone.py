@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from davi.control.study_report import moving_rms
+from davi.control.metrics import moving_rms
 from davi.model.params_base import ParameterError
 from davi.model.results import SimulationResult
 
@@ -47,29 +47,70 @@ def weights_settling_time(res: SimulationResult, switch_on: float, fraction: flo
     return float(res.controller_time[outside[-1]] - switch_on) if len(outside) else 0.0
 
 
+def format_tone(figs: dict) -> str:
+    """Console table of :func:`tone_figures`."""
+    lines = [f"  {'error channel':18s}  {'attenuation [dB]':>16s}"]
+    lines += [f"  {ch:18s}  {db:+16.2f}" for ch, db in zip(figs["channels"], figs["attenuation_db"])]
+    lines += ["", f"  {'convergence after switch-on':44s}  {'time [s]':>8s}",
+              f"  {'error level within 1 dB of its final value':44s}  {figs['convergence_time_s']:8.2f}",
+              f"  {'weights within 10 % of their final value':44s}  {figs['weights_settling_time_s']:8.2f}",
+              "", f"  {'actuator':8s}  {'force amplitude [N]':>19s}"]
+    lines += [f"  {k:8s}  {v:19.1f}" for k, v in figs["force_amplitude_n"].items()]
+    lines.append(f"  front/rear force ratio {figs['front_to_rear_force_ratio']:.2f}")
+    return "\n".join(lines)
+
+
+LEVEL_PERIODS = 3        # moving-RMS window of the tone plot, in periods of the tone
+
+
 def tone_plot(res: SimulationResult, switch_on: float, path: Path) -> Path:
-    """Fig. 10: error signals (a), weights (b), command forces (c)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    """Write the PNG of :func:`tone_figure` to ``path``."""
+    from davi.control.figure_style import save_figure
+    return save_figure(tone_figure(res, switch_on), path)
+
+
+def tone_figure(res: SimulationResult, switch_on: float):
+    """Fig. 10: error levels in dB (a), FXLMS weights (b), actuator force amplitudes (c); switch-on marked."""
+    from davi.control.figure_style import RUN_COLORS, RUN_DASHES, pyplot
+    plt = pyplot()
+    f_hz = float(np.median(res.frequency_hz)) if len(res.frequency_hz) else 17.0
+    window = LEVEL_PERIODS / f_hz
+    t = res.time
+    before = (t >= switch_on - 1.0) & (t < switch_on)
+    fig, ax = plt.subplots(3, 1, figsize=(11, 10), sharex=True)
     for i, name in enumerate(res.error_sensor_names):
-        ax[0].plot(res.time, res.error_signals[:, i], lw=0.5, label=name)
-    ax[0].set_ylabel("error signal [m/s² or N]")
+        e = res.error_signals[:, i]
+        ref = np.sqrt(np.mean(e[before] ** 2)) if before.any() else 1.0
+        level = 20 * np.log10(np.maximum(moving_rms(t, e, window), 1e-300) / ref)
+        ax[0].plot(t, level, lw=1.3, color=RUN_COLORS[i % 7], ls=RUN_DASHES[i % 7], label=name)
+    ax[0].set_ylabel("error level [dB re the last\n1 s before switch-on]")
+    ax[0].set_title(f"(a) error signals: moving RMS over {LEVEL_PERIODS} periods ({window * 1000:.0f} ms)",
+                    fontsize=10, loc="left")
     if len(res.controller_time):
-        for k in range(res.controller_state.shape[1]):
-            ax[1].plot(res.controller_time, res.controller_state[:, k], lw=0.8,
-                       label=f"w {res.actuator_names[k // 2]},{k % 2}")
-    ax[1].set_ylabel("FXLMS weights [N]")
+        w = res.controller_state
+        for k in range(w.shape[1]):
+            act = res.actuator_names[k // 2] if k // 2 < len(res.actuator_names) else f"#{k // 2}"
+            part = "cos" if k % 2 == 0 else "sin"
+            ax[1].plot(res.controller_time, w[:, k], lw=1.2, color=RUN_COLORS[(k // 2) % 7],
+                       ls="-" if k % 2 == 0 else "--", label=f"{act} {part} component")
+    ax[1].set_ylabel("FXLMS weight [N]")
+    ax[1].set_title("(b) FXLMS weights: cos and sin components of each actuator's command "
+                    "y = w_cos cos(phase) + w_sin sin(phase)", fontsize=10, loc="left")
     for i, name in enumerate(res.actuator_names):
-        ax[2].plot(res.time, res.actuator_force[:, i], lw=0.5, label=name)
-    ax[2].set_ylabel("actuator force [N]")
+        amp = np.sqrt(2) * moving_rms(t, res.actuator_force[:, i], window)
+        ax[2].plot(t, amp, lw=1.6 if i % 2 == 0 else 1.2, color=RUN_COLORS[i % 7], ls=RUN_DASHES[i % 7],
+                   label=f"{name}")
+    ax[2].set_ylabel("force amplitude [N]")
+    ax[2].set_title(f"(c) actuator force amplitudes (√2 × moving RMS over {LEVEL_PERIODS} periods); "
+                    "FR and FL nearly coincide by symmetry", fontsize=10, loc="left")
     ax[2].set_xlabel("time [s]")
     for a in ax:
-        a.axvline(switch_on, color="k", lw=0.8, ls="--")
-        a.legend(fontsize=7, ncol=4, loc="upper left")
+        a.axvline(switch_on, color="k", lw=1.0, ls=":", label=f"controller switched on, t = {switch_on:g} s")
+        a.legend(fontsize=8, ncol=3, loc="upper left" if a is ax[1] else "best")
         a.grid(alpha=0.3)
+    cid = res.meta.get("controller_id")
+    who = f"controller {cid} ({res.meta.get('controller_label', '')})" if cid else res.meta.get("label", "")
+    fig.suptitle(f"Switch-on on a fixed {f_hz:g} Hz bΩ tone, {who}, {res.meta.get('preset', '')} preset",
+                 fontsize=12)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig

@@ -40,8 +40,13 @@ def coil_summary(p: ActuatorParams, s: CoilSignals) -> dict[str, np.ndarray]:
     ``power_w`` is the peak Joule power R I_max² (the seed's Table 5 matches R I_max² with
     R = 1.4 Ω); ``mean_power_w`` the mean electrical input power; ``voltage_v``/``current_a`` peaks.
     """
-    i_max = np.max(np.abs(s.current), axis=0)
-    return {"current_a": i_max,
-            "voltage_v": np.max(np.abs(s.voltage), axis=0),
-            "power_w": p.resistance * i_max ** 2,
-            "mean_power_w": np.mean(s.power, axis=0)}
+    return coil_figures(p, np.max(np.abs(s.current), axis=0), np.max(np.abs(s.voltage), axis=0),
+                        np.mean(s.power, axis=0))
+
+
+def coil_figures(p: ActuatorParams, current_peak: np.ndarray, voltage_peak: np.ndarray,
+                 mean_power: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`coil_summary` from the peaks of |I| [A], |U| [V] and the mean power [W] per actuator."""
+    i_max = np.asarray(current_peak, dtype=float)
+    return {"current_a": i_max, "voltage_v": np.asarray(voltage_peak, dtype=float),
+            "power_w": p.resistance * i_max ** 2, "mean_power_w": np.asarray(mean_power, dtype=float)}

@@ -1,12 +1,17 @@
-"""``davi-model``: linearised checks of the plant and the viewer's scene artifact.
+"""davi-model: the plant's linearised checks and the viewer's scene file.
 
-    davi-model modes [--preset coarse|default] [--params FILE] [--json PATH] [--export PATH.npz] [--plot PATH.png]
-                     [--no-nonlinear]
-    davi-model scene [--preset coarse|default] [--params FILE] [--out PATH]
+commands:
+  modes   eigenfrequencies below 60 Hz with a description, the isolated SARIB unit's anti-resonance,
+          the passive transmissibility notch, Craig-Bampton vs full FE frequencies and a linear vs
+          nonlinear check at 17 Hz (an 11 s Exudyn run on the default preset; --no-nonlinear skips it)
+  scene   write (or reuse) the viewer's scene file and print its path
+
+The first call of a preset meshes the fuselage and reduces it (coarse about 20 s, default about
+1 min) and computes the full FE check (coarse 15 s, default about 1 min); both are cached.
+Run "davi-model COMMAND --help" for the options of each command.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -73,22 +78,32 @@ def cmd_scene(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    from .cli_args import add_debug, input_file, output_folder, run_main
-    ap = argparse.ArgumentParser(prog="davi-model", description=__doc__.split("\n")[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
+def build_parser():
+    from .cli_args import add_debug
+    from .cli_options import add_model_options, add_subparser, parser
+    ap = parser("davi-model", __doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="{modes,scene}")
     for name, helptext in (("modes", "eigenfrequencies, anti-resonance, notch, CB and linear-vs-nonlinear checks"),
                            ("scene", "write (or reuse) the viewer's scene file and print its path")):
-        p = sub.add_parser(name, help=helptext)
-        p.add_argument("--preset", default="default", choices=["default", "coarse"])
-        p.add_argument("--params", help="TOML file overriding parameters of the preset")
+        p = add_subparser(sub, name, helptext)
+        add_model_options(p)
         add_debug(p)
-    sub.choices["modes"].add_argument("--json", help="write the figures as JSON")
-    sub.choices["modes"].add_argument("--export", help="write M, K, D, B, C as NPZ")
-    sub.choices["modes"].add_argument("--plot", help="PNG of the passive transmissibility and accelerance")
-    sub.choices["modes"].add_argument("--no-nonlinear", action="store_true", help="skip the nonlinear 17 Hz run")
-    sub.choices["scene"].add_argument("--out", help="scene file to write (default: the cache)")
-    args = ap.parse_args(argv)
+    modes = sub.choices["modes"]
+    modes.add_argument("--json", metavar="PATH", help="write every figure of the report as JSON (default: none)")
+    modes.add_argument("--export", metavar="PATH.npz",
+                       help="write M, K, D, B_hub, B_act, C_acc, sensor_names as NPZ (default: none)")
+    modes.add_argument("--plot", metavar="PATH.png",
+                       help="PNG of the passive transmissibility and accelerance, 14-20 Hz (default: none)")
+    modes.add_argument("--no-nonlinear", action="store_true",
+                       help="skip the nonlinear 17 Hz check, a 5 s Exudyn run (default: run it)")
+    sub.choices["scene"].add_argument("--out", metavar="PATH",
+                                      help="scene file to write (default: scene_<preset>.npz in the cache)")
+    return ap
+
+
+def main(argv=None) -> int:
+    from .cli_args import input_file, output_folder, run_main
+    args = build_parser().parse_args(argv)
 
     def command():
         input_file(args.params, "--params")

@@ -80,7 +80,7 @@ def input_file(path: str | Path | None, flag: str) -> str | None:
 
 
 def add_debug(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error (default: off)")
 
 
 def run_main(prog: str, command: Callable[[], int], debug: bool) -> int:

@@ -24,6 +24,7 @@ import numpy as np
 from . import fuselage as fz
 from . import cache
 from .params_base import to_table
+from .progress import heartbeat
 
 CACHE_FORMAT = 2  # bump when the cached layout changes
 
@@ -117,7 +118,7 @@ def _compute(p: fz.FuselageParams, log) -> tuple[object, dict]:
     from exudyn.FEM import FEMinterface, HCBstaticModeSelection
     t0 = time.perf_counter()
     log(f"fuselage: meshing (maxh {p.mesh_size} m, order {p.mesh_order}) ...")
-    with quiet():
+    with quiet(), heartbeat(log, "fuselage: meshing"):
         mesh, volumes = fz.mesh_fuselage(p)
         fem = FEMinterface()
         fem.ImportMeshFromNGsolve(mesh, materials=fz.zone_materials(p, volumes), boundaryNamesList=list(fz.PADS),
@@ -128,7 +129,7 @@ def _compute(p: fz.FuselageParams, log) -> tuple[object, dict]:
     interfaces = {n: np.sort(np.asarray(sets[n]["NodeNumbers"], dtype=np.int64)) for n in fz.PADS}
     weights = {n: np.asarray(fem.GetNodeWeightsFromSurfaceAreas(interfaces[n])) for n in fz.PADS}
     log(f"fuselage: Craig-Bampton, 6 RBE2 interfaces + {p.n_eigen_modes} eigenmodes ...")
-    with quiet():
+    with quiet(), heartbeat(log, "fuselage: Craig-Bampton reduction"):
         fem.ComputeHurtyCraigBamptonModes(
             boundaryNodesList=[interfaces[n] for n in fz.PADS], nEigenModes=p.n_eigen_modes,
             useSparseSolver=True, computationMode=HCBstaticModeSelection.RBE2,
@@ -260,7 +261,8 @@ def _check(red: ReducedFuselage, f_max_hz: float, log) -> dict:
     t0 = time.perf_counter()
     log(f"fuselage: full FE free-free eigenvalues ({3 * red.n_nodes} dof) ...")
     K, M = red.fem.GetStiffnessMatrix(), red.fem.GetMassMatrix()
-    full = full_free_free_hz(K, M, f_max_hz)
+    with heartbeat(log, "fuselage: full FE eigenvalues"):
+        full = full_free_free_hz(K, M, f_max_hz)
     f_red, shapes = reduced_free_free(red)
     elastic_full, n = full[6:], int(np.sum(full[6:] < f_max_hz))
     elastic_red, shapes = f_red[6:6 + n], shapes[:, 6:6 + n]

@@ -77,8 +77,11 @@ def ffrf_interface(reduced, damping_ratio: float, log=print):
     sources = cache.source_files(SOURCES)
 
     def interface():
+        from .progress import heartbeat
         log("fuselage: building the FFRF body interface (once per mesh)")
-        return _interface_arrays(ObjectFFRFreducedOrderInterface(reduced.fem, rigidBodyNodeType="NodeType.RotationRxyz"))
+        with heartbeat(log, "fuselage: FFRF body interface"):
+            cms = ObjectFFRFreducedOrderInterface(reduced.fem, rigidBodyNodeType="NodeType.RotationRxyz")
+        return _interface_arrays(cms)
 
     def damping():
         k, m, _ = free_free_matrices(reduced)

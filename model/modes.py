@@ -46,7 +46,8 @@ def _six(mbs, node) -> slice:
 
 
 def describe(plant: Plant, lp: LinearPlant, modes: Modes, index: int) -> str:
-    """'fuselage 80 %, gearbox 15 % — largest motion: tail (tail_rotor z)' for mode ``index``."""
+    """'kinetic energy fuselage 80 %, gearbox 15 % - fuselage motion largest in tail, nose (tail_rotor z)':
+    the bodies' shares of the mode's kinetic energy (v_part^T M_part v_part), then where the accelerometers move most."""
     f = modes.frequencies_hz[index]
     if abs(f) < RIGID_HZ:
         return "rigid-body mode of the free-flying aircraft"
@@ -54,7 +55,7 @@ def describe(plant: Plant, lp: LinearPlant, modes: Modes, index: int) -> str:
     energy = {k: float(v[s] @ lp.M[s, s] @ v[s]) for k, s in part_slices(plant).items()}
     total = sum(energy.values()) or 1.0
     top = sorted(energy.items(), key=lambda kv: -kv[1])[:3]
-    share = ", ".join(f"{k} {100 * e / total:.0f} %" for k, e in top if e / total > 0.05)
+    share = "kinetic energy " + ", ".join(f"{k} {100 * e / total:.0f} %" for k, e in top if e / total > 0.05)
     disp = (lp.C_acc @ v).reshape(-1, 3)
     amp = np.linalg.norm(disp, axis=1)
     k = int(np.argmax(amp))

@@ -77,7 +77,7 @@ class Progress:
             self.last = now
             sys.stderr.write(f"\r{self.label} [{'#' * int(30 * frac):<30}] t = {t:6.2f}/{self.t_end:.2f} s"
                              f"  wall {now - self.start:6.1f} s" + ("\n" if force else ""))
-        elif not self.tty and (frac * 10 >= self.next_tenth or force):
+        elif not self.tty and (frac * 10 >= self.next_tenth or (force and frac * 10 > self.next_tenth - 1)):
             self.next_tenth = int(frac * 10) + 1
             sys.stderr.write(f"{self.label}: t = {t:.2f}/{self.t_end:.2f} s, wall {now - self.start:.1f} s\n")
         sys.stderr.flush()

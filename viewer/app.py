@@ -15,12 +15,21 @@ import viser
 
 from . import geometry, plots
 from .nodes import add_scene_nodes
-from .panels import build_panels
+from .panels import build_panels, first_elastic_mode
 from .rms import RMS_ABS, RmsMaps
 
 PLOT_PERIOD_S = 0.25      # at most 4 time-marker redraws per second
 SLIDER_PERIOD_S = 0.1     # time slider follows playback at 10 Hz
 LABEL_PERIOD_S = 0.2      # sensor labels follow an animation at 5 Hz (~0.1 ms per label)
+
+
+def interpolate_q(time: np.ndarray, q: np.ndarray, t: float) -> np.ndarray:
+    """q (n,) at time t, linear between the stored samples (compact results keep q at 250 Hz)."""
+    if len(time) < 2:
+        return q[0]
+    j = int(np.clip(np.searchsorted(time, t), 1, len(time) - 1))
+    w = float(np.clip((t - time[j - 1]) / (time[j] - time[j - 1]), 0.0, 1.0))
+    return (1.0 - w) * q[j - 1] + w * q[j]
 
 
 @dataclasses.dataclass
@@ -56,7 +65,7 @@ class ViewerApp:
         self.scene, self.results, self.problems = scene, list(results), list(problems)
         self.fps = fps
         self.lock = threading.RLock()
-        self.state = ViewState()
+        self.state = ViewState(mode=first_elastic_mode(scene))
         self.stack = geometry.stack_scene(scene)
         self._mode_shapes = {}
         self.rms = RmsMaps(scene, self.results) if self.results else None
@@ -92,7 +101,8 @@ class ViewerApp:
     # ---- text -----------------------------------------------------------------
     def mode_text(self) -> str:
         k = self.state.mode
-        return (f"**Mode {k + 1}** — f = {self.scene.frequencies_hz[k]:.3f} Hz  \n"
+        f = self.scene.frequencies_hz[k]
+        return (f"**Mode {k + 1}** — f = {0.0 if abs(f) < 0.5 else f:.3f} Hz  \n"
                 f"{self.scene.mode_descriptions[k]}")
 
     def problems_text(self) -> str:
@@ -166,9 +176,8 @@ class ViewerApp:
             return self.stack.rest + factor * self.mode_shape(s.mode)
         if s.view == "run playback" and self.results:
             result = self.results[s.run]
-            i = min(int(np.searchsorted(result.time, s.run_time)), len(result.time) - 1)
-            return geometry.deformed_vertices(self.stack.rest, self.stack.C, result.q[i],
-                                              s.run_scale)
+            return geometry.deformed_vertices(self.stack.rest, self.stack.C,
+                                              interpolate_q(result.time, result.q, s.run_time), s.run_scale)
         return self.stack.rest
 
     def _advance(self, dt: float) -> bool:

@@ -1,16 +1,17 @@
-"""``davi-view``: serve modes, transfer functions, RMS maps and run playback in the browser.
+"""davi-view: modes, transfer functions, RMS maps and run playback of davi in the browser.
 
-The scene comes from ``--scene PATH`` or, without it, from the producer run as a
-subprocess in an isolated interpreter (``python -I -m davi.model.cli scene --preset P
-[--params FILE]``: a ``davi/`` folder in the working directory cannot shadow the installed
-code; its last stdout line is the scene path), so that exudyn never loads into this process.
-The producer reuses the cached scene, or rebuilds it when the plant, the model code or the
-file changed or was damaged.
+The scene comes from --scene PATH or, without it, from the producer run as a subprocess
+in an isolated interpreter (python -I -m davi.model.cli scene --preset P [--params FILE]:
+a davi/ folder in the working directory cannot shadow the installed code; its last stdout
+line is the scene path), so that exudyn never loads into this process. The producer reuses
+the cached scene, or rebuilds it when the plant, the model code or the file changed or was
+damaged.
 
-A busy ``--port`` is refused (an ssh tunnel to it would reach another server); ``--port 0``
-picks a free one and prints it. Results computed on another plant than the scene's
-(``plant_hash``) are shown but flagged. Bad input exits 2 with its message; an internal
-error exits 1 (traceback with ``--debug``).
+A busy --port is refused (an ssh tunnel to it would reach another server); --port 0 picks a
+free one and prints it. Results computed on another plant than the scene's (plant_hash) are
+shown but flagged. Bad input exits 2 with its message; an internal error exits 1 (traceback
+with --debug). On a remote machine, forward the port and open http://127.0.0.1:8080 locally:
+ssh -L 8080:127.0.0.1:8080 HOST
 """
 from __future__ import annotations
 
@@ -29,23 +30,31 @@ PLAIN_ENV = "DAVI_VIEW_PLAIN"
 
 
 def parse_args(argv=None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog="davi-view", description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", default="default", choices=("coarse", "default"),
-                        help="model preset whose scene is built or reused (default: default)")
-    parser.add_argument("--results", type=Path, default=None,
-                        help="folder of result files (<label>.npz) from davi-simulate")
-    parser.add_argument("--scene", type=Path, default=None,
-                        help="scene file to show (skips the producer)")
-    parser.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1)")
-    parser.add_argument("--params", type=Path, default=None,
-                        help="TOML file overriding plant parameters, as given to davi-simulate")
+    return build_parser().parse_args(argv)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    first, _, rest = __doc__.partition("\n")
+    parser = argparse.ArgumentParser(prog="davi-view", description=first, epilog=rest.strip(),
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--preset", default="default", choices=("default", "coarse"),
+                        help="model preset whose scene is built or reused: default (the full fuselage "
+                             "mesh) or coarse (a fast mesh) (default: default)")
+    parser.add_argument("--results", metavar="DIR", type=Path, default=None,
+                        help="folder of result files (<label>.npz) from davi-simulate "
+                             "(default: none, modes and transfer functions only)")
+    parser.add_argument("--scene", metavar="PATH", type=Path, default=None,
+                        help="scene file to show (default: built or reused by davi-model scene)")
+    parser.add_argument("--host", default="127.0.0.1", help="address to serve on (default: 127.0.0.1)")
+    parser.add_argument("--params", metavar="FILE", type=Path, default=None,
+                        help="TOML file overriding plant parameters, as given to davi-simulate (default: none)")
     parser.add_argument("--port", type=int, default=8080,
-                        help="port (default 8080; a busy one is refused; 0 picks a free one)")
-    parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
+                        help="port (default: 8080; a busy one is refused; 0 picks a free one)")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error (default: off)")
     parser.add_argument("--plain", action="store_true",
-                        help=f"no environment map, no shadows (also ${PLAIN_ENV}=1)")
+                        help=f"no environment map, no shadows (also ${PLAIN_ENV}=1) (default: off)")
     parser.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)
-    return parser.parse_args(argv)
+    return parser
 
 
 class ViewerInputError(Exception):

@@ -24,6 +24,7 @@ class Panels:
     labels: object
     problems: object
     note: object = None
+    rigid: object = None
     run: object = None
     run_time: object = None
     run_scale: object = None
@@ -36,25 +37,53 @@ class Panels:
     rms_info: object = None
 
 
-def mode_options(scene) -> list[str]:
-    """Dropdown entries "k: f Hz — description" (k from 1)."""
-    return [f"{k + 1}: {f:.2f} Hz — {d}" for k, (f, d) in
-            enumerate(zip(scene.frequencies_hz, scene.mode_descriptions))]
+RIGID_HZ = 0.5    # modes below this are the free aircraft's rigid-body modes (shown as 0 Hz)
+
+
+def is_rigid(f_hz: float) -> bool:
+    return abs(float(f_hz)) < RIGID_HZ
+
+
+def first_elastic_mode(scene) -> int:
+    """Index of the first mode that is not a rigid-body mode (0 if all are)."""
+    return next((k for k, f in enumerate(scene.frequencies_hz) if not is_rigid(f)), 0)
+
+
+def mode_options(scene, rigid: bool = True) -> list[str]:
+    """Dropdown entries "k: f Hz — description" (k from 1); rigid=False leaves the rigid-body modes out."""
+    options = [f"{k + 1}: {0.0 if is_rigid(f) else f:.2f} Hz — {d}" for k, (f, d) in
+               enumerate(zip(scene.frequencies_hz, scene.mode_descriptions)) if rigid or not is_rigid(f)]
+    return options or mode_options(scene, rigid=True)
+
+
+def mode_index(option: str) -> int:
+    """Mode index (from 0) of a dropdown entry."""
+    return int(option.split(":", 1)[0]) - 1
 
 
 def _mode_panel(gui, app) -> dict:
-    options = mode_options(app.scene)
+    options = mode_options(app.scene, rigid=False)
+    n_rigid = sum(is_rigid(f) for f in app.scene.frequencies_hz)
     with gui.add_folder("Modes"):
-        mode = gui.add_dropdown("mode", options, initial_value=options[app.state.mode])
+        mode = gui.add_dropdown("mode", options,
+                                initial_value=next(o for o in options if mode_index(o) == app.state.mode))
+        rigid = gui.add_checkbox(f"list the {n_rigid} rigid-body modes", False, visible=n_rigid > 0)
         info = gui.add_markdown(app.mode_text())
         amplitude = gui.add_slider("amplitude [m]", 0.0, 2.0, 0.01, app.state.amplitude)
         speed = gui.add_slider("speed [cycles/s]", 0.05, 3.0, 0.05, app.state.speed_hz)
         playing = gui.add_checkbox("play (paused: peak)", app.state.playing)
-    mode.on_update(lambda _: app.select_mode(options.index(mode.value)))
+    mode.on_update(lambda _: app.select_mode(mode_index(mode.value)))
+
+    def list_rigid(_):
+        current = mode.value
+        mode.options = mode_options(app.scene, rigid=rigid.value)
+        if current not in mode.options:
+            mode.value = mode.options[0]
+    rigid.on_update(list_rigid)
     amplitude.on_update(lambda _: app.set_mode_params(amplitude=amplitude.value))
     speed.on_update(lambda _: app.set_mode_params(speed_hz=speed.value))
     playing.on_update(lambda _: app.set_mode_params(playing=playing.value))
-    return dict(mode=mode, mode_info=info, amplitude=amplitude, speed=speed, playing=playing)
+    return dict(mode=mode, mode_info=info, amplitude=amplitude, speed=speed, playing=playing, rigid=rigid)
 
 
 def _runs_panel(gui, app) -> dict:

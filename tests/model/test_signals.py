@@ -66,10 +66,11 @@ def _result(n_t=50, n=7):
 
 def test_result_round_trip(tmp_path):
     res = _result()
-    path = res.save(tmp_path / "run")
+    path = res.save(tmp_path / "run", store="full")
     assert path.name == "run.npz" and [p.name for p in tmp_path.iterdir()] == ["run.npz"]
     back = SimulationResult.load(path)
-    assert back.meta == res.meta and back.sensor_names == ["a", "b"]
+    assert back.meta == {**res.meta, "store": "full", "stored_step_s": res.time[1] - res.time[0]}
+    assert back.sensor_names == ["a", "b"]
     assert np.array_equal(back.sensor_acc, res.sensor_acc) and np.array_equal(back.q, res.q)
 
 

@@ -81,17 +81,17 @@ def test_run_playback(app):
     app.panels.run.value = "controller 1"
     result = app.results[1]
     assert app.state.run == 1 and app.panels.run_scale.value == pytest.approx(app.run_scales[1], rel=1e-3)
-    app.panels.run_time.value = 0.5
+    t = 0.5 * (result.time[40] + result.time[41])       # between two stored samples: linear in between
+    app.panels.run_time.value = t
     app.tick(0.0)
-    i = int(np.searchsorted(result.time, 0.5))
     expected = geometry.deformed_vertices(app.scene.fuselage_vertices, app.scene.fuselage_C,
-                                          result.q[i], app.state.run_scale)
+                                          0.5 * (result.q[40] + result.q[41]), app.state.run_scale)
     np.testing.assert_allclose(fuselage(app), expected, atol=1e-5)
     image = np.array(app.panels.run_plot.image)
     app.panels.run_playing.value = True
     time.sleep(0.3)
     app.tick(1.0)
-    assert app.state.run_time == pytest.approx(0.5 + app.state.run_speed, abs=1e-9)
+    assert app.state.run_time == pytest.approx(t + app.state.run_speed, abs=1e-9)
     assert app.panels.run_time.value == pytest.approx(app.state.run_time, abs=1e-3)
     assert not np.array_equal(image, np.array(app.panels.run_plot.image))
     for _ in range(30):                 # wraps around at the end of the run

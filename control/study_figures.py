@@ -1,0 +1,200 @@
+"""The study's report figures: Fig. 9 RMS maps on the fuselage skins and the sweep's time histories."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from davi.control.figure_style import PASSIVE_STYLE, VIEWS, facing_faces, project, pyplot, run_style, save_figure
+from davi.control.metrics import moving_rms, vertex_rms
+
+ZONES = ("cockpit", "cabin", "global")
+ENVELOPE_WINDOW_S = 0.25      # moving-RMS window of the time histories
+LOAD_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+
+
+def _controllers(study: dict):
+    return [(k, v) for k, v in study["controllers"].items() if k != "passive"]
+
+
+def load_case_text(study: dict) -> str:
+    """'hub Fz 8 kN at bΩ, swept 15 -> 19 Hz in 10 s' from study.json's load_case."""
+    lc = study["load_case"]
+    parts = [f"{name} {a / 1000:g} kN" if i < 3 else f"{name} {a / 1000:g} kN m"
+             for i, (name, a) in enumerate(zip(LOAD_NAMES, lc["hub_amplitudes"])) if a]
+    lo, hi = lc["sweep_hz"]
+    return f"hub {', '.join(parts) or 'no load'} at bΩ, swept {lo:g} -> {hi:g} Hz in {lc['duration_s']:g} s"
+
+
+def run_title(label: str, entry: dict | None) -> str:
+    """'passive suspension' or 'controller 3 (suspension fittings: fitting_FR:z, ...)'."""
+    if entry is None:
+        return "passive suspension"
+    sensors = entry["error_sensors"]
+    listed = ", ".join(sensors) if len(sensors) <= 4 else f"{len(sensors)} channels, every accelerometer z"
+    return f"controller {label.split('_')[1]} ({entry['label']}: {listed})"
+
+
+def _error_points(entry: dict | None, names: list[str], positions: np.ndarray):
+    """(accelerometer positions (k, 3), strut positions at their fittings (m, 3)) of a controller."""
+    acc, strut = [], []
+    for ch in (entry or {}).get("error_sensors", []):
+        name = ch.split(":")[0]
+        if name.startswith("strut_") and "fitting_" + name[6:] in names:
+            strut.append(positions[names.index("fitting_" + name[6:])])
+        elif name in names:
+            acc.append(positions[names.index(name)])
+    return np.reshape(acc, (-1, 3)), np.reshape(strut, (-1, 3))
+
+
+SKIN_GAP_M = 0.6     # vertical gap between the two skins drawn in one panel [m]
+
+
+def _skins(ax, verts, faces, values, views, norm, cmap, acc, strut):
+    """Two orthographic views of the fuselage stacked in one panel (e.g. top skin above the bottom skin),
+    faces turned away from the eye culled, near faces drawn last; error sensors marked on both."""
+    from matplotlib.collections import PolyCollection
+    offset, coll = 0.0, None
+    for view in views:
+        xy = project(verts, view)
+        shift = np.array([0.0, offset - xy[:, 1].max()])
+        order, _ = facing_faces(verts, faces, view)
+        coll = PolyCollection(project(verts[faces[order]], view) + shift, array=values[faces[order]].mean(axis=1),
+                              cmap=cmap, norm=norm, edgecolors="face", linewidths=0.2)
+        ax.add_collection(coll)
+        for points, marker in ((acc, "o"), (strut, "^")):
+            if len(points):
+                p = project(points, view) + shift
+                ax.scatter(p[:, 0], p[:, 1], s=36, marker=marker, facecolor="white", edgecolor="black",
+                           linewidths=1.1, zorder=5)
+        ax.text(xy[:, 0].max() + 0.3, offset - 0.5 * np.ptp(xy[:, 1]), VIEWS[view][0].split("(")[-1].rstrip(")"),
+                fontsize=8, va="center", ha="left")
+        offset -= np.ptp(xy[:, 1]) + SKIN_GAP_M
+    xy = project(verts, views[0])
+    ax.set_xlim(xy[:, 0].min() - 0.2, xy[:, 0].max() + 2.2)
+    ax.set_ylim(offset + SKIN_GAP_M - 0.1, 0.1)
+    ax.set_aspect("equal")
+    ax.set_yticks([])
+    ax.tick_params(labelsize=7)
+    ax.set_xlabel("x [m] (nose at 0)", fontsize=8, labelpad=1)
+    for side in ("left", "right", "top"):
+        ax.spines[side].set_visible(False)
+    return coll
+
+
+def _change_limit(changes) -> float:
+    """Symmetric colour limit [%] of the change maps: the 99th percentile of |change|, rounded up, 5..100."""
+    if not changes:
+        return 100.0
+    q = float(np.percentile(np.abs(np.concatenate(changes)), 99))
+    return float(min(100.0, max(5.0, 5.0 * np.ceil(q / 5.0))))
+
+
+def rms_maps(out: Path, study: dict, scene_file: Path) -> Path:
+    """Write ``out/rms_maps.png`` (:func:`rms_maps_figure`)."""
+    return save_figure(rms_maps_figure(out, study, scene_file), out / "rms_maps.png", dpi=90)
+
+
+def rms_maps_figure(out: Path, study: dict, scene_file: Path):
+    """Fig. 9 over every fuselage vertex, one row per run: RMS |a| (top skin above the bottom skin) and its
+    change vs passive; the passive row shows its RMS seen from both sides instead; error sensors marked."""
+    plt = pyplot()
+    from matplotlib.colors import LogNorm, Normalize
+    from matplotlib.lines import Line2D
+    from davi.model.results import SimulationResult
+    with np.load(scene_file) as z:
+        verts, faces, c = z["fuselage_vertices"], z["fuselage_faces"], z["fuselage_C"].astype(float)
+        names, positions = [str(s) for s in z["sensor_names"]], z["sensor_positions"]
+    runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
+    rms = {lab: vertex_rms(c, SimulationResult.load(out / f"{lab}.npz").qdd_second_moment) for lab, _ in runs}
+    change = {lab: 100.0 * (rms[lab] / rms["passive"] - 1.0) for lab, entry in runs if entry is not None}
+    every = np.concatenate(list(rms.values()))
+    norm_abs = LogNorm(max(np.percentile(every, 1), 1e-9), np.percentile(every, 99.5), clip=True)
+    limit = _change_limit(list(change.values()))
+    norm_change = Normalize(-limit, limit, clip=True)
+    fig, axes = plt.subplots(len(runs), 2, figsize=(15, 2.9 * len(runs) + 1.6), squeeze=False,
+                             layout="constrained")
+    abs_coll = change_coll = None
+    for row, (lab, entry) in zip(axes, runs):
+        acc, strut = _error_points(entry, names, positions)
+        title = run_title(lab, entry)
+        abs_coll = _skins(row[0], verts, faces, rms[lab], ("top", "bottom"), norm_abs, "viridis", acc, strut)
+        row[0].set_title(f"{title}\nRMS |a|: top skin seen from above, bottom skin seen from below", fontsize=10)
+        if entry is None:
+            _skins(row[1], verts, faces, rms[lab], ("left", "right"), norm_abs, "viridis", acc, strut)
+            row[1].set_title(f"{title}\nRMS |a|: left (port) side above, right (starboard) side below", fontsize=10)
+        else:
+            change_coll = _skins(row[1], verts, faces, change[lab], ("top", "bottom"), norm_change, "RdBu_r",
+                                 acc, strut)
+            row[1].set_title(f"{title}\nRMS change vs passive: top skin above, bottom skin below", fontsize=10)
+    fig.suptitle(f"RMS acceleration over the fuselage surface ({study['preset']} preset)\n{load_case_text(study)}",
+                 fontsize=14)
+    bar = fig.colorbar(abs_coll, ax=axes[:, 0], label="RMS |a| over the run [m/s²] (log scale)",
+                       location="bottom", shrink=0.7, aspect=40)
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
+    bar.ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))   # 0.05, 0.1, 0.2, 0.5, ...
+    bar.ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
+    bar.ax.xaxis.set_minor_formatter(NullFormatter())
+    if change_coll is not None:
+        fig.colorbar(change_coll, ax=axes[:, 1], label=f"RMS change vs passive [%] (clipped at ±{limit:g} %)",
+                     location="bottom", shrink=0.7, aspect=40, extend="both")
+    handles = [Line2D([], [], marker="o", ls="", mfc="white", mec="black", label="error accelerometer"),
+               Line2D([], [], marker="^", ls="", mfc="white", mec="black", label="strut-force sensor (at its fitting)")]
+    fig.legend(handles=handles, loc="upper right", fontsize=10, ncol=1)
+    return fig
+
+
+def _frequency_axis(ax, t: np.ndarray, f: np.ndarray) -> None:
+    """Secondary x axis on top: bΩ(t) of the sweep (t -> f by the run's own frequency history)."""
+    if len(t) < 2 or not np.all(np.diff(f) > 0):
+        return
+
+    def interp(x, xp, fp):       # linear inside, continued with the end slopes outside (the axis margins)
+        x = np.asarray(x, dtype=float)
+        y = np.interp(x, xp, fp)
+        lo, hi = (fp[1] - fp[0]) / (xp[1] - xp[0]), (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
+        return np.where(x < xp[0], fp[0] + lo * (x - xp[0]), np.where(x > xp[-1], fp[-1] + hi * (x - xp[-1]), y))
+
+    sec = ax.secondary_xaxis("top", functions=(lambda x: interp(x, t, f), lambda y: interp(y, f, t)))
+    sec.set_xlabel("bΩ [Hz]", fontsize=9)
+
+
+def time_histories(out: Path, study: dict) -> Path:
+    """Write ``out/time_histories.png`` (:func:`time_histories_figure`)."""
+    return save_figure(time_histories_figure(out, study), out / "time_histories.png", dpi=110)
+
+
+def time_histories_figure(out: Path, study: dict):
+    """Zone RMS envelopes and the largest actuator force amplitude versus time (and bΩ) for every run."""
+    plt = pyplot()
+    from davi.model.results import SimulationResult
+    runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
+    fig, axes = plt.subplots(len(ZONES) + 1, 1, figsize=(12, 13), sharex=True)
+    t_ref = f_ref = None
+    for k, (lab, entry) in enumerate(runs):
+        res = SimulationResult.load(out / f"{lab}.npz")
+        style = dict(PASSIVE_STYLE if entry is None else run_style(k - 1), label=run_title(lab, entry))
+        if t_ref is None:
+            t_ref, f_ref = res.time, res.frequency_hz
+        for ax, zone in zip(axes, ZONES):
+            idx = [res.sensor_names.index(p) for p in study["zones"][zone]]
+            level = np.sqrt(np.mean(np.sum(res.sensor_acc[:, idx] ** 2, axis=2), axis=1))
+            ax.plot(res.time, moving_rms(res.time, level, ENVELOPE_WINDOW_S), **style)
+        if entry is not None:
+            amp = moving_rms(res.time, res.actuator_force, ENVELOPE_WINDOW_S).max(axis=1) * np.sqrt(2)
+            axes[-1].plot(res.time, amp, **style)
+    for ax, zone in zip(axes, ZONES):
+        ax.set_ylabel(f"{zone} RMS |a| [m/s²]")
+        ax.set_title(f"{zone} zone: RMS over its points of |a|, moving RMS over {ENVELOPE_WINDOW_S:g} s",
+                     fontsize=10, loc="left")
+    axes[-1].set_ylabel("force amplitude [N]")
+    axes[-1].set_title(f"largest of the four actuator force amplitudes (√2 × moving RMS over {ENVELOPE_WINDOW_S:g} s)",
+                       fontsize=10, loc="left")
+    axes[-1].set_xlabel("time [s]")
+    _frequency_axis(axes[0], t_ref, f_ref)
+    axes[0].legend(fontsize=8, ncol=2, loc="upper left")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Sweep time histories ({study['preset']} preset): {load_case_text(study)}", fontsize=12)
+    fig.tight_layout()
+    return fig
