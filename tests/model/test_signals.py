@@ -80,14 +80,13 @@ def test_result_write_is_atomic(tmp_path, monkeypatch, failure):
     readable, and leaves no temporary file."""
     old = _result()
     path = old.save(tmp_path / "run")
-    real_savez = np.savez
-
-    def half_then_fail(fh, *args, **kwargs):
-        real_savez(fh, *args, **kwargs)
-        fh.seek(fh.tell() // 2)
-        fh.truncate()
-        raise failure("interrupted in the middle of the write")
-    monkeypatch.setattr(np, "savez", half_then_fail)
+    for name in ("savez", "savez_compressed"):          # the full and the compact (default) writers
+        def half_then_fail(fh, *args, real=getattr(np, name), **kwargs):
+            real(fh, *args, **kwargs)
+            fh.seek(fh.tell() // 2)
+            fh.truncate()
+            raise failure("interrupted in the middle of the write")
+        monkeypatch.setattr(np, name, half_then_fail)
     new = _result(n_t=80)
     with pytest.raises(failure):
         new.save(path)
