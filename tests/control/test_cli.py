@@ -97,8 +97,12 @@ def test_study(tmp_path):
     cabin = ["deck_1", "deck_2", "deck_3", "deck_4", "deck_5", "deck_6", "deck_7", "deck_8", "frame6_right", "frame6_left"]
     for label, key in (("passive", "passive"), ("controller_1", "1"), ("controller_3", "3")):
         res = runs[label]
-        a = res.sensor_acc[:, [res.sensor_names.index(p) for p in cabin], :]
-        assert study["controllers"][key]["rms_m_s2"]["cabin"] == pytest.approx(np.sqrt(np.mean(a ** 2) * 3), rel=1e-9)
+        idx = [res.sensor_names.index(p) for p in cabin]
+        # compact files: the statistics over every solver step are stored, the histories thinned to 250 Hz
+        exact = np.sqrt(np.mean(res.stat("mean_square", "sensor_acc")[idx]) * 3)
+        assert study["controllers"][key]["rms_m_s2"]["cabin"] == pytest.approx(exact, rel=1e-9)
+        a = res.sensor_acc[:, idx, :]
+        assert study["controllers"][key]["rms_m_s2"]["cabin"] == pytest.approx(np.sqrt(np.mean(a ** 2) * 3), rel=1e-2)
         assert res.meta["parameters_hash"] == study["parameters_hash"]       # same parameters, same code
         assert res.meta["code_version"] == study["code_version"]
     passive = study["controllers"]["passive"]["rms_m_s2"]
@@ -107,7 +111,8 @@ def test_study(tmp_path):
         entry, res = study["controllers"][key], runs[f"controller_{key}"]
         for zone in zones:
             assert entry["rms_change_pct"][zone] == pytest.approx(100 * (entry["rms_m_s2"][zone] / passive[zone] - 1))
-        forces = np.abs(res.actuator_force).max(axis=0)
+        forces = res.stat("abs_max", "actuator_force")
         assert [entry["max_force_n"][a] for a in ("FR", "FL", "RR", "RL")] == pytest.approx(forces.tolist())
+        assert np.all(np.abs(res.actuator_force).max(axis=0) <= forces * (1 + 1e-6))   # thinned samples: below
         assert forces.max() <= limit * (1 + 1e-9) and forces.max() > 1.0          # on, within the limit
     assert study["code_version"]["package"] and len(study["parameters_hash"]) == 16
