@@ -71,5 +71,7 @@ def linear_vs_nonlinear(plant: Plant, lp: LinearPlant, sensors: list[str], freq_
     return {"frequency_hz": freq_hz, "sensors": list(sensors),
             "nonlinear_amplitude": np.abs(measured).tolist(), "linear_amplitude": np.abs(predicted).tolist(),
             "amplitude_rel_error": amp_err.tolist(), "phase_error_deg": ph_err.tolist(),
+            "nonlinear_re_im": np.column_stack([measured.real, measured.imag]).tolist(),
+            "linear_re_im": np.column_stack([predicted.real, predicted.imag]).tolist(),
             "max_amplitude_rel_error": float(amp_err.max()), "max_phase_error_deg": float(ph_err.max()),
             "wall_time_s": res.meta["wall_time_s"]}

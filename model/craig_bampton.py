@@ -54,7 +54,8 @@ class ReducedFuselage:
 
     @property
     def modes(self) -> np.ndarray:
-        """Craig-Bampton basis (3 n_nodes, n_modes): 6 x 5 static RBE2 modes, then the eigenmodes."""
+        """Craig-Bampton basis (3 n_nodes, n_modes): 6 x 5 static RBE2 modes (or ``interface_modes``
+        characteristic constraint modes, model/interface_modes.py), then the fixed-interface eigenmodes."""
         return self.fem.modeBasis["matrix"]
 
     def zone_nodes(self, *zones: str) -> np.ndarray:
@@ -65,12 +66,25 @@ class ReducedFuselage:
 SOURCES = "davi.model.craig_bampton"   # and what it imports (fuselage.py, params_base.py)
 
 
+N_STATIC = 6 * (len(fz.PADS) - 1)   # static (interface) modes: 6 per pad but the first
+
+
 def _inputs(p: fz.FuselageParams) -> dict:
-    return {"fuselage": to_table(p), "layout": CACHE_FORMAT}
+    """Inputs of the mesh and Craig-Bampton step (the interface reduction is a later, own entry)."""
+    table = to_table(p)
+    table.pop("interface_modes")
+    return {"fuselage": table, "layout": CACHE_FORMAT}
+
+
+def _interface_inputs(p: fz.FuselageParams) -> dict:
+    return {"reduction": cache.entry_key("fuselage", _inputs(p), cache.source_files(SOURCES))[0],
+            "interface_modes": p.interface_modes}
 
 
 def cache_key(p: fz.FuselageParams) -> str:
-    """Key of the reduction: the parameters, the sources it depends on, the library versions."""
+    """Key of the reduced basis: the parameters, the sources it depends on, the library versions."""
+    if p.interface_modes:
+        return cache.entry_key("interface", _interface_inputs(p), cache.source_files(SOURCES))[0]
     return cache.entry_key("fuselage", _inputs(p), cache.source_files(SOURCES))[0]
 
 
@@ -196,6 +210,8 @@ def reduce_fuselage(p: fz.FuselageParams, cache_dir: Path | None = None, log=pri
     arrays = cache.get_or_compute("fuselage", _inputs(p), cache.source_files(SOURCES),
                                   lambda: _to_arrays(*_compute(p, log)), log=log, folder=cache_dir)
     fem, meta = _from_arrays(arrays)
+    if p.interface_modes:
+        fem.modeBasis = {"matrix": _interface_basis(p, fem, cache_dir, log), "type": fem.modeBasis["type"]}
     pos = fem.GetNodePositionsAsArray()
     mass, com, inertia = mass_properties(fem.GetMassMatrix(), pos)
     return ReducedFuselage(
@@ -203,6 +219,19 @@ def reduce_fuselage(p: fz.FuselageParams, cache_dir: Path | None = None, log=pri
         points={k: int(v) for k, v in meta["points"].items()}, snap_distance=meta["snap"],
         surface_faces=meta["surface"], zone_mask=meta["zone_mask"], mass=mass, center_of_mass=com,
         inertia=inertia, cache_key=cache_key(p))
+
+
+def _interface_basis(p: fz.FuselageParams, fem, cache_dir: Path | None, log) -> np.ndarray:
+    """The Craig-Bampton basis with its static modes replaced by ``p.interface_modes`` CC modes (cached)."""
+    from .interface_modes import interface_reduced_basis
+
+    def compute():
+        log(f"fuselage: interface reduction to {p.interface_modes} of {N_STATIC} characteristic constraint modes")
+        basis, freq = interface_reduced_basis(fem.GetStiffnessMatrix(), fem.GetMassMatrix(), fem.modeBasis["matrix"],
+                                              N_STATIC, p.interface_modes)
+        return {"modes": basis, "cc_hz": freq}
+    return cache.get_or_compute("interface", _interface_inputs(p), cache.source_files(SOURCES), compute,
+                                log=log, folder=cache_dir)["modes"]
 
 
 def full_free_free_hz(K, M, f_max_hz: float, n_start: int = 24) -> np.ndarray:

@@ -50,6 +50,7 @@ class FuselageParams:
     mesh_grading: float = quantity("-", 0.1, 1.0, doc="netgen grading (growth of the element size away from small features), [0.1, 1]")
     mesh_order: int = integer(1, 2, doc="tet order: 2 (quadratic, default; order 1 locks in thin walls) or 1")
     n_eigen_modes: int = integer(0, 300, doc="fixed-interface eigenmodes in the Craig-Bampton basis, [0, 300]")
+    interface_modes: int = integer(0, 6 * (len(PADS) - 1), doc=f"characteristic constraint modes kept of the {6 * (len(PADS) - 1)} static (interface) modes, [0, {6 * (len(PADS) - 1)}]; 0 keeps all (no interface reduction)")
     damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="modal damping ratio of the fuselage modes, [0, 1)")
     poissons_ratio: float = quantity("-", 0.0, 0.45, doc="Poisson's ratio of all zones, [0, 0.45]")
     skin_thickness: float = quantity("m", 0.01, 0.2, doc="equivalent wall of cockpit, cabin sides/roof and fin, [0.01, 0.2] m")
