@@ -5,7 +5,8 @@
         --config "h1ms:solver.step_size=0.001;solver.spectral_radius=0.9"
 
 A configuration is ``label:key=value;key=value`` with ``table.key`` names of data/*.toml (written
-to a temporary override file). The first configuration is the reference. Each runs in a fresh
+to a temporary override file). The first configuration is the reference, or ``--reference
+FILE.json:LABEL`` names one of an earlier run's. Each runs in a fresh
 process and reports:
 - the cost per simulated second, wall and CPU time of the process (the machine is shared: CPU time
   is the less disturbed figure; compare ratios within one run), for passive tones at 19 and 17 Hz
@@ -156,19 +157,25 @@ def main(argv=None) -> int:
     ap.add_argument("--controller", default="3", help="controller of the sweep run (default 3)")
     ap.add_argument("--config", action="append", default=None, help="label:table.key=value;... (first: reference)")
     ap.add_argument("--json", help="write every run's numbers here")
+    ap.add_argument("--reference", help="JSON:LABEL: take the reference configuration from an earlier --json file")
     a = ap.parse_args(argv)
     configs = [c.split(":", 1) for c in (a.config or ["baseline:"])]
     print(f"preset {a.preset}; tones {a.duration} s, sweep {a.sweep} s, controller {a.controller}; "
           f"shared machine (load average {os.getloadavg()[0]:.1f}): compare ratios within this run")
     rows, runs = [], {}
+    reference = None
+    if a.reference:
+        path, ref_label = a.reference.rsplit(":", 1)
+        with open(path) as f:
+            reference = json.load(f)["runs"][ref_label]
     for label, assignments in configs:
         run = runs[label] = child(a.preset, assignments, a.duration, a.sweep, a.controller)
-        rows.append((label, run, accuracy(run, runs[configs[0][0]])))
+        rows.append((label, run, accuracy(run, reference or runs[configs[0][0]])))
         print_table(rows[-1:]) if len(rows) > 1 else print_table(rows)
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump({"configs": dict(configs), "runs": runs,
-                       "accuracy": {label: acc for label, _, acc in rows}}, f, indent=1)
+        if a.json:                 # after every configuration: a long run interrupted keeps what it measured
+            with open(a.json, "w") as f:
+                json.dump({"configs": dict(configs), "runs": runs,
+                           "accuracy": {label: acc for label, _, acc in rows}}, f, indent=1)
     return 0
 
 
