@@ -1,0 +1,76 @@
+"""Integrator error of Exudyn's generalized-alpha on the linearised plant, exactly, without a time run.
+
+    python benchmarks/bench_integrator.py [--preset default] [--steps 0.0005,0.0006,0.001] [--rho 0.6,0.8,0.9,1.0]
+
+For a harmonic load sampled at the steps, the steady state of the discrete scheme (Arnold-Bruls
+generalized-alpha as Exudyn implements it: alpha_m = (2 rho - 1)/(rho + 1), alpha_f = rho/(rho + 1),
+gamma = 1/2 + alpha_f - alpha_m, beta = (gamma + 1/2)^2 / 4, equilibrium at the end of the step with
+the end-of-step load) is z^n X with z = exp(j w h). With algorithmic acceleration a = r(z) qdd,
+velocity V = s_v(z) qdd and displacement Q = g(z) qdd, the sampled acceleration solves
+(M + s_v D + g K) qdd = B f, against (M + D/(j w) - K/w^2) qdd = B f continuously. The amplitude and
+phase errors at the sensors of model/checks.py's linear vs nonlinear check are those the time runs
+show when the integrator is what differs (benchmarks/bench_realtime.py measures the runs).
+"""
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+SENSORS = ["pilot_seat", "deck_3", "frame6_right", "fitting_FR", "tail_rotor"]
+
+
+def coefficients(rho: float) -> tuple[float, float, float, float]:
+    am, af = (2 * rho - 1) / (rho + 1), rho / (rho + 1)
+    gamma = 0.5 + af - am
+    return am, af, gamma, 0.25 * (gamma + 0.5) ** 2
+
+
+def discrete_operators(w: float, h: float, rho: float) -> tuple[complex, complex]:
+    """(s_v, g): velocity and displacement per unit acceleration of the sampled steady state."""
+    am, af, gamma, beta = coefficients(rho)
+    z = np.exp(1j * w * h)
+    r = ((1 - af) * z + af) / ((1 - am) * z + am)           # algorithmic / true acceleration
+    s_v = h * ((1 - gamma) + gamma * z) / (z - 1) * r
+    g = (h * s_v + h * h * ((0.5 - beta) + beta * z) * r) / (z - 1)
+    return s_v, g
+
+
+def sampled_accelerance(lp, rows: np.ndarray, load: np.ndarray, f_hz: float, h: float | None, rho: float):
+    w = 2 * np.pi * f_hz
+    s_v, g = (1 / (1j * w), -1 / w ** 2) if h is None else discrete_operators(w, h, rho)
+    return rows @ np.linalg.solve(lp.M + s_v * lp.D + g * lp.K, lp.B_hub @ load)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--preset", default="default", choices=["coarse", "default"])
+    ap.add_argument("--params", help="TOML overrides")
+    ap.add_argument("--steps", default="0.0005,0.0006,0.00075,0.001")
+    ap.add_argument("--rho", default="0.6,0.8,0.9,1.0")
+    a = ap.parse_args(argv)
+    from davi.model.build import build
+    from davi.model.linear import linearize
+    from davi.model.params import load_scenario
+    plant = build(load_scenario(a.preset, a.params), log=lambda m: None)
+    lp = linearize(plant)
+    load = plant.scenario.rotor_load
+    phasor = np.array(load.amplitudes) * np.exp(-1j * np.radians(load.phases_deg))
+    rows = lp.C_acc[[3 * lp.sensor_names.index(n) + 2 for n in SENSORS]]
+    print(f"preset {a.preset}, {lp.n} coordinates; max over {', '.join(SENSORS)} (vertical): amplitude % / phase deg")
+    print(f"{'h ms':>6s} {'rho':>5s} {'19 Hz':>14s} {'17 Hz':>14s}")
+    for h in (float(x) for x in a.steps.split(",")):
+        for rho in (float(x) for x in a.rho.split(",")):
+            cells = []
+            for f in (19.0, 17.0):
+                exact = sampled_accelerance(lp, rows, phasor, f, None, rho)
+                disc = sampled_accelerance(lp, rows, phasor, f, h, rho)
+                amp = 100 * np.max(np.abs(np.abs(disc) / np.abs(exact) - 1))
+                ph = np.max(np.degrees(np.abs(np.angle(disc / exact))))
+                cells.append(f"{amp:6.2f} /{ph:6.2f}")
+            print(f"{1e3 * h:6.2f} {rho:5.2f} {cells[0]:>14s} {cells[1]:>14s}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
