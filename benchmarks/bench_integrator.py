@@ -10,6 +10,10 @@ velocity V = s_v(z) qdd and displacement Q = g(z) qdd, the sampled acceleration 
 (M + s_v D + g K) qdd = B f, against (M + D/(j w) - K/w^2) qdd = B f continuously. The amplitude and
 phase errors at the sensors of model/checks.py's linear vs nonlinear check are those the time runs
 show when the integrator is what differs (benchmarks/bench_realtime.py measures the runs).
+
+``--prewarp-hz F`` adds, for rho = 1 (the trapezoidal rule, whose sampled steady state at w is the
+continuous one at w' = (2/h) tan(w h/2)), the correction of that known period error: masses / c^2,
+damping / c and sensor accelerations / c^2 with c = w'/w at F, exact at F.
 """
 from __future__ import annotations
 
@@ -36,10 +40,21 @@ def discrete_operators(w: float, h: float, rho: float) -> tuple[complex, complex
     return s_v, g
 
 
-def sampled_accelerance(lp, rows: np.ndarray, load: np.ndarray, f_hz: float, h: float | None, rho: float):
+def warp(f_hz: float, h: float) -> float:
+    """w'/w of the trapezoidal rule (rho = 1): its sampled steady state at w is the continuous one at
+    w' = (2/h) tan(w h/2)."""
+    x = np.pi * f_hz * h
+    return np.tan(x) / x
+
+
+def sampled_accelerance(lp, rows: np.ndarray, load: np.ndarray, f_hz: float, h: float | None, rho: float,
+                        prewarp_hz: float | None = None):
+    """Sensor accelerations; ``prewarp_hz``: masses scaled by 1/warp^2, damping by 1/warp and the
+    accelerations by 1/warp^2 at that frequency, which undoes the rho = 1 period error there exactly."""
     w = 2 * np.pi * f_hz
     s_v, g = (1 / (1j * w), -1 / w ** 2) if h is None else discrete_operators(w, h, rho)
-    return rows @ np.linalg.solve(lp.M + s_v * lp.D + g * lp.K, lp.B_hub @ load)
+    c = 1.0 if prewarp_hz is None or h is None else warp(prewarp_hz, h)
+    return rows @ np.linalg.solve(lp.M / c ** 2 + s_v * lp.D / c + g * lp.K, lp.B_hub @ load) / c ** 2
 
 
 def main(argv=None) -> int:
@@ -48,6 +63,7 @@ def main(argv=None) -> int:
     ap.add_argument("--params", help="TOML overrides")
     ap.add_argument("--steps", default="0.0005,0.0006,0.00075,0.001")
     ap.add_argument("--rho", default="0.6,0.8,0.9,1.0")
+    ap.add_argument("--prewarp-hz", type=float, help="also show the period-error correction tuned at this frequency")
     a = ap.parse_args(argv)
     from davi.model.build import build
     from davi.model.linear import linearize
@@ -59,16 +75,18 @@ def main(argv=None) -> int:
     rows = lp.C_acc[[3 * lp.sensor_names.index(n) + 2 for n in SENSORS]]
     print(f"preset {a.preset}, {lp.n} coordinates; max over {', '.join(SENSORS)} (vertical): amplitude % / phase deg")
     print(f"{'h ms':>6s} {'rho':>5s} {'19 Hz':>14s} {'17 Hz':>14s}")
-    for h in (float(x) for x in a.steps.split(",")):
-        for rho in (float(x) for x in a.rho.split(",")):
-            cells = []
-            for f in (19.0, 17.0):
-                exact = sampled_accelerance(lp, rows, phasor, f, None, rho)
-                disc = sampled_accelerance(lp, rows, phasor, f, h, rho)
-                amp = 100 * np.max(np.abs(np.abs(disc) / np.abs(exact) - 1))
-                ph = np.max(np.degrees(np.abs(np.angle(disc / exact))))
-                cells.append(f"{amp:6.2f} /{ph:6.2f}")
-            print(f"{1e3 * h:6.2f} {rho:5.2f} {cells[0]:>14s} {cells[1]:>14s}", flush=True)
+    cases = [(float(h), float(r), None) for h in a.steps.split(",") for r in a.rho.split(",")]
+    cases += [(float(h), 1.0, a.prewarp_hz) for h in a.steps.split(",")] if a.prewarp_hz else []
+    for h, rho, pre in cases:
+        cells = []
+        for f in (19.0, 17.0):
+            exact = sampled_accelerance(lp, rows, phasor, f, None, rho)
+            disc = sampled_accelerance(lp, rows, phasor, f, h, rho, pre)
+            amp = 100 * np.max(np.abs(np.abs(disc) / np.abs(exact) - 1))
+            ph = np.max(np.degrees(np.abs(np.angle(disc / exact))))
+            cells.append(f"{amp:6.2f} /{ph:6.2f}")
+        print(f"{1e3 * h:6.2f} {rho:5.2f} {cells[0]:>14s} {cells[1]:>14s}"
+              + (f"  corrected at {pre:g} Hz" if pre else ""), flush=True)
     return 0
 
 
