@@ -10,7 +10,7 @@ from davi.control.fxlms import (
     mu_for_time_constant,
     weights_to_amplitudes,
 )
-from davi.control.optimal import (
+from davi.control.harmonic_optimum import (
     FxlmsSteadyState,
     HarmonicOptimum,
     fxlms_steady_state,

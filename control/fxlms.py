@@ -23,7 +23,7 @@ the 2-phi ripple averaged out; D, Y phasors, S the true path)::
 
 * Converged point: ``Y = (s_hat^H Q S + beta I)^-1 s_hat^H Q D`` with
   ``beta = 2 (1 - alpha) / mu_eff`` -- for ``s_hat = S`` the effort-weighted
-  optimum of :func:`davi.control.optimal.optimal_harmonic_control` with
+  optimum of :func:`davi.control.harmonic_optimum.optimal_harmonic_control` with
   ``G = -S`` (see :func:`leak_effort_weight`).
 * Mode lambda of ``s_hat^H Q S`` (alpha = 1): factor ``1 - mu_eff lambda / 2``
   per sample, stable for ``0 < mu_eff < 4 Re(lambda) / |lambda|^2`` (the
@@ -34,7 +34,7 @@ the 2-phi ripple averaged out; D, Y phasors, S the true path)::
   the optimum leaves a residual (E > R, leak, force limit) the weights ripple
   at 2 phi and the ripple feeds back into the mean: a bias of relative order
   ``1 / (4 pi tau)`` (measured 0.6 % at tau = 10 periods, 8x4 random plant),
-  predicted to ~1e-5 by :func:`davi.control.optimal.fxlms_steady_state`.
+  predicted to ~1e-5 by :func:`davi.control.harmonic_optimum.fxlms_steady_state`.
   The same coupling shrinks the +-90 deg phase margin (asymmetrically in the
   sign of the error) for modes faster than about one period; keep every
   mode's tau >~ 2 periods.
@@ -85,7 +85,7 @@ def weights_to_amplitudes(weights) -> np.ndarray:
 
     ``y_r(t) = w_r0 cos phi + w_r1 sin phi = Re(Y_r e^{j phi})``, ``Y_r = w_r0 -
     j w_r1``.  In the seed's convention ``e = d - S y`` this Y is the ``u`` of
-    :func:`~davi.control.optimal.optimal_harmonic_control` with ``G = -S``.
+    :func:`~davi.control.harmonic_optimum.optimal_harmonic_control` with ``G = -S``.
     """
     w = np.asarray(weights, dtype=float)
     if w.ndim != 2 or w.shape[1] != 2:

@@ -51,7 +51,7 @@ def linear_plant(preset: str, params=None, control_file=None, duration=None, log
 
 def tables(out: Path, infos: list[dict], scenario, lp, control_file=None, log=print) -> dict:
     """study.json content from the saved results, plus the optimal bounds from the linear plant ``lp``."""
-    from davi.control.bound import optimal_zone_change
+    from davi.control.zone_bound import optimal_zone_change
     from davi.control.config import controller_config
     from davi.control.metrics import actuator_figures, rms_change_pct, zone_points, zone_rms
     from davi.control.secondary_path import expand_channels

@@ -22,7 +22,7 @@ import pytest
 from davi.control.adapter import FxlmsController
 from davi.control.config import load_control
 from davi.control.fxlms import leak_effort_weight
-from davi.control.optimal import optimal_harmonic_control
+from davi.control.harmonic_optimum import optimal_harmonic_control
 from davi.control.runs import RunSpec, make_controller, run_one
 from davi.control.secondary_path import SecondaryPath, channel_response, expand_channels
 from davi.control.tone import tone_figures

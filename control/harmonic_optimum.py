@@ -1,4 +1,4 @@
-"""Optimal harmonic control bound (Elliott), the reference for FXLMS.
+"""Optimal harmonic control (Elliott), the reference for FXLMS, and FXLMS's own steady state (numpy only).
 
 Phasor convention: ``e = d + G u`` with ``G`` (E, R) complex, ``d`` (E,)
 complex disturbance phasors [sensor unit], ``u`` (R,) complex actuator

@@ -1,4 +1,4 @@
-"""Optimal harmonic control bound over a frequency sweep, from the linearised plant.
+"""Optimal harmonic control over a frequency sweep, from the linearised plant: the zones' RMS bound.
 
 At each instantaneous bΩ the optimal tonal actuator amplitudes for a controller's error
 channels, u_opt = -(GᴴG)⁻¹Gᴴd, are applied; the zones' mean-square acceleration is averaged
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from davi.control.optimal import optimal_harmonic_control
+from davi.control.harmonic_optimum import optimal_harmonic_control
 from davi.control.secondary_path import channel_response
 from davi.model.linear import LinearPlant
 
