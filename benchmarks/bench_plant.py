@@ -2,6 +2,7 @@
 linearisation and eigen-analysis times, and the step-size accuracy at 19 Hz and at the 17 Hz notch.
 
     python benchmarks/bench_plant.py [--preset default|coarse] [--duration 2] [--steps 0.001,0.0005]
+                                     [--freqs 17,19] [--builds normal,fast]
 
 Each timing runs in a fresh process (a process holds one Exudyn build). Numbers go in the
 issue notes; nothing here is asserted.
@@ -50,14 +51,16 @@ def main() -> None:
     ap.add_argument("--preset", default="default")
     ap.add_argument("--duration", type=float, default=4.0)
     ap.add_argument("--steps", default="0.001,0.0005")
+    ap.add_argument("--freqs", default="17,19", help="tone frequencies [Hz] (2bΩ: e.g. 28,34,40)")
+    ap.add_argument("--builds", default="normal,fast")
     a = ap.parse_args()
     steps = [float(x) for x in a.steps.split(",")]
     print(f"preset {a.preset}, passive tone runs of {a.duration} s (1 s fade-in), fit over the last 1.5 s")
     print(f"{'build':>6s} {'h [ms]':>7s} {'f [Hz]':>7s} {'wall/sim s':>11s} {'ms/step':>8s} {'amp err %':>10s} "
           f"{'phase err deg':>14s} {'build s':>8s} {'lin s':>6s} {'eig s':>6s}")
-    for fast in (False, True):
+    for fast in [b == "fast" for b in a.builds.split(",")]:
         for step in steps:
-            for freq in (17.0, 19.0):
+            for freq in [float(x) for x in a.freqs.split(",")]:
                 r = child(a.preset, fast, step, freq, a.duration)
                 print(f"{'fast' if r['fast'] else 'normal':>6s} {1e3 * step:7.2f} {freq:7.1f} "
                       f"{r['wall_s'] / r['duration_s']:11.2f} {1e3 * r['wall_s'] / r['steps']:8.3f} "

@@ -1,11 +1,15 @@
 """Rotor hub loads of the seed's eq. (12) and the rotor reference phase (pure numpy).
 
-bΩ(t) is fixed (tone) or swept linearly from ``sweep_start_hz`` to ``sweep_end_hz`` over the
-run (phase-continuous chirp). Harmonic i of component c is A_ic cos(i φ(t) - φ_ic) with
-φ(t) = 2π ∫ bΩ dt, faded in by (1 - cos) over ``ramp_time``.
+bΩ(t) [Hz] is piecewise linear in time through points (t_i, f_i), held before the first and after
+the last: a tone is one point, the sweep is (0, sweep_start_hz) -> (duration, sweep_end_hz) (its
+rate follows from the load case's duration), a profile is ``speed_profile``. The rotor reference
+phase is φ(t) = 2π ∫_0^t bΩ dt, integrated exactly (quadratic on each segment), so it is
+continuous with a continuous rate. Harmonic i (1: bΩ, 2: 2bΩ) of hub component c is
+A_ic cos(i φ(t) - φ_ic), faded in by (1 - cos) over ``ramp_time``.
 """
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -13,6 +17,16 @@ import numpy as np
 from .params import RotorLoadParams
 
 COMPONENTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+HARMONICS = (1, 2)          # the load model's harmonics of bΩ
+
+
+def speed_points(p: RotorLoadParams) -> list[tuple[float, float]]:
+    """The (t [s], bΩ [Hz]) points of the load case."""
+    if p.case == "tone":
+        return [(0.0, p.tone_hz)]
+    if p.case == "sweep":
+        return [(0.0, p.sweep_start_hz), (p.duration, p.sweep_end_hz)]
+    return [(float(t), float(f)) for t, f in p.speed_profile]
 
 
 class RotorLoad:
@@ -20,21 +34,47 @@ class RotorLoad:
 
     def __init__(self, p: RotorLoadParams):
         self.p = p
-        if p.case == "tone":
-            self.f0, self.f1 = p.tone_hz, p.tone_hz
-        else:
-            self.f0, self.f1 = p.sweep_start_hz, p.sweep_end_hz
-        self.rate = (self.f1 - self.f0) / p.duration        # Hz/s
+        pts = speed_points(p)
+        self.t = [t for t, _ in pts]
+        self.f = [f for _, f in pts]
+        if any(b <= a for a, b in zip(self.t, self.t[1:])):
+            raise ValueError(f"rotor_load.speed_profile times must increase, got {self.t}")
+        self.rate = [(f1 - f0) / (t1 - t0) for t0, t1, f0, f1 in zip(self.t, self.t[1:], self.f, self.f[1:])]
+        self.rate.append(0.0)                                      # held past the last point
+        cycles = [0.0]                                             # ∫ bΩ dt from t_0 to t_i [cycles]
+        for i in range(len(self.t) - 1):
+            dt = self.t[i + 1] - self.t[i]
+            cycles.append(cycles[-1] + self.f[i] * dt + 0.5 * self.rate[i] * dt * dt)
+        self.cycles = cycles
+        self.cycles0 = self._cycles(0.0)                           # so that φ(0) = 0
         self.amp = np.array([p.amplitudes, p.amplitudes_2], dtype=float)          # (2, 6)
         self.phase = np.radians(np.array([p.phases_deg, p.phases_2_deg]))         # (2, 6)
 
+    def _segment(self, t: float) -> int:
+        return max(bisect.bisect_right(self.t, t) - 1, 0)
+
+    def _cycles(self, t: float) -> float:
+        i = self._segment(t)
+        dt = t - self.t[i]
+        if dt < 0.0:                                               # before the first point: f_0 held
+            return self.f[0] * dt
+        return self.cycles[i] + self.f[i] * dt + 0.5 * self.rate[i] * dt * dt
+
     def frequency_hz(self, t: float) -> float:
         """bΩ(t) [Hz]."""
-        return self.f0 + self.rate * t
+        i = self._segment(t)
+        return self.f[i] + self.rate[i] * max(t - self.t[i], 0.0)
 
     def phase_rad(self, t: float) -> float:
-        """Rotor reference phase φ(t) = 2π (f0 t + rate t²/2) [rad] of the bΩ harmonic."""
-        return 2.0 * math.pi * (self.f0 * t + 0.5 * self.rate * t * t)
+        """Rotor reference phase φ(t) = 2π ∫_0^t bΩ dt [rad] of the bΩ harmonic."""
+        return 2.0 * math.pi * (self._cycles(t) - self.cycles0)
+
+    def frequency_range(self, t_end: float | None = None) -> tuple[float, float]:
+        """(min, max) of bΩ [Hz] over [0, t_end] (default: the load case's duration)."""
+        t_end = self.p.duration if t_end is None else t_end
+        values = [self.frequency_hz(0.0), self.frequency_hz(t_end)]
+        values += [f for t, f in zip(self.t, self.f) if 0.0 < t < t_end]
+        return min(values), max(values)
 
     def envelope(self, t: float) -> float:
         tr = self.p.ramp_time
@@ -48,6 +88,8 @@ class RotorLoad:
         harm = np.array([[1.0], [2.0]])
         return self.envelope(t) * np.sum(self.amp * np.cos(harm * phi - self.phase), axis=0)
 
-    def harmonic_phasor(self) -> np.ndarray:
-        """(6,) complex amplitudes of the bΩ harmonic, load = Re(P e^{jφ})."""
-        return self.amp[0] * np.exp(-1j * self.phase[0])
+    def harmonic_phasor(self, harmonic: int = 1) -> np.ndarray:
+        """(6,) complex amplitudes of harmonic ``harmonic`` (1: bΩ, 2: 2bΩ), load = Re(P e^{j h φ})."""
+        if harmonic not in HARMONICS:
+            raise ValueError(f"the hub load has harmonics {list(HARMONICS)} of bΩ, not {harmonic!r}")
+        return self.amp[harmonic - 1] * np.exp(-1j * self.phase[harmonic - 1])

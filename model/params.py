@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .fuselage import FuselageParams
-from .params_base import (ParameterError, apply_layers, flag, from_table, integer, positive, preset_files,
+from .params_base import (ParameterError, apply_layers, flag, from_table, integer, pairs, positive, preset_files,
                           quantity, read_toml, text, to_table, vector)
 
 PLANT_FILES = ("fuselage.toml", "suspension.toml", "loads.toml", "actuator.toml", "solver.toml")
@@ -71,11 +71,15 @@ class EngineParams:
 @dataclass(frozen=True)
 class RotorLoadParams:
     """Hub loads of the seed's eq. (12): harmonics i·bΩ of six components (Fx Fy Fz Mx My Mz)."""
-    case: str = text(("sweep", "tone"), "sweep: bΩ from sweep_start_hz to sweep_end_hz over duration; tone: fixed")
+    case: str = text(("sweep", "tone", "profile"), "sweep: bΩ from sweep_start_hz to sweep_end_hz over duration; "
+                     "tone: fixed; profile: speed_profile")
     tone_hz: float = quantity("Hz", 1.0, 40.0, doc="bΩ of the tone case, [1, 40] Hz (the band where the reduced fuselage is checked against the full FE)")
     sweep_start_hz: float = quantity("Hz", 1.0, 40.0, doc="bΩ at t = 0 of the sweep")
     sweep_end_hz: float = quantity("Hz", 1.0, 40.0, doc="bΩ at t = duration of the sweep")
-    duration: float = positive("s", "simulated time", hi=600.0)
+    speed_profile: tuple = pairs(("s", "Hz"), (0.0, 1.0), (600.0, 40.0),
+                                 "[time, bΩ] points of the profile case, bΩ piecewise linear, held past the last")
+    duration: float = positive("s", "the load case's duration (a sweep's rate follows from it; a profile's "
+                               "defaults to its last time)", hi=600.0)
     ramp_time: float = quantity("s", 0.0, 60.0, doc="(1 - cos) fade-in of the load, avoids a free-flight drift")
     amplitudes: tuple = vector("N | N m", 6, -1e6, 1e6, doc="harmonic 1 (bΩ): Fx Fy Fz Mx My Mz amplitudes")
     phases_deg: tuple = vector("deg", 6, -360.0, 360.0, doc="harmonic 1 phases φ of eq. (12)")
@@ -83,6 +87,12 @@ class RotorLoadParams:
     phases_2_deg: tuple = vector("deg", 6, -360.0, 360.0, doc="harmonic 2 phases")
 
     def check(self):
+        times = [t for t, _ in self.speed_profile]
+        bad = [i for i in range(1, len(times)) if times[i] <= times[i - 1]]
+        if bad:
+            i = bad[0]
+            return (f"speed_profile times must increase: point {i} at t = {times[i]:g} s follows t = "
+                    f"{times[i - 1]:g} s (allowed: t[{i}] > {times[i - 1]:g} s)")
         if self.ramp_time >= self.duration:
             return f"ramp_time = {self.ramp_time} must be shorter than duration = {self.duration}"
         return None
@@ -151,13 +161,29 @@ def load_scenario(preset: str = "default", overrides: Path | str | None = None,
     if preset not in PRESETS:
         raise ParameterError(f"preset {preset!r} is not one of {list(PRESETS)}")
     table, origin = _plant_table(data)
-    table, origin = apply_layers(table, origin, preset_files(preset, data) + ([Path(overrides)] if overrides else []))
+    layers = preset_files(preset, data) + ([Path(overrides)] if overrides else [])
+    table, origin = apply_layers(table, origin, layers)
+    _profile_duration_default(table, layers)
     fields = {f.name: f for f in dataclasses.fields(Scenario) if f.name != "preset"}
     missing = [k for k in fields if k not in table]
     if missing:
         raise ParameterError(f"{data}: table [{missing[0]}] is missing (files: {', '.join(PLANT_FILES)})")
     values = {k: from_table(_type_of(k), table[k], origin[k], f"{k}.") for k in fields}
     return Scenario(**values, preset=preset)
+
+
+def _profile_duration_default(table: dict, layers) -> None:
+    """A file that gives a speed_profile but no duration (the last one to set either) runs the profile to
+    its last time."""
+    profile_wins = False
+    for path in layers:
+        load = read_toml(path).get("rotor_load")
+        if isinstance(load, dict) and ("duration" in load or "speed_profile" in load):
+            profile_wins = "duration" not in load
+    points = table.get("rotor_load", {}).get("speed_profile")
+    if profile_wins and isinstance(points, list) and points and isinstance(points[-1], list) and points[-1] \
+            and isinstance(points[-1][0], (int, float)) and points[-1][0] > 0:
+        table["rotor_load"]["duration"] = float(points[-1][0])
 
 
 def _type_of(name: str):

@@ -57,6 +57,12 @@ def vector(unit: str, length: int, lo: float | None = None, hi: float | None = N
     return dataclasses.field(metadata=_meta("vector", unit, lo, hi, False, False, doc, length=length))
 
 
+def pairs(units: tuple, lo: tuple, hi: tuple, doc: str = "", min_length: int = 1):
+    """A list of [a, b] rows (e.g. a profile's [time, value] points), column k within [lo[k], hi[k]]."""
+    return dataclasses.field(metadata={**_meta("pairs", " | ".join(units), lo, hi, False, False, doc),
+                                       "units": units, "length": min_length})
+
+
 def range_text(m: dict) -> str:
     lo, hi = m["lo"], m["hi"]
     left = "(" if (lo is None or m["lo_open"]) else "["
@@ -115,6 +121,14 @@ def _convert(value: Any, m: dict, where: str):
         if not isinstance(value, list) or len(value) != n:
             raise ParameterError(f"{where} must be a list of {n} numbers, got {value!r}")
         return tuple(_convert(v, {**m, "kind": "float"}, f"{where}[{i}]") for i, v in enumerate(value))
+    if kind == "pairs":
+        if not isinstance(value, list) or len(value) < m["length"] or not all(
+                isinstance(r, list) and len(r) == 2 for r in value):
+            raise ParameterError(f"{where} must be a list of at least {m['length']} [{', '.join(m['units'])}] "
+                                 f"pairs, got {value!r}")
+        return tuple(tuple(_convert(x, {**m, "kind": "float", "unit": m["units"][k], "lo": m["lo"][k],
+                                        "hi": m["hi"][k]}, f"{where}[{i}][{k}]") for k, x in enumerate(r))
+                     for i, r in enumerate(value))
     raise AssertionError(kind)
 
 
