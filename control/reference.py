@@ -1,0 +1,148 @@
+"""The controller's reference: what it knows of the rotor phase and bΩ (numpy only).
+
+The plant hands every controller the TRUE rotor phase φ(t) of the bΩ harmonic and bΩ(t), which is
+what a tachometer on the rotor shaft sees. A reference source turns them into the controller's
+estimate (φ̂, f̂), or None while it has none yet:
+
+* :class:`ExactReference` passes them through (studies of the control law alone);
+* :class:`TachometerReference` = :class:`Tachometer` (the sensor: a pulse each 1/P of a rotor
+  revolution, with timing jitter and a timer resolution) + :class:`PulseTimingEstimator`.
+
+Estimator (pulse-timing extrapolation). Pulse k marks the bΩ phase k δ, δ = 2π b / P (b blades,
+P pulses per revolution; the index pulse fixes k). With the last two captured pulse times
+τ̃_{k-1} < τ̃_k <= t::
+
+    ω̂ = δ / (τ̃_k - τ̃_{k-1}),      φ̂(t) = k δ + ω̂ (t - τ̃_k),      f̂ = ω̂ / 2π
+
+Error bound (:func:`phase_error_bound`). Let τ̃_i = τ_i + ε_i with |ε_i| <= ε (jitter peak + timer
+resolution), |dω/dt| <= a, T the true interval τ_k - τ_{k-1}, L >= |t - τ_k| (t stays on pulse k
+until the first controller sample after τ̃_{k+1}, so L <= T_next + ε + T_c). With ω̄ = δ / T the
+mean over the interval, |ω(τ_k) - ω̄| <= a T / 2 and |ω̄ - ω̂| <= 2 ε ω̄ / T̃, so::
+
+    φ(t) - φ̂(t) = (ω(τ_k) - ω̂)(t - τ_k) + R + ω̂ ε_k,   |R| <= a (t - τ_k)² / 2
+    |φ - φ̂| <= (a T / 2 + 2 ε ω̄ / T̃) L + a L² / 2 + ω̂ ε
+
+On a ramp the first and second terms are the lag of a two-point speed estimate (≈ a T²); jitter
+enters three times (the interval twice, the last pulse once). A constant phase offset would be
+harmless (the weights absorb it); the bound is on the whole error.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["ExactReference", "PulseTimingEstimator", "Tachometer", "TachometerReference", "phase_error_bound"]
+
+
+class ExactReference:
+    """The true phase and bΩ, passed through."""
+    name = "exact"
+
+    def __call__(self, t: float, phase: float, frequency_hz: float):
+        return phase, frequency_hz
+
+
+def _check(name, value, lo, integer=False):
+    bad = (isinstance(value, bool) or not isinstance(value, (int, np.integer) if integer else (int, float))
+           or not math.isfinite(value) or value < lo)
+    if bad:
+        raise ValueError(f"tachometer.{name} must be {'an integer' if integer else 'a number'} >= {lo}, got {value!r}")
+    return value
+
+
+class Tachometer:
+    """Pulses each 1/P rotor revolution; captured times = floor((τ + jitter) / resolution) * resolution.
+
+    ``jitter_s``: peak timing jitter, uniform in [-jitter_s, jitter_s] (seeded: a run is reproducible);
+    ``resolution_s``: capture timer resolution (0: exact). Pulse k is where the true bΩ phase
+    crosses k δ; the crossing time is interpolated between successive calls (phase linear in time
+    over one integration step: error a h² / (8 ω), below 1e-9 s for |dbΩ/dt| <= 0.5 Hz/s, h <= 0.5 ms).
+    """
+
+    def __init__(self, pulses_per_rev: int, blades: int, jitter_s: float = 0.0, resolution_s: float = 0.0,
+                 seed: int = 0):
+        self.pulses_per_rev = _check("pulses_per_rev", pulses_per_rev, 1, integer=True)
+        self.blades = _check("blades", blades, 1, integer=True)
+        self.jitter_s = _check("jitter_s", jitter_s, 0.0)
+        self.resolution_s = _check("resolution_s", resolution_s, 0.0)
+        self.delta = 2.0 * math.pi * blades / pulses_per_rev        # bΩ phase between pulses [rad]
+        self.rng = np.random.default_rng(seed)
+        self._prev = None
+        self._next = 0
+        self.true_times, self.captured_times = [], []                # for checks: τ_k and τ̃_k
+
+    @property
+    def timing_error_bound_s(self) -> float:
+        """ε: largest |captured - true| pulse time [s]."""
+        return self.jitter_s + self.resolution_s
+
+    def observe(self, t: float, phase: float) -> list[tuple[int, float]]:
+        """(k, captured time τ̃_k) of the pulses between the previous call and (t, phase)."""
+        if self._prev is None:
+            self._prev = (t, phase)
+            self._next = math.ceil(phase / self.delta)
+            return []
+        t0, p0 = self._prev
+        self._prev = (t, phase)
+        out = []
+        while self._next * self.delta <= phase:
+            target = self._next * self.delta
+            tau = t0 + (t - t0) * (target - p0) / (phase - p0) if phase > p0 else t
+            captured = tau + (self.rng.uniform(-self.jitter_s, self.jitter_s) if self.jitter_s else 0.0)
+            if self.resolution_s:
+                captured = math.floor(captured / self.resolution_s) * self.resolution_s
+            self.true_times.append(tau)
+            self.captured_times.append(captured)
+            out.append((self._next, captured))
+            self._next += 1
+        return out
+
+
+class PulseTimingEstimator:
+    """φ̂, f̂ from the last two captured pulses (module docstring); None until two have arrived."""
+
+    def __init__(self, delta: float):
+        self.delta = delta
+        self._pending: list[tuple[int, float]] = []
+        self._last = self._before = None
+
+    def add(self, pulses) -> None:
+        self._pending.extend(pulses)
+
+    def __call__(self, t: float):
+        while self._pending and self._pending[0][1] <= t:   # a capture is known once its time has passed
+            self._before, self._last = self._last, self._pending.pop(0)
+        if self._before is None:
+            return None
+        (k, tk), (_, tb) = self._last, self._before
+        w = self.delta / (tk - tb)
+        return k * self.delta + w * (t - tk), w / (2.0 * math.pi)
+
+
+class TachometerReference:
+    """Tachometer + estimator: call at every integration step with the true (t, φ, bΩ)."""
+    name = "tachometer"
+
+    def __init__(self, tachometer: Tachometer):
+        self.tachometer = tachometer
+        self.estimator = PulseTimingEstimator(tachometer.delta)
+
+    def __call__(self, t: float, phase: float, frequency_hz: float):
+        self.estimator.add(self.tachometer.observe(t, phase))
+        return self.estimator(t)
+
+
+def phase_error_bound(delta: float, f_min: float, f_max: float, rate_hz_per_s: float, eps_s: float,
+                      sample_period_s: float) -> float:
+    """Bound [rad] on |φ - φ̂| of :class:`PulseTimingEstimator` (module docstring) for bΩ in [f_min, f_max]
+    Hz changing at most ``rate_hz_per_s``, pulse timing errors <= ``eps_s`` and estimates taken
+    every ``sample_period_s``."""
+    w_min, w_max, a = 2 * math.pi * f_min, 2 * math.pi * f_max, 2 * math.pi * abs(rate_hz_per_s)
+    T = delta / w_min                          # longest true pulse interval
+    T_meas = delta / w_max - 2 * eps_s         # shortest measured interval
+    if T_meas <= 0:
+        raise ValueError("timing errors as large as the pulse interval: no bound")
+    L = T + eps_s + sample_period_s
+    w_hat = delta / T_meas
+    return (a * T / 2 + 2 * eps_s * w_max / T_meas) * L + a * L * L / 2 + w_hat * eps_s
