@@ -5,6 +5,7 @@ The FXLMS core and the optimal harmonic bound import numpy only.
 from davi.control.fxlms import (
     ControllerDiverged,
     Fxlms,
+    HarmonicsFxlms,
     amplitudes_to_weights,
     leak_effort_weight,
     mu_for_time_constant,
@@ -13,6 +14,7 @@ from davi.control.fxlms import (
 from davi.control.harmonic_optimum import (
     FxlmsSteadyState,
     HarmonicOptimum,
+    constrained_harmonic_control,
     fxlms_steady_state,
     harmonic_cost,
     optimal_harmonic_control,
@@ -23,7 +25,9 @@ __all__ = [
     "Fxlms",
     "FxlmsSteadyState",
     "HarmonicOptimum",
+    "HarmonicsFxlms",
     "amplitudes_to_weights",
+    "constrained_harmonic_control",
     "fxlms_steady_state",
     "harmonic_cost",
     "leak_effort_weight",

@@ -1,50 +1,135 @@
-"""FXLMS in the Exudyn time loop: the object the plant's pre-step hook calls (model.simulate.Controller)."""
+"""FXLMS in the Exudyn time loop: the object the plant's pre-step hook calls (model.simulate.Controller).
+
+The controller is a sampled system of its own: it runs at ``sample_rate_hz`` (period T_c, a whole
+multiple m of the integration step h), holds its outputs between samples (zero-order hold) and
+may add a computation delay of d samples. The plant calls :meth:`FxlmsController.update` at every
+step with the TRUE rotor phase and bΩ; the reference source (control.reference) turns them into
+the controller's own estimate, and only the samples at multiples of T_c are used.
+
+Known delays are in the controller's model Ŝ (:func:`sampling_factor`), so the adaptation sees
+the path as it really is. At a sample at hook time t_k the error read is that of t_k - h (the
+hook reads the sensors of the previous step) and the command u_k = Re(Y e^{j h φ̂(t_k)}) is held
+for the m steps ending at t_k .. t_k + (m - 1) h, after d samples. The plant then sees, at the
+tone ω, the command multiplied by::
+
+    K(ω) = e^{-jωh} · e^{-jω d T_c} · (1/m) Σ_{i=0}^{m-1} e^{-jω i h}
+
+(read delay, computation delay, hold: the fundamental of the held staircase sampled at the step
+ends, where the implicit integrator evaluates the load). Ŝ = 10^(g/20) e^{jφ_err} K S with the
+path error of ``[fxlms] path_error_gain_db`` / ``path_error_phase_deg``.
+"""
 from __future__ import annotations
+
+from collections import deque
 
 import numpy as np
 
-from davi.control.fxlms import Fxlms, mu_for_time_constant
+from davi.control.fxlms import HarmonicsFxlms, leak_effort_weight, mu_for_time_constant
+from davi.control.reference import ExactReference
 from davi.control.secondary_path import SecondaryPath
 
 
-class FxlmsController:
-    """Reference from the rotor phase, Ŝ from the table at the current bΩ, one FXLMS step per time step.
+def samples_per_step(sample_rate_hz: float, step_size: float) -> int:
+    """m = T_c / h, a whole number >= 1; otherwise a ValueError naming both settings."""
+    ratio = 1.0 / (sample_rate_hz * step_size)
+    m = int(round(ratio))
+    if m < 1 or abs(ratio - m) > 1e-6 * ratio:
+        raise ValueError(f"the controller period 1 / fxlms.sample_rate_hz = {1e3 / sample_rate_hz:g} ms is not a "
+                         f"whole multiple of the integration step solver.step_size = {1e3 * step_size:g} ms "
+                         f"(ratio {ratio:.6g}); choose sample_rate_hz = 1 / (n x step_size)")
+    return m
 
-    The hook passes the signals of the previous step (phase φ(t - h)) and wants the forces for
-    the step ending at t (phase φ(t)); the force of a step appears in the signals read at the
-    next one, so the measured path is Ŝ with no extra delay. ``mu`` follows the rotor speed so
-    that the time constant stays ``time_constant_periods`` periods (normalised variant).
+
+def sampling_factor(freq_hz, step_size: float, steps_per_sample: int, delay_samples: int = 0) -> np.ndarray:
+    """K(ω) of the module docstring at ``freq_hz`` (array): what the plant sees per unit command."""
+    w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
+    m = steps_per_sample
+    hold = np.mean([np.exp(-1j * w * i * step_size) for i in range(m)], axis=0)
+    return np.exp(-1j * w * step_size * (1 + delay_samples * m)) * hold
+
+
+def path_error_factor(gain_db: float = 0.0, phase_deg: float = 0.0) -> complex:
+    """10^(g/20) e^{jφ}: the controller's Ŝ relative to the true path."""
+    return 10.0 ** (gain_db / 20.0) * np.exp(1j * np.radians(phase_deg))
+
+
+class FxlmsController:
+    """Sampled FXLMS of one or more harmonics: Ŝ from the table at the estimated bΩ, ZOH outputs.
+
+    ``path``: the true-plant table (or another plant's, for a model error); the controller's Ŝ is
+    ``path.scaled(K · path_error)``. ``mu`` follows the estimated rotor speed so that the time
+    constant stays ``time_constant_periods`` periods of bΩ for every harmonic (normalised variant).
     """
 
     def __init__(self, path: SecondaryPath, step_size: float, time_constant_periods: float,
                  leak: float = 1.0, force_limit: float | None = None, switch_on_time: float = 0.0,
-                 normalized: bool = True, mu_scale: float = 1.0, sensor_weights=None, mu: float | None = None):
-        self.path, self.h = path, step_size
+                 normalized: bool = True, mu_scale: float = 1.0, sensor_weights=None, mu: float | None = None,
+                 *, sample_rate_hz: float | None = None, computation_delay_samples: int = 0, reference=None,
+                 harmonics=(1,), path_error: complex = 1.0):
+        self.h = step_size
+        self.m = 1 if sample_rate_hz is None else samples_per_step(sample_rate_hz, step_size)
+        self.sample_rate_hz = 1.0 / (self.m * step_size)
+        self.delay = int(computation_delay_samples)
+        if self.delay < 0:
+            raise ValueError(f"fxlms.computation_delay_samples must be >= 0, got {computation_delay_samples!r}")
+        self.harmonics = tuple(harmonics)
+        for k in self.harmonics:
+            path(path.freq_hz[0], k)                    # a harmonic that is not tabulated fails here
+        self.true_path = path
+        self.path = path.scaled(lambda f: path_error * sampling_factor(f, step_size, self.m, self.delay))
         self.channels = path.channels
+        self.reference = ExactReference() if reference is None else reference
         self.tau, self.mu_scale, self.fixed_mu = time_constant_periods, mu_scale, mu
         self.switch_on_time = switch_on_time
         if mu is not None and mu <= 0:
             raise ValueError(f"mu must be > 0, got {mu!r}")
-        self.fxlms = Fxlms(n_actuators=path.table.shape[2], n_sensors=len(self.channels), mu=mu or 1.0,
-                           leak=leak, sensor_weights=sensor_weights, normalized=normalized,
-                           force_limit=force_limit)
-        self._prev_phase = None
+        self.fxlms = HarmonicsFxlms(self.harmonics, n_actuators=path.table.shape[2], n_sensors=len(self.channels),
+                                    mu=mu or 1.0, leak=leak, sensor_weights=sensor_weights, normalized=normalized,
+                                    force_limit=force_limit)
         self.zero = np.zeros(self.fxlms.n_actuators)
+        self._queue = deque([self.zero] * self.delay)
+        self._held = self.zero
         self.log_t, self.log_w = [], []
 
+    def s_hats(self, frequency_hz: float) -> list[np.ndarray]:
+        """The controller's Ŝ of each harmonic at bΩ = ``frequency_hz``."""
+        return [self.path(frequency_hz, k) for k in self.harmonics]
+
+    def mu_for(self, frequency_hz: float) -> float:
+        """The step size at bΩ = ``frequency_hz``: τ periods of bΩ at the controller's rate."""
+        if self.fixed_mu is not None:
+            return self.fixed_mu
+        return self.mu_scale * mu_for_time_constant(self.tau, self.sample_rate_hz / frequency_hz)
+
+    def effort_weights(self, frequency_hz: float) -> list[float]:
+        """β_h = 2 (1 - α) / mu_eff,h of each harmonic at bΩ = ``frequency_hz``: the effort weight the
+        leak implies (:func:`~davi.control.fxlms.leak_effort_weight`)."""
+        mu = self.fxlms.mu
+        self.fxlms.mu = self.mu_for(frequency_hz)
+        mus = self.fxlms.effective_mus(self.s_hats(frequency_hz))
+        self.fxlms.mu = mu
+        return [leak_effort_weight(m, self.fxlms.cores[0].leak) for m in mus]
+
     def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
-        prev, self._prev_phase = self._prev_phase, phase
-        if t < self.switch_on_time or prev is None:
-            return self.zero
-        s_hat = self.path(frequency_hz)
-        if self.fixed_mu is None:
-            n = 1.0 / (frequency_hz * self.h)
-            self.fxlms.mu = self.mu_scale * mu_for_time_constant(self.tau, n)
-        y = self.fxlms.step(prev, s_hat, signals, phase_out=phase)
-        self.log_t.append(t)
-        self.log_w.append(self.fxlms.weights)
+        estimate = self.reference(t, phase, frequency_hz)       # the sensor sees every step
+        if int(round(t / self.h)) % self.m:
+            return self._held                                    # zero-order hold between samples
+        if t < self.switch_on_time or estimate is None:
+            y = self.zero
+        else:
+            phase_hat, f_hat = estimate
+            self.fxlms.mu = self.mu_for(f_hat)
+            y = self.fxlms.step(phase_hat, self.s_hats(f_hat), signals)
+            self.log_t.append(t)
+            self.log_w.append(self.fxlms.weights)
+        if self.delay:
+            self._queue.append(y)
+            y = self._queue.popleft()
+        self._held = y
         return y
 
     def state_history(self) -> tuple[np.ndarray, np.ndarray]:
-        """(times (K,), weights (K, 2 R): w_FR0, w_FR1, w_FL0, ...) recorded while the controller was on."""
-        return np.asarray(self.log_t), np.asarray(self.log_w).reshape(-1, 2 * self.fxlms.n_actuators)
+        """(times (K,), weights (K, 2 R H): harmonic 1's w_FR0, w_FR1, w_FL0, ..., then harmonic 2's)
+        recorded at the controller samples while it was on."""
+        n = 2 * self.fxlms.n_actuators * len(self.harmonics)
+        return np.asarray(self.log_t), np.asarray(self.log_w).reshape(-1, n)

@@ -8,6 +8,9 @@ commands:
 
 bΩ is the blade-passing frequency (number of blades b times the rotor speed Ω), 17 Hz nominal.
 Run "davi-simulate COMMAND --help" for the options of each command.
+
+Every command also takes --stop-at S (end the run early, <= the load case's duration) and --path-params FILE
+(the controller's Ŝ from another plant); --params FILE selects a flight case, e.g. data/cases/*.toml.
 """
 from __future__ import annotations
 
@@ -32,6 +35,10 @@ def _common(p, out_default: str, duration_help: str):
     p.add_argument("--duration", metavar="S", type=field_type(RotorLoadParams, "duration", "--duration"),
                    help=duration_help)
     add_store_option(p)
+    p.add_argument("--stop-at", metavar="S", type=field_type(RotorLoadParams, "duration", "--stop-at"),
+                   help="end the run(s) early at this time [s] (<= the load case's duration)")
+    p.add_argument("--path-params", metavar="FILE", help="plant TOML of the controller's secondary-path model Ŝ "
+                   "(default: the plant's own; e.g. another payload)")
     add_debug(p)
 
 
@@ -48,6 +55,7 @@ def _check_inputs(a) -> None:
                              f"{TONE_WINDOW_S:g} s after it before --duration = {a.duration} s (the attenuation windows)")
     input_file(a.params, "--params")
     input_file(a.control, "--control")
+    input_file(a.path_params, "--path-params")
     output_folder(a.out)
 
 
@@ -56,7 +64,8 @@ def cmd_study(a) -> int:
     ids = tuple(x.strip() for x in a.controllers.split(",")) if a.controllers else None
     kwargs = {"controllers": ids} if ids else {}
     study = run_study(Path(a.out), a.preset, a.params, a.control, a.jobs, duration=a.duration,
-                      log=lambda m: print(m, flush=True), store=a.store, **kwargs)
+                      log=lambda m: print(m, flush=True), store=a.store,
+                      run_options={**_run_options(a), "case": a.case}, **kwargs)
     bad = [k for k, v in study["controllers"].items() if v["status"] != "completed"]
     return 1 if bad else 0
 
@@ -67,13 +76,17 @@ def _run(a, controller_id, case, **extra) -> tuple[dict, Path]:
     label = "passive" if controller_id is None else f"controller_{controller_id}"
     out = Path(a.out)
     spec = RunSpec(label, controller_id, str(out / f"{label}.npz"), a.preset, a.params, a.control, case=case,
-                   duration=a.duration, store=a.store, **extra)
+                   duration=a.duration, store=a.store, **_run_options(a), **extra)
     info = run_one(spec)
     print(f"{label}: {info['status']} in {info['wall_time_s']:.1f} s wall -> {info['path']}")
     if info["status"] != "completed":
         print(f"davi-simulate: {info['message']}", file=sys.stderr)
     interrupt.raise_if_requested()         # SIGINT/SIGTERM: the partial result is saved, stop here
     return info, Path(info["path"])
+
+
+def _run_options(a) -> dict:
+    return {"stop_at": a.stop_at, "path_params": a.path_params}
 
 
 def cmd_tone(a) -> int:
@@ -104,11 +117,13 @@ def build_parser():
     ap = parser("davi-simulate", __doc__)
     sub = ap.add_subparsers(dest="cmd", required=True, metavar="{study,tone,run}")
     st = add_subparser(sub, "study", "passive + controllers 1-6 on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)")
-    _common(st, "results/study", "duration of the sweep [s]; bΩ still runs 15 -> 19 Hz "
-                                  "(default: data/loads.toml's, 10 s)")
+    _common(st, "results/study", "the load case's duration [s]: a sweep still runs 15 -> 19 Hz, at the rate "
+                                  "that follows (default: data/loads.toml's, 10 s)")
     st.add_argument("--jobs", metavar="N", type=value_type(integer(1, 256), "--jobs"),
                     help=f"parallel processes, 1-256 (default: the number of cores, {os.cpu_count()} here)")
     st.add_argument("--controllers", metavar="LIST", help="comma-separated subset of 1-6 (default: 1,2,3,4,5,6)")
+    st.add_argument("--case", choices=["sweep", "tone", "profile"],
+                    help="load case (default: the parameter file's; the seed's sweep unless --params says otherwise)")
     to = add_subparser(sub, "tone", "fixed bΩ tone, controller switched on during the run (Fig. 10)")
     _common(to, "results/tone", "simulated time [s] (default: switch-on time + 8 s)")
     to.add_argument("--frequency", metavar="HZ", type=frequency, default=17.0, help="bΩ of the tone [Hz] (default: 17)")
@@ -118,8 +133,9 @@ def build_parser():
     ru = add_subparser(sub, "run", "one scenario, result saved for the viewer")
     _common(ru, "results/run", "simulated time [s] (default: the load case's, 10 s)")
     ru.add_argument("--controller", metavar="ID", default="passive", help="passive or 1-6 (default: passive)")
-    ru.add_argument("--case", choices=["sweep", "tone"],
-                    help="load case (default: data/loads.toml's, sweep 15 -> 19 Hz)")
+    ru.add_argument("--case", choices=["sweep", "tone", "profile"],
+                    help="load case (default: data/loads.toml's, sweep 15 -> 19 Hz; profile: rotor_load.speed_profile, "
+                         "e.g. --params data/cases/nr_transition.toml)")
     ru.add_argument("--frequency", metavar="HZ", type=frequency,
                     help="bΩ of the tone case [Hz] (default: data/loads.toml's, 17)")
     ru.add_argument("--switch-on", metavar="S", type=switch_on,

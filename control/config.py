@@ -4,8 +4,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from davi.model.params_base import (ParameterError, flag, from_table, integer, names, positive, quantity,
+from davi.model.params_base import (ParameterError, flag, from_table, integer, integers, names, positive, quantity,
                                     read_toml, text, vector)
+
+LOAD_HARMONICS = (1, 2)     # harmonics of bΩ the hub load model has (davi.model.loads.HARMONICS)
 
 CONTROLLER_IDS = ("1", "2", "3", "4", "5", "6")
 
@@ -25,11 +27,35 @@ class FxlmsParams:
     switch_on_time: float = quantity("s", 0.0, None, doc="controller off before this time")
     band_hz: tuple = vector("Hz", 2, 0.1, 500.0, doc="band of the tabulated secondary path")
     band_points: int = integer(2, 100000, "points of the secondary-path table")
+    harmonics: tuple = integers(1, 2, "harmonics of bΩ controlled, one set of weights each (1: bΩ, 2: 2bΩ)")
+    reference: str = text(("tachometer", "exact"), "the controller's rotor phase: estimated from tachometer pulses, "
+                          "or the exact one (studies of the control law alone)")
+    sample_rate_hz: float = quantity("Hz", 10.0, 1e6, doc="controller sample rate (a whole multiple of the "
+                                     "integration step's period), zero-order hold on the outputs")
+    computation_delay_samples: int = integer(0, 100, "controller periods between reading an error and its output")
+    path_error_gain_db: float = quantity("dB", -40.0, 40.0, doc="gain error g of the controller's Ŝ = 10^(g/20) e^(jφ) S")
+    path_error_phase_deg: float = quantity("deg", -180.0, 180.0, doc="phase error φ of Ŝ (phasor convention of the loads)")
 
     def check(self):
         if self.band_hz[1] <= self.band_hz[0]:
             return f"band_hz = {list(self.band_hz)} must be increasing"
+        h = list(self.harmonics)
+        if h != sorted(set(h)):
+            return f"harmonics = {h} must be increasing without repeats, e.g. [1] or [1, 2]"
+        nyquist = 0.5 * self.sample_rate_hz
+        if max(h) * self.band_hz[1] >= nyquist:
+            return (f"harmonic {max(h)} of band_hz {list(self.band_hz)} reaches {max(h) * self.band_hz[1]:g} Hz, "
+                    f"at or above the controller's Nyquist frequency sample_rate_hz / 2 = {nyquist:g} Hz")
         return None
+
+
+@dataclass(frozen=True)
+class TachometerParams:
+    pulses_per_rev: int = integer(1, 10000, "tachometer pulses per rotor revolution")
+    blades: int = integer(1, 12, "blades b: bΩ = b x rotor speed")
+    jitter_s: float = quantity("s", 0.0, 1e-2, doc="peak timing jitter of a pulse edge (uniform)")
+    resolution_s: float = quantity("s", 0.0, 1e-2, doc="resolution of the capture timer (0: exact)")
+    seed: int = integer(0, None, "seed of the jitter (a run is reproducible)")
 
 
 @dataclass(frozen=True)
@@ -43,6 +69,7 @@ class ControllerConfig:
 class ControlParams:
     zones: ZoneParams
     fxlms: FxlmsParams
+    tachometer: TachometerParams
     controllers: dict     # id -> ControllerConfig
 
 
@@ -51,7 +78,7 @@ def load_control(path: str | Path | None = None) -> ControlParams:
     from davi.model.paths import data_dir
     path = Path(path) if path is not None else data_dir() / "control.toml"
     table = read_toml(path)
-    allowed = {"zones", "fxlms"} | {f"controller_{i}" for i in CONTROLLER_IDS}
+    allowed = {"zones", "fxlms", "tachometer"} | {f"controller_{i}" for i in CONTROLLER_IDS}
     unknown = sorted(set(table) - allowed)
     if unknown:
         raise ParameterError(f"{path}: unknown table [{unknown[0]}] (allowed: {', '.join(sorted(allowed))})")
@@ -61,6 +88,7 @@ def load_control(path: str | Path | None = None) -> ControlParams:
     return ControlParams(
         zones=from_table(ZoneParams, table["zones"], path, "zones."),
         fxlms=from_table(FxlmsParams, table["fxlms"], path, "fxlms."),
+        tachometer=from_table(TachometerParams, table["tachometer"], path, "tachometer."),
         controllers={i: from_table(ControllerConfig, table[f"controller_{i}"], path, f"controller_{i}.")
                      for i in CONTROLLER_IDS})
 

@@ -29,9 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from davi.control.fxlms import project_amplitude_sum
+
 __all__ = [
     "FxlmsSteadyState",
     "HarmonicOptimum",
+    "constrained_harmonic_control",
     "fxlms_steady_state",
     "harmonic_cost",
     "optimal_harmonic_control",
@@ -182,3 +185,42 @@ def fxlms_steady_state(S, D, mu_eff, omega_h, s_hat=None, sensor_weights=None,
     rhs = np.concatenate([h * (A @ D), h * (A.conj() @ D)])
     x = np.linalg.lstsq(M, rhs, rcond=None)[0]
     return FxlmsSteadyState(mean=x[:R], ripple=x[R:].conj())
+
+
+def constrained_harmonic_control(G, d, force_limit=None, sensor_weights=None, effort_weights=None,
+                                 tol=1e-10, max_iter=20000) -> np.ndarray:
+    """Optimal amplitudes of several harmonics under a joint actuator limit.
+
+    Minimise ``sum_h (e_h^H Q e_h + beta_h |u_h|^2)``, ``e_h = d_h + G_h u_h``, subject to
+    ``sum_h |u_hr| <= force_limit`` for every actuator r (the limit of
+    :class:`~davi.control.fxlms.HarmonicsFxlms`; None: unconstrained).  G: (H, E, R), d: (H, E),
+    effort_weights: (H,) beta_h >= 0 (default 0).  Returns u (H, R) complex.
+
+    Convex; solved as the unconstrained optimum of each harmonic when that is feasible, else by
+    accelerated projected gradient (FISTA, step 1 / max_h lambda_max(G_h^H Q G_h + beta_h I), projection
+    :func:`~davi.control.fxlms.project_amplitude_sum`) from the projected unconstrained optimum, until
+    the step changes u by less than ``tol`` relative.
+    """
+    G = np.asarray(G, dtype=complex)
+    d = np.asarray(d, dtype=complex)
+    H, E, R = G.shape
+    beta = np.zeros(H) if effort_weights is None else np.asarray(effort_weights, dtype=float)
+    q = np.ones(E) if sensor_weights is None else np.asarray(sensor_weights, dtype=float)
+    u0 = np.array([optimal_harmonic_control(G[h], d[h], q, beta[h]).u for h in range(H)])
+    if force_limit is None or np.all(np.abs(u0).sum(axis=0) <= force_limit):
+        return u0
+    A = np.einsum("hek,e,hel->hkl", G.conj(), q, G) + beta[:, None, None] * np.eye(R)    # (H, R, R)
+    b = np.einsum("hek,e,he->hk", G.conj(), q, d)                                        # (H, R)
+    step = 1.0 / max(np.linalg.eigvalsh(a).max() for a in A)
+    x = y = project_amplitude_sum(u0, force_limit)
+    t = 1.0
+    for _ in range(max_iter):
+        grad = np.einsum("hkl,hl->hk", A, y) + b
+        x_new = project_amplitude_sum(y - step * grad, force_limit)
+        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        y = x_new + ((t - 1.0) / t_new) * (x_new - x)
+        done = np.linalg.norm(x_new - x) <= tol * max(np.linalg.norm(x_new), 1e-300)
+        x, t = x_new, t_new
+        if done:
+            break
+    return x

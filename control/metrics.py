@@ -54,3 +54,26 @@ def moving_rms(t: np.ndarray, y: np.ndarray, window: float) -> np.ndarray:
     sq = np.cumsum(np.concatenate([np.zeros((1,) + y.shape[1:]), y * y]), axis=0)
     out = np.sqrt(np.maximum(sq[n:] - sq[:-n], 0.0) / n)
     return np.concatenate([np.full((n - 1,) + y.shape[1:], np.nan), out])
+
+
+def demodulate(res: SimulationResult, harmonic: int, periods: int = 4) -> np.ndarray:
+    """(T, Ns, 3) complex phasors of the accelerations at ``harmonic`` x bΩ: 2 a(t) e^{-j h φ(t)} averaged
+    over ``periods`` bΩ periods centred on t (a window in rotor phase, so the other harmonics of bΩ
+    cancel exactly whatever the speed profile; shorter windows at the ends of the run)."""
+    z = 2.0 * res.sensor_acc * np.exp(-1j * harmonic * res.phase)[:, None, None]
+    cum = np.concatenate([np.zeros((1,) + z.shape[1:], dtype=complex), np.cumsum(z, axis=0)])
+    cycles = res.phase / (2 * np.pi)
+    lo = np.searchsorted(cycles, cycles - 0.5 * periods, side="left")
+    hi = np.searchsorted(cycles, cycles + 0.5 * periods, side="right")
+    return (cum[hi] - cum[lo]) / (hi - lo)[:, None, None]
+
+
+def harmonic_zone_rms(res: SimulationResult, zones: dict[str, list[str]], harmonic: int) -> dict[str, float]:
+    """Zone RMS [m/s²] of one harmonic: sqrt(mean over points, axes and run of |phasor|² / 2), x 3 axes
+    summed as in :func:`zone_rms`."""
+    z = demodulate(res, harmonic)
+    out = {}
+    for zone, points in zones.items():
+        idx = [res.sensor_names.index(p) for p in points]
+        out[zone] = float(np.sqrt(np.mean(np.sum(np.abs(z[:, idx, :]) ** 2, axis=2)) / 2))
+    return out

@@ -17,9 +17,11 @@ class RunSpec:
     preset: str = "default"
     params: str | None = None        # plant override TOML
     control_file: str | None = None  # control TOML (default data/control.toml)
-    case: str | None = None          # "sweep" | "tone" (default: the parameter file's)
+    case: str | None = None          # "sweep" | "tone" | "profile" (default: the parameter file's)
     tone_hz: float | None = None
-    duration: float | None = None
+    duration: float | None = None    # the load case's duration [s] (a sweep's rate follows from it)
+    stop_at: float | None = None     # end the run early at this time [s] (<= duration)
+    path_params: str | None = None   # plant TOML of the controller's secondary-path model (default: params)
     switch_on: float | None = None   # s (default: control.toml fxlms.switch_on_time)
     mu_scale: float | None = None    # overrides the controller's mu_scale
     progress: bool | str = True      # True: bar, "lines": a line per 10 % (parallel jobs), False
@@ -38,31 +40,68 @@ def scenario_for(spec: RunSpec):
         if problem:
             raise ParameterError(f"run {spec.label}: {problem}")
         s = dataclasses.replace(s, rotor_load=load)
+    if spec.stop_at is not None and not 0.0 < spec.stop_at <= s.rotor_load.duration:
+        raise ParameterError(f"run {spec.label}: --stop-at {spec.stop_at:g} s must be in (0, {s.rotor_load.duration:g}] s, "
+                         "the load case's duration (rotor_load.duration or --duration)")
     return s
 
 
 def check_band(scenario, control: ControlParams) -> None:
-    """The load case's bΩ range must lie inside the tabulated secondary path."""
-    f, load = control.fxlms, scenario.rotor_load
-    lo, hi = sorted((load.sweep_start_hz, load.sweep_end_hz)) if load.case == "sweep" else (load.tone_hz,) * 2
+    """The load case's bΩ range must lie inside the tabulated secondary path (each harmonic's table
+    spans h x band_hz, so bΩ inside band_hz covers every harmonic)."""
+    from davi.model.loads import RotorLoad
+    f = control.fxlms
+    lo, hi = RotorLoad(scenario.rotor_load).frequency_range()
     if lo < f.band_hz[0] or hi > f.band_hz[1]:
-        raise ParameterError(f"the load case spans {lo:g}-{hi:g} Hz, outside the tabulated secondary path "
-                         f"{list(f.band_hz)} Hz (control.toml fxlms.band_hz)")
+        raise ParameterError(f"the load case spans bΩ = {lo:g}-{hi:g} Hz, outside the tabulated secondary path "
+                             f"{list(f.band_hz)} Hz (control.toml fxlms.band_hz; allowed bΩ range: that band)")
+
+
+def check_sampling(scenario, control: ControlParams) -> None:
+    """The controller period must be a whole multiple of the integration step."""
+    from davi.control.adapter import samples_per_step
+    samples_per_step(control.fxlms.sample_rate_hz, scenario.solver.step_size)
+
+
+def make_reference(control: ControlParams):
+    """The controller's reference source from ``[fxlms] reference`` and ``[tachometer]``."""
+    from davi.control.reference import ExactReference, Tachometer, TachometerReference
+    if control.fxlms.reference == "exact":
+        return ExactReference()
+    t = control.tachometer
+    return TachometerReference(Tachometer(t.pulses_per_rev, t.blades, t.jitter_s, t.resolution_s, t.seed))
 
 
 def make_controller(lp, scenario, control: ControlParams, controller_id: str, switch_on: float | None = None,
-                    mu_scale: float | None = None):
-    """The FXLMS adapter of controller ``controller_id`` for the linearised plant ``lp``."""
-    from davi.control.adapter import FxlmsController
+                    mu_scale: float | None = None, path_lp=None):
+    """The FXLMS adapter of controller ``controller_id`` for the linearised plant ``lp``; its Ŝ comes
+    from ``path_lp`` (another plant's linearisation, the controller's model of a different aircraft)
+    when given."""
+    from davi.control.adapter import FxlmsController, path_error_factor
     from davi.control.secondary_path import SecondaryPath, expand_channels
     cfg = controller_config(control, controller_id)
     check_band(scenario, control)
     f = control.fxlms
-    path = SecondaryPath(lp, expand_channels(cfg.channels, lp.sensor_names), f.band_hz, f.band_points)
+    model_lp = lp if path_lp is None else path_lp
+    path = SecondaryPath(model_lp, expand_channels(cfg.channels, model_lp.sensor_names), f.band_hz, f.band_points,
+                         harmonics=f.harmonics)
     return FxlmsController(path, scenario.solver.step_size, f.time_constant_periods, leak=f.leak,
                            force_limit=f.force_limit,
                            switch_on_time=f.switch_on_time if switch_on is None else switch_on,
-                           normalized=f.normalized, mu_scale=cfg.mu_scale if mu_scale is None else mu_scale)
+                           normalized=f.normalized, mu_scale=cfg.mu_scale if mu_scale is None else mu_scale,
+                           sample_rate_hz=f.sample_rate_hz, computation_delay_samples=f.computation_delay_samples,
+                           reference=make_reference(control), harmonics=f.harmonics,
+                           path_error=path_error_factor(f.path_error_gain_db, f.path_error_phase_deg))
+
+
+def path_plant(spec: RunSpec, log=lambda m: None):
+    """The linearised plant of ``spec.path_params`` (None without one)."""
+    if spec.path_params is None:
+        return None
+    from davi.model.build import build
+    from davi.model.linear import linearize
+    from davi.model.params import load_scenario
+    return linearize(build(load_scenario(spec.preset, spec.path_params), log=log))
 
 
 def run_one(spec: RunSpec) -> dict:
@@ -80,20 +119,26 @@ def run_one(spec: RunSpec) -> dict:
     if spec.controller_id is not None:          # bad input fails before the plant is built
         controller_config(control, spec.controller_id)
         check_band(scenario, control)
+        check_sampling(scenario, control)
+        if spec.path_params is not None:
+            from davi.model.params import load_scenario
+            load_scenario(spec.preset, spec.path_params)
     plant = build(scenario, log=lambda m: None)
     controller = None
     if spec.controller_id is not None:
         controller = make_controller(linearize(plant), scenario, control, spec.controller_id,
-                                     spec.switch_on, spec.mu_scale)
+                                     spec.switch_on, spec.mu_scale, path_lp=path_plant(spec))
     with interrupt.deferred():          # a signal stops the run at its next step; the result is kept
         try:
-            res = simulate(plant, controller, label=spec.label, progress=spec.progress)
+            res = simulate(plant, controller, duration=spec.stop_at, label=spec.label, progress=spec.progress)
             message = None
         except SimulationError as exc:
             res, message = exc.partial, str(exc)
         res.meta["controller_id"] = spec.controller_id
         if controller is not None:
             res.meta["controller_label"] = controller_config(control, spec.controller_id).label
+            res.meta["reference"] = controller.reference.name
+            res.meta["harmonics"] = list(controller.harmonics)
         record_provenance(res.meta, scenario, control)
         path = res.save(spec.out, store=spec.store)
     info = {"label": spec.label, "path": str(Path(path)), "status": res.meta["status"],

@@ -1,4 +1,4 @@
-"""Secondary path Ŝ(jω) from the linearised plant (the seed's eq. 34), tabulated over a band.
+"""Secondary path Ŝ(jω) from the linearised plant (the seed's eq. 34), tabulated over a band per harmonic.
 
 Channels: "point[:axis]" accelerometers (acceleration rows of C_acc, -ω² C H B) or
 "strut_XX" axial strut forces ((k_b + jω c_b) C_strut H B). The plant measures e = d + G y
@@ -50,21 +50,45 @@ def channel_response(lp: LinearPlant, channels, freq_hz, inputs: np.ndarray) -> 
 
 
 class SecondaryPath:
-    """Ŝ(f) = -G(f) on a table over ``band_hz``, linearly interpolated (not recomputed per step)."""
+    """Ŝ(f) = -G(h f) for each controlled harmonic h on a table over h x ``band_hz``, linearly interpolated.
 
-    def __init__(self, lp: LinearPlant, channels, band_hz=(14.0, 20.0), points: int = 241):
+    Indexed by bΩ = f [Hz] (not recomputed per step). ``table`` is harmonic 1's (F, E, R) table,
+    ``tables[h]`` harmonic h's. :meth:`scaled` gives the controller's model of it (delays, errors).
+    """
+
+    def __init__(self, lp: LinearPlant, channels, band_hz=(14.0, 20.0), points: int = 241, harmonics=(1,)):
         self.channels = list(channels)
         self.freq_hz = np.linspace(band_hz[0], band_hz[1], points)
-        self.table = -channel_response(lp, self.channels, self.freq_hz, lp.B_act)   # (F, E, R)
+        self.tables = {int(h): -channel_response(lp, self.channels, h * self.freq_hz, lp.B_act) for h in harmonics}
         self._f0, self._df = self.freq_hz[0], self.freq_hz[1] - self.freq_hz[0]
         self._last = len(self.freq_hz) - 1
 
-    def __call__(self, frequency_hz: float) -> np.ndarray:
-        """(E, R) complex Ŝ at ``frequency_hz``; outside the table raises ValueError."""
+    @property
+    def table(self) -> np.ndarray:
+        return self.tables[min(self.tables)]
+
+    @property
+    def harmonics(self) -> tuple:
+        return tuple(sorted(self.tables))
+
+    def scaled(self, factor) -> "SecondaryPath":
+        """A copy with each table multiplied by ``factor(f_hz)`` (a (F,) complex array) at its own
+        frequencies h x bΩ: the controller's model of the path (known delays, a path error)."""
+        out = object.__new__(SecondaryPath)
+        out.__dict__.update(self.__dict__)
+        out.tables = {h: t * np.asarray(factor(h * self.freq_hz))[:, None, None] for h, t in self.tables.items()}
+        return out
+
+    def __call__(self, frequency_hz: float, harmonic: int = 1) -> np.ndarray:
+        """(E, R) complex Ŝ of ``harmonic`` at bΩ = ``frequency_hz``; outside the table raises ValueError."""
+        table = self.tables.get(harmonic)
+        if table is None:
+            raise ValueError(f"harmonic {harmonic!r} is not tabulated in the secondary path (tabulated: "
+                             f"{list(self.harmonics)}; control.toml fxlms.harmonics)")
         x = (frequency_hz - self._f0) / self._df
         if not 0.0 <= x <= self._last:
             raise ValueError(f"frequency {frequency_hz:.4f} Hz is outside the tabulated secondary path "
                              f"[{self.freq_hz[0]:g}, {self.freq_hz[-1]:g}] Hz (control.toml fxlms.band_hz)")
         i = min(int(x), self._last - 1)
         a = x - i
-        return (1.0 - a) * self.table[i] + a * self.table[i + 1]
+        return (1.0 - a) * table[i] + a * table[i + 1]

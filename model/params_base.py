@@ -57,6 +57,11 @@ def vector(unit: str, length: int, lo: float | None = None, hi: float | None = N
     return dataclasses.field(metadata=_meta("vector", unit, lo, hi, False, False, doc, length=length))
 
 
+def integers(lo: int, hi: int, doc: str = "", min_length: int = 1):
+    """A list of at least ``min_length`` integers, each within [lo, hi]; stored as a tuple."""
+    return dataclasses.field(metadata={**_meta("ints", "-", lo, hi, False, False, doc), "length": min_length})
+
+
 def pairs(units: tuple, lo: tuple, hi: tuple, doc: str = "", min_length: int = 1):
     """A list of [a, b] rows (e.g. a profile's [time, value] points), column k within [lo[k], hi[k]]."""
     return dataclasses.field(metadata={**_meta("pairs", " | ".join(units), lo, hi, False, False, doc),
@@ -121,6 +126,11 @@ def _convert(value: Any, m: dict, where: str):
         if not isinstance(value, list) or len(value) != n:
             raise ParameterError(f"{where} must be a list of {n} numbers, got {value!r}")
         return tuple(_convert(v, {**m, "kind": "float"}, f"{where}[{i}]") for i, v in enumerate(value))
+    if kind == "ints":
+        if not isinstance(value, list) or len(value) < m["length"]:
+            raise ParameterError(f"{where} must be a list of at least {m['length']} integers in "
+                                 f"{range_text(m)}, got {value!r}")
+        return tuple(_convert(v, {**m, "kind": "int"}, f"{where}[{i}]") for i, v in enumerate(value))
     if kind == "pairs":
         if not isinstance(value, list) or len(value) < m["length"] or not all(
                 isinstance(r, list) and len(r) == 2 for r in value):

@@ -156,7 +156,8 @@ def _first_bad_time(res: SimulationResult) -> float | None:
 
 def simulate(plant: Plant, controller: Controller | None = None, duration: float | None = None,
              label: str = "passive", progress: bool | str | None = None) -> SimulationResult:
-    """Run the plant for ``duration`` [s] (default: the load case's) with ``controller`` (None: passive).
+    """Run the plant until ``duration`` [s] (default: the load case's duration; at most that: stopping
+    early does not change the load case) with ``controller`` (None: passive).
 
     ``progress``: True (bar on a terminal), "lines" (a line per 10 %, for parallel jobs), False,
     or None (``solver.progress``).
@@ -167,6 +168,9 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
     sc = plant.scenario
     load = RotorLoad(sc.rotor_load)
     duration = sc.rotor_load.duration if duration is None else duration
+    if not 0.0 < duration <= sc.rotor_load.duration:
+        raise ValueError(f"{label}: the run must stop within the load case: stop at {duration:g} s, "
+                         f"allowed (0, {sc.rotor_load.duration:g}] s (rotor_load.duration)")
     mbs, set_load = plant.mbs, plant.mbs.SetLoadParameter
     channels = list(controller.channels) if controller is not None else []
     read = channel_reader(plant, channels) if controller is not None else None

@@ -369,3 +369,68 @@ def test_divergence_raises():
         ctrl.step(0.0, S, e)
     ctrl.reset()
     assert np.all(ctrl.weights == 0.0)
+
+
+# --- two harmonics on the same error signals ------------------------------------------------------
+def run_two_harmonics(ctrl, S, D, n_periods, f=17.0):
+    """e_k = sum_h Re((D_h - S_h Y_h,k) e^{j h phi_k}); returns (Y (n, H, R), e (n, E), N)."""
+    N = 1.0 / (f * H)
+    n = int(round(n_periods * N))
+    Y_hist, e_hist = np.empty((n,) + S.shape[::2], complex), np.empty((n, S.shape[1]))
+    for k in range(n):
+        phi = 2 * np.pi * f * k * H
+        Y = ctrl.amplitudes
+        e = sum(((D[i] - S[i] @ Y[i]) * np.exp(1j * h * phi)).real for i, h in enumerate(ctrl.harmonics))
+        ctrl.step(phi, list(S), e)
+        Y_hist[k], e_hist[k] = Y, e
+    return Y_hist, e_hist, N
+
+
+def two_harmonic_plant(E, R, seed=7):
+    rng = np.random.default_rng(seed)
+    S = 1e-3 * (np.eye(E, R)[None] * 2 + 0.5 * (rng.normal(size=(2, E, R)) + 1j * rng.normal(size=(2, E, R))))
+    D = rng.normal(size=(2, E)) + 1j * rng.normal(size=(2, E))
+    return S, D
+
+
+def test_two_harmonics_converge_to_both_optima():
+    """E = R = 3: each harmonic's optimum cancels its error exactly; the cores see each other's errors
+    only as a ripple at (h - h') phi, so both converge to their own optimum (no residual, no bias).
+    tau = 4 periods: the slowest modes of this plant (lambda / p = 0.18 and 0.08) need 22 and 49 periods
+    per e-fold; 400 periods leave ~3e-4, 1e-2 relative is used."""
+    from davi.control import HarmonicsFxlms
+    S, D = two_harmonic_plant(3, 3)
+    N = 1.0 / (17.0 * H)
+    ctrl = HarmonicsFxlms((1, 2), 3, 3, mu=mu_for_time_constant(4, N), normalized=True)
+    Y, e, N = run_two_harmonics(ctrl, S, D, 400)
+    for i in range(2):
+        opt = optimal_harmonic_control(-S[i], D[i])
+        assert opt.total_attenuation_db < -100
+        assert np.linalg.norm(last_period_mean(Y[:, i], N) - opt.u) < 1e-2 * np.linalg.norm(opt.u)
+    assert np.sqrt(np.mean(e[-int(N):] ** 2)) < 1e-2 * np.sqrt(np.mean(e[:int(N)] ** 2))
+
+
+def test_two_harmonics_reach_the_jointly_limited_optimum():
+    """E = 6 > R = 2 with a leak and |Y_1r| + |Y_2r| <= limit binding: the projected FXLMS (projection in
+    the metric of the steps) converges to the optimum of the sum of both harmonics' costs with the
+    leak's effort weights beta_h = 2 (1 - alpha) / mu_eff,h under the joint limit
+    (constrained_harmonic_control). tau = 40 periods keeps the 2-phi ripple bias ~1/(4 pi tau) = 0.2 %;
+    2 % on the amplitudes (measured 0.3 %)."""
+    from davi.control import HarmonicsFxlms
+    from davi.control.harmonic_optimum import constrained_harmonic_control
+    S, D = two_harmonic_plant(6, 2, seed=3)
+    S[1] *= 3.0                                   # the 2nd harmonic's path is stronger: different mu_eff
+    N = 1.0 / (17.0 * H)
+    leak = 1 - 2e-4
+    ctrl = HarmonicsFxlms((1, 2), 2, 6, mu=mu_for_time_constant(40, N), leak=leak, normalized=True)
+    beta = [leak_effort_weight(m, leak) for m in ctrl.effective_mus(list(S))]
+    free = constrained_harmonic_control(-S, D, None, effort_weights=beta)
+    ctrl.force_limit = limit = 0.6 * np.abs(free).sum(axis=0).min()
+    Y, e, N = run_two_harmonics(ctrl, S, D, 600)
+    target = constrained_harmonic_control(-S, D, limit, effort_weights=beta)
+    mean = np.array([last_period_mean(Y[:, i], N) for i in range(2)])
+    print(f"joint limit {limit:.1f} N: |Y1|+|Y2| = {np.abs(mean).sum(axis=0)}, error vs optimum "
+          f"{np.linalg.norm(mean - target) / np.linalg.norm(target):.2e}")
+    assert np.all(np.abs(Y[-1]).sum(axis=0) <= limit * (1 + 1e-12))       # never beyond the limit
+    assert np.allclose(np.abs(target).sum(axis=0), limit, rtol=1e-6)      # the limit binds
+    assert np.linalg.norm(mean - target) < 2e-2 * np.linalg.norm(target)

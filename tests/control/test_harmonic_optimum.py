@@ -118,3 +118,86 @@ def test_bad_inputs(kwargs, match):
         optimal_harmonic_control(**kwargs)
     with pytest.raises(ValueError):
         weights_to_amplitudes(np.ones((3, 3)))
+
+
+# --- several harmonics under a joint actuator limit ----------------------------------------------
+def two_harmonic_problem(E=6, R=3, seed=4):
+    rng = np.random.default_rng(seed)
+    G = rng.normal(size=(2, E, R)) + 1j * rng.normal(size=(2, E, R))
+    d = 10 * (rng.normal(size=(2, E)) + 1j * rng.normal(size=(2, E)))
+    return G, d
+
+
+def test_constrained_optimum_against_a_general_solver():
+    """Joint limit sum_h |u_hr| <= L active. Two independent checks of the projected-gradient solution:
+    (1) the KKT conditions of the convex problem (sufficient): per actuator one multiplier lambda_r >= 0
+    with grad_hr = -lambda_r u_hr / |u_hr| where u_hr != 0 and |grad_hr| <= lambda_r where u_hr = 0;
+    (2) scipy's SLSQP on a smooth real form (s_hr >= |u_hr|, sum_h s_hr <= L), cost scaled to ~1:
+    measured 2e-10 relative above our cost, 2e-8 N over the limit; 1e-6 and 1e-4 used."""
+    from scipy.optimize import minimize
+    from davi.control.harmonic_optimum import constrained_harmonic_control
+    G, d = two_harmonic_problem()
+    q, beta = np.array([1.0, 2, 1, 1, 0.5, 1]), np.array([0.1, 0.3])
+    free = constrained_harmonic_control(G, d, None, q, beta)
+    L = 0.5 * np.abs(free).sum(axis=0).min()               # binding on every actuator
+    u = constrained_harmonic_control(G, d, L, q, beta)
+    H, E, R = G.shape
+    assert np.allclose(np.abs(u).sum(axis=0), L, rtol=1e-9)
+    grad = np.einsum("hek,e,he->hk", G.conj(), q, d + np.einsum("hek,hk->he", G, u)) + beta[:, None] * u
+    for r in range(R):
+        on = np.abs(u[:, r]) > 1e-9 * L
+        lam = -(grad[on, r] * u[on, r].conj() / np.abs(u[on, r])).real
+        assert np.all(lam > 0) and np.allclose(lam, lam[0], rtol=1e-6)
+        assert np.allclose(grad[on, r], -lam[0] * u[on, r] / np.abs(u[on, r]), rtol=1e-6, atol=1e-9)
+        assert np.all(np.abs(grad[~on, r]) <= lam[0] * (1 + 1e-9))
+    n = H * R
+
+    def unpack(x):                     # x = [Re u, Im u, s]
+        return (x[:n] + 1j * x[n:2 * n]).reshape(H, R)
+
+    def cost(x):
+        v = unpack(x)
+        return sum(harmonic_cost(G[h], d[h], v[h], q, beta[h]) for h in range(H))
+
+    cons = [{"type": "ineq", "fun": lambda x: x[2 * n:] ** 2 - np.abs(unpack(x).ravel()) ** 2},
+            {"type": "ineq", "fun": lambda x: x[2 * n:]},
+            {"type": "ineq", "fun": lambda x: L - x[2 * n:].reshape(H, R).sum(axis=0)}]
+    start = 0.4 * free * L / np.abs(free).sum(axis=0)       # feasible
+    x0 = np.concatenate([start.ravel().real, start.ravel().imag, np.abs(start).ravel() * 1.01])
+    ours = cost(np.concatenate([u.ravel().real, u.ravel().imag]))
+    ref = minimize(lambda x: cost(x) / ours, x0, constraints=cons, method="SLSQP",     # scaled to ~1
+                   options={"ftol": 1e-14, "maxiter": 2000})
+    assert ref.success, ref.message
+    assert abs(ref.fun * ours - ours) < 1e-6 * ours
+    assert np.allclose(u, unpack(ref.x), rtol=0, atol=1e-4 * np.abs(u).max())
+
+
+def test_constrained_optimum_reduces_to_known_cases():
+    from davi.control.harmonic_optimum import constrained_harmonic_control
+    G, d = two_harmonic_problem()
+    # inactive limit: each harmonic's own unconstrained optimum
+    u = constrained_harmonic_control(G, d, 1e9)
+    for h in range(2):
+        assert np.allclose(u[h], optimal_harmonic_control(G[h], d[h]).u)
+    # one actuator, one harmonic: the cost is isotropic in u, so the optimum is the projection onto the circle
+    g, dd = G[:1, :, :1], d[:1]
+    free = optimal_harmonic_control(g[0], dd[0]).u
+    u = constrained_harmonic_control(g, dd, 0.3 * abs(free[0]))
+    assert u[0, 0] == pytest.approx(0.3 * free[0], rel=1e-8)
+
+
+def test_amplitude_sum_projection_is_the_weighted_nearest_point():
+    """Against a brute-force search over the magnitudes (directions kept) on a fine grid."""
+    from davi.control.fxlms import project_amplitude_sum
+    Y = np.array([[3 + 4j, 1.0, 0.1], [1j, 2.0, 0.1]])
+    w = np.array([1.0, 4.0])
+    P = project_amplitude_sum(Y, 2.0, w)
+    assert np.allclose(np.abs(P).sum(axis=0), [2.0, 2.0, 0.2])
+    assert np.allclose(P[:, 2], Y[:, 2])                               # inside: unchanged
+    for r in range(2):
+        m = np.abs(Y[:, r])
+        a = np.linspace(0, 2.0, 200001)
+        cost = w[0] * (a - m[0]) ** 2 + w[1] * (2.0 - a - m[1]) ** 2
+        best = a[np.argmin(np.where(2.0 - a >= 0, cost, np.inf))]
+        assert abs(P[0, r]) == pytest.approx(best, abs=2e-5)
+    assert np.allclose(np.angle(P[0, 0]), np.angle(Y[0, 0]))

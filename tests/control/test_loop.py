@@ -48,7 +48,7 @@ def with_fxlms(control, **changes):
 
 
 def disturbance_and_path(lp, plant, channels):
-    """(d (E,), G (E, 4)) at 17 Hz: e = d + G u for actuator amplitudes u (optimal.py convention)."""
+    """(d (E,), G (E, 4)) at 17 Hz: e = d + G u for actuator amplitudes u (harmonic_optimum.py convention)."""
     G = channel_response(lp, channels, TONE_HZ, lp.B_act)[0]
     d = channel_response(lp, channels, TONE_HZ, lp.B_hub)[0] @ RotorLoad(plant.scenario.rotor_load).harmonic_phasor()
     return d, G
@@ -154,7 +154,7 @@ def test_seats_forces_match_minimum_norm_optimum(seats_run, coarse_linear):
     d, G = disturbance_and_path(coarse_linear, plant, ctrl.channels)
     opt = optimal_harmonic_control(G, d)
     assert opt.total_attenuation_db < -100          # exact cancellation
-    u = ctrl.fxlms.amplitudes
+    u = ctrl.fxlms.amplitudes[0]
     assert np.linalg.norm(u - opt.u) / np.linalg.norm(opt.u) < 0.10
     assert np.allclose(np.abs(u), np.abs(opt.u), rtol=0.10, atol=0.05 * np.abs(opt.u).max())
 
@@ -200,7 +200,7 @@ def test_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linea
     assert len(ctrl.channels) == (len(coarse_linear.sensor_names) if cid == "6" else 2)
     res = simulate(plant, ctrl, duration=GLOBAL_DURATION, label=f"controller_{cid}", progress=False)
     d, G = disturbance_and_path(coarse_linear, plant, ctrl.channels)
-    beta = leak_effort_weight(ctrl.fxlms.effective_mu(ctrl.path(TONE_HZ)), GLOBAL_LEAK)
+    beta = leak_effort_weight(ctrl.fxlms.effective_mus(ctrl.s_hats(TONE_HZ))[0], GLOBAL_LEAK)
     bound = optimal_harmonic_control(G, d, effort_weight=beta)
     unregularised = optimal_harmonic_control(G, d)
     e = harmonic_error(res)
@@ -210,7 +210,7 @@ def test_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linea
           f"convergence {tone_figures(res, SWITCH_ON)['convergence_time_s']:.2f} s")
     assert bound.total_attenuation_db < -3.0                 # a real reduction, not a trivial bound
     assert abs(measured_db - bound.total_attenuation_db) < 1.0
-    u = ctrl.fxlms.amplitudes
+    u = ctrl.fxlms.amplitudes[0]
     assert np.linalg.norm(u - bound.u) / np.linalg.norm(bound.u) < 0.10
     # the tolerances discriminate: the bounds of half and twice the leak's effort weight are each
     # more than 1 dB and 10 % away (measured 1.9-2.9 dB, 29-58 %), and the unregularised one farther
@@ -291,7 +291,7 @@ def test_divergent_step_stops_with_message_and_partial_result(coarse_plant, coar
 
 @pytest.mark.parametrize("changes, pattern", [
     ({"controller_id": "7"}, r"unknown controller '7'"),
-    ({"controller_id": "1", "tone_hz": 25.0}, r"the load case spans 25-25 Hz, outside the tabulated secondary "
+    ({"controller_id": "1", "tone_hz": 25.0}, r"the load case spans bΩ = 25-25 Hz, outside the tabulated secondary "
                                               r"path \[14\.0, 20\.0\] Hz"),
     ({"controller_id": "1", "case": "sweep", "tone_hz": None}, None),     # control: the sweep is in band
 ])
