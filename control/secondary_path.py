@@ -63,6 +63,16 @@ class SecondaryPath:
         self._f0, self._df = self.freq_hz[0], self.freq_hz[1] - self.freq_hz[0]
         self._last = len(self.freq_hz) - 1
 
+    @classmethod
+    def from_tables(cls, channels, freq_hz, tables: dict) -> "SecondaryPath":
+        """A path from given tables {h: (F, E, R)} over the bΩ grid ``freq_hz`` (uniform), e.g. a synthetic plant."""
+        out = object.__new__(cls)
+        out.channels, out.freq_hz = list(channels), np.asarray(freq_hz, dtype=float)
+        out.tables = {int(h): np.asarray(t, dtype=complex) for h, t in tables.items()}
+        out._f0, out._df = out.freq_hz[0], out.freq_hz[1] - out.freq_hz[0]
+        out._last = len(out.freq_hz) - 1
+        return out
+
     @property
     def table(self) -> np.ndarray:
         return self.tables[min(self.tables)]
@@ -74,10 +84,8 @@ class SecondaryPath:
     def scaled(self, factor) -> "SecondaryPath":
         """A copy with each table multiplied by ``factor(f_hz)`` (a (F,) complex array) at its own
         frequencies h x bΩ: the controller's model of the path (known delays, a path error)."""
-        out = object.__new__(SecondaryPath)
-        out.__dict__.update(self.__dict__)
-        out.tables = {h: t * np.asarray(factor(h * self.freq_hz))[:, None, None] for h, t in self.tables.items()}
-        return out
+        return SecondaryPath.from_tables(self.channels, self.freq_hz, {
+            h: t * np.asarray(factor(h * self.freq_hz))[:, None, None] for h, t in self.tables.items()})
 
     def __call__(self, frequency_hz: float, harmonic: int = 1) -> np.ndarray:
         """(E, R) complex Ŝ of ``harmonic`` at bΩ = ``frequency_hz``; outside the table raises ValueError."""
