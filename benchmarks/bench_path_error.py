@@ -7,30 +7,49 @@ A 17 Hz tone (8 kN vertical) with controller ``--controller`` switched on at 1 s
 each phase error (``[fxlms] path_error_phase_deg``). Reported per run: the bΩ error power of the
 last second against the passive one (the second before switch-on) [dB], the largest force [N],
 and the verdict (converged: < -10 dB; diverged: above passive or stopped). Beside it the
-prediction of the averaged loop with the plant's dynamics (module docstring of davi.control.adapter
-and the report): a mode with time constant T_a [s] on a path whose phase falls with frequency at the
-rate of a group delay τ_g [s] stays stable for |φ - φ_0| < 90° - (τ_g / T_a) rad, where φ_0 is
-nothing for an exact Ŝ; τ_g comes from the phase slope of the dominant eigenvalue of Ŝ(f0)ᴴ S(f).
+prediction of the averaged loop with the plant's dynamics (:func:`averaged_loop_margins`).
 Nothing here is asserted; the numbers go into the issue note.
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
 import math
 
 import numpy as np
 
 
-def dominant_group_delay(lp, channels, f0=17.0, df=0.01):
-    """τ_g [s] of the dominant mode: -d arg(v1ᴴ S(f0)ᴴ S(f) v1) / dω at f0, v1 the top eigenvector."""
+def averaged_loop_margins(lp, channels, tau_periods, f0=17.0, span=3.0, n=6001):
+    """Phase errors [deg] at which the averaged loop with the plant's dynamics becomes unstable.
+
+    Normalised FXLMS at tau periods: dY/dt = -k Ŝ(f0)ᴴ [S(f0 + s/(2πj)) Y] + ..., k = f0 / (tau p), p =
+    ||S(f0)||_F². With Ŝ = e^{jφ} S, a root s = jν sits on the axis where k e^{-jφ} λ_i(ν) = -jν for an
+    eigenvalue λ_i(ν) of A(ν) = S(f0)ᴴ S(f0 + ν/2π): |k λ_i(ν)| = |ν| fixes ν, then φ = arg(k λ_i) -
+    arg(-jν). Returns (the smallest positive, the largest negative) such φ. Slow adaptation (k -> 0)
+    gives ±90 deg; the lightly damped modes near f0 make S's phase turn within the adaptation
+    bandwidth, unequally above and below f0, hence a smaller and sign-dependent margin.
+    """
     from davi.control.secondary_path import channel_response
-    s = [-channel_response(lp, channels, f, lp.B_act)[0] for f in (f0 - df, f0, f0 + df)]
-    lam, vec = np.linalg.eigh(s[1].conj().T @ s[1])
-    v = vec[:, -1]
-    ph = [np.angle(v.conj() @ s[1].conj().T @ x @ v) for x in (s[0], s[2])]
-    return -(ph[1] - ph[0]) / (2 * np.pi * 2 * df), lam[::-1] / lam.sum()
+    s0 = -channel_response(lp, channels, f0, lp.B_act)[0]
+    k = f0 / (tau_periods * np.vdot(s0, s0).real)
+    nu = np.linspace(-span, span, n) * 2 * np.pi             # rad/s, around the adaptation rate ~ k p
+    S = -channel_response(lp, channels, f0 + nu / (2 * np.pi), lp.B_act)
+    lam = np.array([np.linalg.eigvals(k * s0.conj().T @ x) for x in S])                       # (n, R)
+    perms = [np.array(p) for p in itertools.permutations(range(lam.shape[1]))]
+    for j in range(1, n):                                    # follow each eigenvalue continuously in ν
+        lam[j] = lam[j][min(perms, key=lambda p: np.abs(lam[j][p] - lam[j - 1]).sum())]
+    phis = []
+    for i in range(lam.shape[1]):
+        g = np.abs(lam[:, i]) - np.abs(nu)
+        for j in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:])):
+            if nu[j] == 0:
+                continue
+            phis.append(np.degrees(np.angle(lam[j, i] / (-1j * nu[j]))))
+    pos = min([p for p in phis if p > 0], default=180.0)
+    neg = max([p for p in phis if p < 0], default=-180.0)
+    return pos, neg
 
 
 def main() -> None:
@@ -78,15 +97,12 @@ def main() -> None:
         rows.append({"phase_deg": phase, "change_db": db, "max_force_n": fmax, "status": status, "verdict": verdict})
         print(f"phase error {phase:+7.1f} deg: bΩ error {db:+7.2f} dB vs passive, max force {fmax:6.1f} N, "
               f"{status}, {verdict}", flush=True)
-    tau_g, modes = dominant_group_delay(lp, ctrl.channels)
-    t_a = a.tau / 17.0 / modes[0]            # the dominant mode's time constant [s]
-    margin = 90.0 - math.degrees(tau_g / t_a)
-    print(f"dominant mode lambda/p = {modes[0]:.2f}, time constant {t_a:.2f} s, path group delay {tau_g:.3f} s: "
-          f"predicted stable for |phase error| < {margin:.0f} deg (slow adaptation: 90 deg)")
+    pos, neg = averaged_loop_margins(lp, ctrl.channels, a.tau)
+    print(f"averaged loop with the plant's dynamics (tau = {a.tau:g} periods): unstable beyond {neg:+.0f} deg and "
+          f"{pos:+.0f} deg (slow adaptation: ±90 deg)")
     if a.json:
         with open(a.json, "w") as fh:
-            json.dump({"rows": rows, "group_delay_s": tau_g, "mode_fractions": modes.tolist(),
-                       "predicted_margin_deg": margin}, fh, indent=1)
+            json.dump({"rows": rows, "predicted_limits_deg": [neg, pos]}, fh, indent=1)
 
 
 if __name__ == "__main__":

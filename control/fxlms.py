@@ -434,8 +434,10 @@ class HarmonicsFxlms:
     @force_limit.setter
     def force_limit(self, value):
         probe = self.cores[0]
-        probe.force_limit = value                    # Fxlms's validation; the cores themselves stay unlimited
-        self._force_limit, probe.force_limit = probe.force_limit, None
+        probe.force_limit = value                    # Fxlms's validation
+        self._force_limit = probe.force_limit
+        if len(self.cores) > 1:                      # the joint projection replaces the cores' own
+            probe.force_limit = None
 
     @property
     def mu(self) -> float:
@@ -468,6 +470,8 @@ class HarmonicsFxlms:
 
     def step(self, phase, s_hats, error) -> np.ndarray:
         """Update every core with the error sample at ``phase`` and return the commands at ``phase``."""
+        if len(self.cores) == 1:                     # one harmonic: the core's own projection is the joint one
+            return self.cores[0].step(self.harmonics[0] * phase, s_hats[0], error)
         for h, c, s in zip(self.harmonics, self.cores, s_hats):
             c.step(h * phase, s, error)
         lim = self._force_limit

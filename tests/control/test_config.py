@@ -54,6 +54,17 @@ def test_shipped_file_loads():
     ("band_points = 241", "band_points = 1", r"fxlms\.band_points = 1 is outside the allowed range \[2, 100000\]"),
     ("time_constant_periods = 16.0", "time_constant_periods = -1.0", r"fxlms\.time_constant_periods = -1\.0"),
     ("force_limit = 400.0", "force_limit = \"big\"", r"fxlms\.force_limit must be a number"),
+    # operating conditions: harmonics, reference, sampling, path error, tachometer
+    ("harmonics = [1]", "harmonics = [1, 3]", r"fxlms\.harmonics\[1\] = 3 is outside the allowed range \[1, 2\]"),
+    ("harmonics = [1]", "harmonics = [2, 1]", r"harmonics = \[2, 1\] must be increasing without repeats"),
+    ("harmonics = [1]", "harmonics = []", r"fxlms\.harmonics must be a list of at least 1 integers in \[1, 2\]"),
+    ('reference = "tachometer"', 'reference = "gps"', r"fxlms\.reference = 'gps' is not one of \['tachometer', 'exact'\]"),
+    ("sample_rate_hz = 2000.0", "sample_rate_hz = 30.0", r"harmonic 1 of band_hz \[14\.0, 20\.0\] reaches 20 Hz, at or "
+                                                         r"above the controller's Nyquist frequency"),
+    ("path_error_phase_deg = 0.0", "path_error_phase_deg = 200.0",
+     r"fxlms\.path_error_phase_deg = 200\.0 is outside the allowed range \[-180, 180\] deg"),
+    ("pulses_per_rev = 4", "pulses_per_rev = 0", r"tachometer\.pulses_per_rev = 0 is outside the allowed range \[1, 10000\]"),
+    ("jitter_s = 1e-5", "jitter_s = -1e-5", r"tachometer\.jitter_s = -1e-05 is outside the allowed range \[0, 0\.01\] s"),
 ])
 def test_bad_file_names_file_and_key(tmp_path, old, new, pattern):
     path = edited(tmp_path, old, new)
