@@ -57,15 +57,21 @@ def moving_rms(t: np.ndarray, y: np.ndarray, window: float) -> np.ndarray:
 
 
 def demodulate(res: SimulationResult, harmonic: int, periods: int = 4) -> np.ndarray:
-    """(T, Ns, 3) complex phasors of the accelerations at ``harmonic`` x bΩ: 2 a(t) e^{-j h φ(t)} averaged
-    over ``periods`` bΩ periods centred on t (a window in rotor phase, so the other harmonics of bΩ
-    cancel exactly whatever the speed profile; shorter windows at the ends of the run)."""
-    z = 2.0 * res.sensor_acc * np.exp(-1j * harmonic * res.phase)[:, None, None]
-    cum = np.concatenate([np.zeros((1,) + z.shape[1:], dtype=complex), np.cumsum(z, axis=0)])
-    cycles = res.phase / (2 * np.pi)
-    lo = np.searchsorted(cycles, cycles - 0.5 * periods, side="left")
-    hi = np.searchsorted(cycles, cycles + 0.5 * periods, side="right")
-    return (cum[hi] - cum[lo]) / (hi - lo)[:, None, None]
+    """(T, Ns, 3) complex phasors of the accelerations at ``harmonic`` x bΩ: the mean of 2 a e^{-j h φ} over
+    ``periods`` bΩ periods of rotor phase centred on each sample (trapezoidal in φ, window ends
+    interpolated), so the other harmonics of bΩ cancel whatever the speed profile; shorter windows at
+    the ends of the run."""
+    phi = res.phase
+    z = 2.0 * res.sensor_acc.reshape(len(phi), -1) * np.exp(-1j * harmonic * phi)[:, None]
+    cum = np.concatenate([np.zeros((1, z.shape[1]), dtype=complex),
+                          np.cumsum(0.5 * (z[1:] + z[:-1]) * np.diff(phi)[:, None], axis=0)])
+    half = np.pi * periods
+    lo, hi = np.maximum(phi - half, phi[0]), np.minimum(phi + half, phi[-1])
+    def window(c):
+        return np.interp(hi, phi, c) - np.interp(lo, phi, c)
+
+    out = np.stack([window(c.real) + 1j * window(c.imag) for c in cum.T], axis=1) / (hi - lo)[:, None]
+    return out.reshape(res.sensor_acc.shape)
 
 
 def harmonic_zone_rms(res: SimulationResult, zones: dict[str, list[str]], harmonic: int) -> dict[str, float]:
