@@ -5,12 +5,12 @@ The FXLMS core and the optimal harmonic bound import numpy only.
 from davi.control.fxlms import (
     ControllerDiverged,
     Fxlms,
-    HarmonicsFxlms,
     amplitudes_to_weights,
     leak_effort_weight,
     mu_for_time_constant,
     weights_to_amplitudes,
 )
+from davi.control.fxlms_harmonics import HarmonicsFxlms, project_amplitude_sum
 from davi.control.harmonic_optimum import (
     FxlmsSteadyState,
     HarmonicOptimum,
@@ -33,5 +33,6 @@ __all__ = [
     "leak_effort_weight",
     "mu_for_time_constant",
     "optimal_harmonic_control",
+    "project_amplitude_sum",
     "weights_to_amplitudes",
 ]

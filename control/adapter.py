@@ -24,7 +24,8 @@ from collections import deque
 
 import numpy as np
 
-from davi.control.fxlms import HarmonicsFxlms, leak_effort_weight, mu_for_time_constant
+from davi.control.fxlms import leak_effort_weight, mu_for_time_constant
+from davi.control.fxlms_harmonics import HarmonicsFxlms
 from davi.control.reference import ExactReference
 from davi.control.secondary_path import SecondaryPath
 

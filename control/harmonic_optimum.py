@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from davi.control.fxlms import project_amplitude_sum
+from davi.control.fxlms_harmonics import project_amplitude_sum
 
 __all__ = [
     "FxlmsSteadyState",
@@ -193,12 +193,12 @@ def constrained_harmonic_control(G, d, force_limit=None, sensor_weights=None, ef
 
     Minimise ``sum_h (e_h^H Q e_h + beta_h |u_h|^2)``, ``e_h = d_h + G_h u_h``, subject to
     ``sum_h |u_hr| <= force_limit`` for every actuator r (the limit of
-    :class:`~davi.control.fxlms.HarmonicsFxlms`; None: unconstrained).  G: (H, E, R), d: (H, E),
+    :class:`~davi.control.fxlms_harmonics.HarmonicsFxlms`; None: unconstrained).  G: (H, E, R), d: (H, E),
     effort_weights: (H,) beta_h >= 0 (default 0).  Returns u (H, R) complex.
 
     Convex; solved as the unconstrained optimum of each harmonic when that is feasible, else by
     accelerated projected gradient (FISTA, step 1 / max_h lambda_max(G_h^H Q G_h + beta_h I), projection
-    :func:`~davi.control.fxlms.project_amplitude_sum`) from the projected unconstrained optimum, until
+    :func:`~davi.control.fxlms_harmonics.project_amplitude_sum`) from the projected unconstrained optimum, until
     the step changes u by less than ``tol`` relative.
     """
     G = np.asarray(G, dtype=complex)

@@ -1,0 +1,121 @@
+"""Several harmonics of the reference on the same error signals, with a joint force limit (numpy only).
+
+One :class:`~davi.control.fxlms.Fxlms` core per harmonic h of the reference,
+``x_h = [cos h phi, sin h phi]``, each with its s_hat at h times the frequency, all on the same
+error samples (the other harmonics' errors average out over a period, leaving a ripple of order
+mu_eff).  The actuator limit is on the sum ``sum_h |Y_hr| <= force_limit``; it is enforced by the
+projection in the metric of the steps (:func:`project_amplitude_sum` with weights 1/mu_eff,h), so a
+fixed point of the projected update is a KKT point of the constrained averaged problem
+(:func:`davi.control.harmonic_optimum.constrained_harmonic_control`).  One harmonic: the core's own
+circle projection, which is the same.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from davi.control.fxlms import Fxlms, _check_positive_int
+
+__all__ = ["HarmonicsFxlms", "project_amplitude_sum"]
+
+
+def project_amplitude_sum(amplitudes, limit: float, weights=None) -> np.ndarray:
+    """Project complex amplitudes Y (H, R) onto ``sum_h |Y_hr| <= limit`` for every actuator r.
+
+    Minimises ``sum_h w_h |Y'_hr - Y_hr|^2`` (``weights`` w (H,) > 0, default ones): directions are
+    kept and the magnitudes shrink by ``lambda_r / w_h`` (clipped at zero), lambda_r >= 0 chosen so
+    that the sum is the limit.  One harmonic: the circle projection ``|Y'| = limit``.
+    """
+    Y = np.asarray(amplitudes, dtype=complex)
+    H = Y.shape[0]
+    w = np.ones(H) if weights is None else np.asarray(weights, dtype=float)
+    m = np.abs(Y)                                          # (H, R)
+    over = m.sum(axis=0) > limit
+    if not over.any():
+        return Y.copy()
+    breaks = w[:, None] * m                                # lambda at which harmonic h reaches zero
+    order = np.argsort(-breaks, axis=0)
+    ms, inv = np.take_along_axis(m, order, 0), 1.0 / w[order]
+    bs = np.take_along_axis(breaks, order, 0)
+    lam = np.zeros(Y.shape[1])
+    found = np.zeros(Y.shape[1], dtype=bool)
+    for k in range(1, H + 1):                              # k largest-breakpoint harmonics active
+        cand = (ms[:k].sum(axis=0) - limit) / inv[:k].sum(axis=0)
+        nxt = bs[k] if k < H else np.zeros(Y.shape[1])
+        ok = over & ~found & (cand >= nxt)
+        lam[ok], found = cand[ok], found | ok
+    scale = np.where(m > 0, np.maximum(m - lam[None, :] / w[:, None], 0.0) / np.where(m > 0, m, 1.0), 0.0)
+    return np.where(over[None, :], Y * scale, Y)
+
+
+class HarmonicsFxlms:
+    """One :class:`Fxlms` core per harmonic of the reference, with a joint force limit (module docstring).
+
+    ``harmonics``: e.g. (1,) or (1, 2); the other arguments as :class:`Fxlms` (``force_limit`` on
+    ``sum_h |Y_hr|``).  :meth:`step` takes the s_hat of each harmonic, in the order of ``harmonics``.
+    """
+
+    def __init__(self, harmonics, n_actuators, n_sensors, mu, leak=1.0, sensor_weights=None, *,
+                 normalized=False, reg=1e-20, force_limit=None, max_amplitude=1e15):
+        self.harmonics = tuple(_check_positive_int("harmonic", h) for h in harmonics)
+        if not self.harmonics or len(set(self.harmonics)) != len(self.harmonics):
+            raise ValueError(f"harmonics must be distinct integers >= 1, got {harmonics!r}")
+        self.cores = [Fxlms(n_actuators, n_sensors, mu, leak, sensor_weights, normalized=normalized, reg=reg,
+                            max_amplitude=max_amplitude) for _ in self.harmonics]
+        self.force_limit = force_limit
+        self.n_actuators, self.n_sensors = self.cores[0].n_actuators, self.cores[0].n_sensors
+
+    @property
+    def force_limit(self):
+        """Limit [N] on each actuator's sum of harmonic amplitudes, or None."""
+        return self._force_limit
+
+    @force_limit.setter
+    def force_limit(self, value):
+        probe = self.cores[0]
+        probe.force_limit = value                    # Fxlms's validation
+        self._force_limit = probe.force_limit
+        if len(self.cores) > 1:                      # the joint projection replaces the cores' own
+            probe.force_limit = None
+
+    @property
+    def mu(self) -> float:
+        return self.cores[0].mu
+
+    @mu.setter
+    def mu(self, value):
+        for core in self.cores:
+            core.mu = value
+
+    @property
+    def amplitudes(self) -> np.ndarray:
+        """(H, R) complex command amplitudes per harmonic [N]."""
+        return np.array([c.amplitudes for c in self.cores])
+
+    @property
+    def weights(self) -> np.ndarray:
+        """(H, R, 2) weights [N]."""
+        return np.array([c.weights for c in self.cores])
+
+    def effective_mus(self, s_hats) -> np.ndarray:
+        return np.array([c.effective_mu(s) for c, s in zip(self.cores, s_hats)])
+
+    def output(self, phase: float) -> np.ndarray:
+        """Commands y (R,) [N]: the sum over harmonics at ``phase`` of the first harmonic."""
+        y = self.cores[0].output(self.harmonics[0] * phase)
+        for h, c in zip(self.harmonics[1:], self.cores[1:]):
+            y += c.output(h * phase)
+        return y
+
+    def step(self, phase, s_hats, error) -> np.ndarray:
+        """Update every core with the error sample at ``phase`` and return the commands at ``phase``."""
+        if len(self.cores) == 1:                     # one harmonic: the core's own projection is the joint one
+            return self.cores[0].step(self.harmonics[0] * phase, s_hats[0], error)
+        y = sum(c.step(h * phase, s, error) for h, c, s in zip(self.harmonics, self.cores, s_hats))
+        lim = self._force_limit
+        if lim is not None and np.any(sum(c._amp for c in self.cores) > lim):   # |Y_hr| from each step
+            mus = self.effective_mus(s_hats)
+            inv_mu = 1.0 / np.where(mus > 0, mus, 1.0)
+            for c, proj in zip(self.cores, project_amplitude_sum(self.amplitudes, lim, inv_mu)):
+                c._W[...] = proj.conj()
+            y = self.output(phase)
+        return y
