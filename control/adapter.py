@@ -28,14 +28,15 @@ from davi.control.fxlms import leak_effort_weight, mu_for_time_constant
 from davi.control.fxlms_harmonics import HarmonicsFxlms
 from davi.control.reference import ExactReference
 from davi.control.secondary_path import SecondaryPath
+from davi.model.params_base import ParameterError
 
 
 def samples_per_step(sample_rate_hz: float, step_size: float) -> int:
-    """m = T_c / h, a whole number >= 1; otherwise a ValueError naming both settings."""
+    """m = T_c / h, a whole number >= 1; otherwise a ParameterError (bad input) naming both settings."""
     ratio = 1.0 / (sample_rate_hz * step_size)
     m = int(round(ratio))
     if m < 1 or abs(ratio - m) > 1e-6 * ratio:
-        raise ValueError(f"the controller period 1 / fxlms.sample_rate_hz = {1e3 / sample_rate_hz:g} ms is not a "
+        raise ParameterError(f"the controller period 1 / fxlms.sample_rate_hz = {1e3 / sample_rate_hz:g} ms is not a "
                          f"whole multiple of the integration step solver.step_size = {1e3 * step_size:g} ms "
                          f"(ratio {ratio:.6g}); choose sample_rate_hz = 1 / (n x step_size)")
     return m
