@@ -19,32 +19,34 @@ __all__ = ["HarmonicsFxlms", "project_amplitude_sum"]
 
 
 def project_amplitude_sum(amplitudes, limit: float, weights=None) -> np.ndarray:
-    """Project complex amplitudes Y (H, R) onto ``sum_h |Y_hr| <= limit`` for every actuator r.
+    """Project complex amplitudes Y (..., H, R) onto ``sum_h |Y_hr| <= limit`` for every actuator r.
 
     Minimises ``sum_h w_h |Y'_hr - Y_hr|^2`` (``weights`` w (H,) > 0, default ones): directions are
     kept and the magnitudes shrink by ``lambda_r / w_h`` (clipped at zero), lambda_r >= 0 chosen so
-    that the sum is the limit.  One harmonic: the circle projection ``|Y'| = limit``.
+    that the sum is the limit.  One harmonic: the circle projection ``|Y'| = limit``.  Leading axes
+    are independent problems.
     """
     Y = np.asarray(amplitudes, dtype=complex)
-    H = Y.shape[0]
+    H = Y.shape[-2]
     w = np.ones(H) if weights is None else np.asarray(weights, dtype=float)
-    m = np.abs(Y)                                          # (H, R)
-    over = m.sum(axis=0) > limit
+    m = np.abs(Y)                                          # (..., H, R)
+    over = m.sum(axis=-2) > limit                          # (..., R)
     if not over.any():
         return Y.copy()
     breaks = w[:, None] * m                                # lambda at which harmonic h reaches zero
-    order = np.argsort(-breaks, axis=0)
-    ms, inv = np.take_along_axis(m, order, 0), 1.0 / w[order]
-    bs = np.take_along_axis(breaks, order, 0)
-    lam = np.zeros(Y.shape[1])
-    found = np.zeros(Y.shape[1], dtype=bool)
-    for k in range(1, H + 1):                              # k largest-breakpoint harmonics active
-        cand = (ms[:k].sum(axis=0) - limit) / inv[:k].sum(axis=0)
-        nxt = bs[k] if k < H else np.zeros(Y.shape[1])
+    order = np.argsort(-breaks, axis=-2)
+    ms, bs = np.take_along_axis(m, order, -2), np.take_along_axis(breaks, order, -2)
+    inv = (1.0 / w)[order]
+    lam = np.zeros(over.shape)
+    found = np.zeros(over.shape, dtype=bool)
+    for k in range(1, H + 1):                              # the k largest-breakpoint harmonics active
+        cand = (ms[..., :k, :].sum(axis=-2) - limit) / inv[..., :k, :].sum(axis=-2)
+        nxt = bs[..., k, :] if k < H else 0.0
         ok = over & ~found & (cand >= nxt)
-        lam[ok], found = cand[ok], found | ok
-    scale = np.where(m > 0, np.maximum(m - lam[None, :] / w[:, None], 0.0) / np.where(m > 0, m, 1.0), 0.0)
-    return np.where(over[None, :], Y * scale, Y)
+        lam, found = np.where(ok, cand, lam), found | ok
+    shrunk = np.maximum(m - lam[..., None, :] / w[:, None], 0.0)
+    scale = np.divide(shrunk, m, out=np.zeros_like(m), where=m > 0)
+    return np.where(over[..., None, :], Y * scale, Y)
 
 
 class HarmonicsFxlms:

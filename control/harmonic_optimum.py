@@ -193,34 +193,50 @@ def constrained_harmonic_control(G, d, force_limit=None, sensor_weights=None, ef
 
     Minimise ``sum_h (e_h^H Q e_h + beta_h |u_h|^2)``, ``e_h = d_h + G_h u_h``, subject to
     ``sum_h |u_hr| <= force_limit`` for every actuator r (the limit of
-    :class:`~davi.control.fxlms_harmonics.HarmonicsFxlms`; None: unconstrained).  G: (H, E, R), d: (H, E),
-    effort_weights: (H,) beta_h >= 0 (default 0).  Returns u (H, R) complex.
+    :class:`~davi.control.fxlms_harmonics.HarmonicsFxlms`; None: unconstrained).  G: (..., H, E, R),
+    d: (..., H, E), effort_weights: (..., H) beta_h >= 0 (default 0); leading axes (e.g. the time
+    samples of a run) are independent problems, solved together.  Returns u (..., H, R) complex.
 
-    Convex; solved as the unconstrained optimum of each harmonic when that is feasible, else by
-    accelerated projected gradient (FISTA, step 1 / max_h lambda_max(G_h^H Q G_h + beta_h I), projection
-    :func:`~davi.control.fxlms_harmonics.project_amplitude_sum`) from the projected unconstrained optimum, until
-    the step changes u by less than ``tol`` relative.
+    Convex; solved as the unconstrained optimum of each harmonic where that is feasible, else by
+    accelerated projected gradient (FISTA with adaptive restart, step 1 / max_h lambda_max(G_h^H Q G_h +
+    beta_h I), projection :func:`~davi.control.fxlms_harmonics.project_amplitude_sum`) from the
+    projected unconstrained optimum, until every step changes u by less than ``tol`` relative.
     """
     G = np.asarray(G, dtype=complex)
     d = np.asarray(d, dtype=complex)
-    H, E, R = G.shape
-    beta = np.zeros(H) if effort_weights is None else np.asarray(effort_weights, dtype=float)
+    lead, (H, E, R) = G.shape[:-3], G.shape[-3:]
+    G, d = G.reshape(-1, H, E, R), d.reshape(-1, H, E)
+    beta = (np.zeros((len(G), H)) if effort_weights is None
+            else np.broadcast_to(np.asarray(effort_weights, dtype=float), lead + (H,)).reshape(-1, H))
     q = np.ones(E) if sensor_weights is None else np.asarray(sensor_weights, dtype=float)
-    u0 = np.array([optimal_harmonic_control(G[h], d[h], q, beta[h]).u for h in range(H)])
-    if force_limit is None or np.all(np.abs(u0).sum(axis=0) <= force_limit):
-        return u0
-    A = np.einsum("hek,e,hel->hkl", G.conj(), q, G) + beta[:, None, None] * np.eye(R)    # (H, R, R)
-    b = np.einsum("hek,e,he->hk", G.conj(), q, d)                                        # (H, R)
-    step = 1.0 / max(np.linalg.eigvalsh(a).max() for a in A)
-    x = y = project_amplitude_sum(u0, force_limit)
-    t = 1.0
+    u0 = np.array([[optimal_harmonic_control(G[t, h], d[t, h], q, beta[t, h]).u for h in range(H)]
+                   for t in range(len(G))])
+    out = u0.copy()
+    bad = np.zeros(len(G), dtype=bool) if force_limit is None else np.any(np.abs(u0).sum(axis=1) > force_limit, axis=1)
+    if bad.any():
+        out[bad] = _projected_gradient(G[bad], d[bad], q, beta[bad], u0[bad], force_limit, tol, max_iter)
+    return out.reshape(lead + (H, R))
+
+
+def _projected_gradient(G, d, q, beta, u0, limit, tol, max_iter):
+    """FISTA with adaptive restart on the batch of problems (T, H, E, R) of
+    :func:`constrained_harmonic_control`."""
+    R = G.shape[-1]
+    A = np.einsum("thek,e,thel->thkl", G.conj(), q, G) + beta[..., None, None] * np.eye(R)   # (T, H, R, R)
+    b = np.einsum("thek,e,the->thk", G.conj(), q, d)                                        # (T, H, R)
+    step = 1.0 / np.linalg.eigvalsh(A).max(axis=(1, 2))                                     # (T,)
+    x = y = project_amplitude_sum(u0, limit)
+    t = np.ones(len(G))
     for _ in range(max_iter):
-        grad = np.einsum("hkl,hl->hk", A, y) + b
-        x_new = project_amplitude_sum(y - step * grad, force_limit)
-        t_new = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
-        y = x_new + ((t - 1.0) / t_new) * (x_new - x)
-        done = np.linalg.norm(x_new - x) <= tol * max(np.linalg.norm(x_new), 1e-300)
+        grad = np.einsum("thkl,thl->thk", A, y) + b
+        x_new = project_amplitude_sum(y - step[:, None, None] * grad, limit)
+        delta = x_new - x
+        restart = np.einsum("thk,thk->t", (y - x_new).conj(), x_new - x).real > 0      # momentum against descent
+        t_new = np.where(restart, 1.0, 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t)))
+        y = x_new + (np.where(restart, 0.0, (t - 1.0) / t_new))[:, None, None] * delta
+        done = np.linalg.norm(delta.reshape(len(G), -1), axis=1) <= tol * np.maximum(
+            np.linalg.norm(x_new.reshape(len(G), -1), axis=1), 1e-300)
         x, t = x_new, t_new
-        if done:
+        if done.all():
             break
     return x

@@ -31,10 +31,22 @@ def expand_channels(channels, sensor_names) -> list[str]:
     return out
 
 
+_RESPONSES: dict = {}       # the last few (plant, frequencies, inputs) -> q: the bounds ask for the same ones
+
+
+def _response(lp: LinearPlant, freq_hz: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    key = (id(lp), freq_hz.tobytes(), id(inputs), inputs.shape)
+    if key not in _RESPONSES:
+        if len(_RESPONSES) >= 8:
+            _RESPONSES.pop(next(iter(_RESPONSES)))
+        _RESPONSES[key] = (lp, inputs, frequency_response(lp, freq_hz, inputs))   # lp, inputs: keep the ids alive
+    return _RESPONSES[key][2]
+
+
 def channel_response(lp: LinearPlant, channels, freq_hz, inputs: np.ndarray) -> np.ndarray:
     """(F, E, k) complex response of the channels to unit harmonic ``inputs`` (n, k)."""
     freq_hz = np.atleast_1d(np.asarray(freq_hz, dtype=float))
-    q = frequency_response(lp, freq_hz, inputs)                    # (F, n, k)
+    q = _response(lp, freq_hz, inputs)                             # (F, n, k)
     w = 2 * np.pi * freq_hz
     rows, factors = [], []
     for ch in channels:

@@ -51,7 +51,8 @@ def optimal_harmonic_change(lp: LinearPlant, channels, zones: dict[str, list[str
                             controlled=(1,), force_limit=None, effort_weights=None) -> dict:
     """The bound per harmonic under the controller's own constraints, over the run's time samples.
 
-    At each time t_i (bΩ = ``load.frequency_hz(t_i)``, weighted by the load's fade-in envelope²) the
+    At each time t_i (bΩ = ``load.frequency_hz(t_i)``; the times weigh equally, as in
+    :func:`optimal_zone_change`, so the two bounds compare directly) the
     amplitudes of the ``controlled`` harmonics minimise the controller's cost Σ_h (|e_h|² + β_h |u_h|²)
     under Σ_h |u_hr| <= ``force_limit`` (:func:`constrained_harmonic_control`), with
     ``effort_weights(f)`` -> (β_h for h in controlled), the leak's effort weights; the other
@@ -63,7 +64,7 @@ def optimal_harmonic_change(lp: LinearPlant, channels, zones: dict[str, list[str
     from davi.model.loads import HARMONICS
     acc = all_accelerometers(lp)
     f = np.array([load.frequency_hz(t) for t in times])
-    w = np.array([load.envelope(t) for t in times]) ** 2
+    w = np.ones(len(times))
     present = [h for h in HARMONICS if np.any(load.harmonic_phasor(h) != 0)]
     d_all, g_all, d_e, g_e = {}, {}, {}, {}
     for h in sorted(set(present) | set(controlled)):
@@ -73,13 +74,10 @@ def optimal_harmonic_change(lp: LinearPlant, channels, zones: dict[str, list[str
         if h in controlled:
             g_all[h] = channel_response(lp, acc, h * f, lp.B_act)
             g_e[h] = channel_response(lp, channels, h * f, lp.B_act)
-    R = lp.B_act.shape[1]
-    u = np.zeros((len(times), len(controlled), R), dtype=complex)
-    for i in range(len(times)):
-        beta = None if effort_weights is None else effort_weights(f[i])
-        u[i] = constrained_harmonic_control(np.array([g_e[h][i] for h in controlled]),
-                                            np.array([d_e[h][i] for h in controlled]), force_limit,
-                                            effort_weights=beta)
+    beta = None if effort_weights is None else np.array([effort_weights(x) for x in f])      # (T, H)
+    u = constrained_harmonic_control(np.stack([g_e[h] for h in controlled], axis=1),           # (T, H, R)
+                                     np.stack([d_e[h] for h in controlled], axis=1), force_limit,
+                                     effort_weights=beta)
     per, ms_p, ms_c = {}, {z: 0.0 for z in zones}, {z: 0.0 for z in zones}
     for h in HARMONICS:
         if h not in present:
