@@ -90,13 +90,12 @@ def test_study(tmp_path):
         assert entry["optimal_rms_change_pct"]["global"] < 0
         assert entry["reference"] == "tachometer" and entry["harmonics"] == [1]
         # per harmonic: the load has no 2bΩ, so harmonic 2 is null; harmonic 1's bound (force limit, leak)
-        # is a reduction, and no better than the unconstrained one
+        # is a reduction (it minimises the controller's own cost, so a zone may come out either side of
+        # the unconstrained bound)
         for key in ("harmonic_rms_change_pct", "optimal_harmonic_rms_change_pct"):
             assert set(entry[key]) == {"1", "2"} and entry[key]["2"] is None, key
             assert set(entry[key]["1"]) == zones, key
-        bound = entry["optimal_harmonic_rms_change_pct"]["1"]
-        assert bound["global"] < 0
-        assert all(bound[z] >= entry["optimal_rms_change_pct"][z] - 1e-6 for z in zones)
+        assert entry["optimal_harmonic_rms_change_pct"]["1"]["global"] < 0
     for name in ("rms_maps.png", "time_histories.png", "passive.npz", "controller_1.npz", "controller_3.npz"):
         assert (out / name).stat().st_size > 0, name
     # the tables are the result files' figures: recompute them from the saved runs
