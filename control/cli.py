@@ -40,12 +40,22 @@ def _common(p, out_default: str, duration_help: str):
     p.add_argument("--path-params", metavar="FILE", help="plant TOML of the controller's secondary-path model Ŝ "
                    "(default: the plant's own; e.g. another payload)")
     add_debug(p)
+    _engine_option(p)
+
+
+def _engine_option(p):
+    from davi.model.step_logic import ENGINES
+    p.add_argument("--engine", metavar="|".join(ENGINES), default="exudyn",
+                   help="exudyn: the multibody model; linear: the same plant linearised and stepped exactly "
+                        "(fast; small motion only) (default: exudyn)")
 
 
 def _check_inputs(a) -> None:
     """Input files readable and --out a writable folder, before any work."""
     from davi.model.cli_args import input_file, output_folder
     from davi.model.params_base import ParameterError
+    from davi.model.step_logic import check_engine
+    check_engine(a.engine)
     switch_on = getattr(a, "switch_on", None)
     if switch_on is not None and a.duration is not None and switch_on >= a.duration:
         raise ParameterError(f"--switch-on = {switch_on} s must be earlier than the end of the run "
@@ -64,8 +74,8 @@ def cmd_study(a) -> int:
     ids = tuple(x.strip() for x in a.controllers.split(",")) if a.controllers else None
     kwargs = {"controllers": ids} if ids else {}
     study = run_study(Path(a.out), a.preset, a.params, a.control, a.jobs, duration=a.duration,
-                      log=lambda m: print(m, flush=True), store=a.store,
-                      run_options={**_run_options(a), "case": a.case}, **kwargs)
+                      log=lambda m: print(m, flush=True), store=a.store, engine=a.engine,
+                      scheduler=a.scheduler, run_options={**_run_options(a), "case": a.case}, **kwargs)
     bad = [k for k, v in study["controllers"].items() if v["status"] != "completed"]
     return 1 if bad else 0
 
@@ -76,11 +86,13 @@ def _run(a, controller_id, case, **extra) -> tuple[dict, Path]:
     label = "passive" if controller_id is None else f"controller_{controller_id}"
     out = Path(a.out)
     spec = RunSpec(label, controller_id, str(out / f"{label}.npz"), a.preset, a.params, a.control, case=case,
-                   duration=a.duration, store=a.store, **_run_options(a), **extra)
+                   duration=a.duration, store=a.store, engine=a.engine, **_run_options(a), **extra)
     info = run_one(spec)
     print(f"{label}: {info['status']} in {info['wall_time_s']:.1f} s wall -> {info['path']}")
     if info["status"] != "completed":
         print(f"davi-simulate: {info['message']}", file=sys.stderr)
+    for w in info.get("warnings", []):
+        print(f"davi-simulate: warning: {w}", file=sys.stderr)
     interrupt.raise_if_requested()         # SIGINT/SIGTERM: the partial result is saved, stop here
     return info, Path(info["path"])
 
@@ -120,7 +132,10 @@ def build_parser():
     _common(st, "results/study", "the load case's duration [s]: a sweep still runs 15 -> 19 Hz, at the rate "
                                   "that follows (default: data/loads.toml's, 10 s)")
     st.add_argument("--jobs", metavar="N", type=value_type(integer(1, 256), "--jobs"),
-                    help=f"parallel processes, 1-256 (default: the number of cores, {os.cpu_count()} here)")
+                    help=f"workers of the local Dask cluster, 1-256 (default: the number of cores, "
+                         f"{os.cpu_count()} here)")
+    st.add_argument("--scheduler", metavar="ADDRESS", help="run on the existing Dask cluster at ADDRESS "
+                    "(e.g. tcp://host:8786; see the README, Engines and Dask clusters) (default: a local cluster)")
     st.add_argument("--controllers", metavar="LIST", help="comma-separated subset of 1-6 (default: 1,2,3,4,5,6)")
     st.add_argument("--case", choices=["sweep", "tone", "profile"],
                     help="load case (default: the parameter file's; the seed's sweep unless --params says otherwise)")

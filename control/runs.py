@@ -1,7 +1,13 @@
-"""One simulation run as an independent job (a process of its own in the study)."""
+"""One simulation run as an independent job (a Dask task in the study).
+
+A run is a pure function of its :class:`RunSpec`: scenario (preset, parameter file, load case),
+controller configuration, engine and seed. It writes its result file and returns a summary;
+nothing depends on the process or the machine that ran it.
+"""
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +32,12 @@ class RunSpec:
     mu_scale: float | None = None    # overrides the controller's mu_scale
     progress: bool | str = True      # True: bar, "lines": a line per 10 % (parallel jobs), False
     store: str = "compact"           # result file: "compact" (thinned, float32) or "full" (model/results.py)
+    engine: str = "exudyn"           # "exudyn" | "linear" (model/engine_linear.py)
+    seed: int = 0                    # seed of the run's random inputs (today's load cases have none), recorded
+
+    def parameters(self) -> dict:
+        """The fields that define the run (for messages and study.json)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if k not in ("out", "progress")}
 
 
 def scenario_for(spec: RunSpec):
@@ -104,16 +116,50 @@ def path_plant(spec: RunSpec, log=lambda m: None):
     return linearize(build(load_scenario(spec.preset, spec.path_params), log=log))
 
 
+@functools.lru_cache(maxsize=2)
+def linear_plant_of(preset: str, params: str | None, plant_key: str):
+    """(plant, its linearisation), built once per process and plant parameters (``plant_key``:
+    ``Scenario.key()``; the load case and solver are replaced per run)."""
+    from davi.model.build import build
+    from davi.model.linear import linearize
+    from davi.model.params import load_scenario
+    plant = build(load_scenario(preset, params), log=lambda m: None)
+    return plant, linearize(plant)
+
+
+@functools.lru_cache(maxsize=2)
+def _linear_engine(preset: str, params: str | None, plant_key: str, step_size: float):
+    """The linear engine of that plant at that step, built once per process."""
+    from davi.model.engine_linear import LinearEngine
+    plant, lp = linear_plant_of(preset, params, plant_key)
+    return LinearEngine(lp, step_size, LinearEngine.rotations(plant))
+
+
+def plant_for(spec: RunSpec, scenario):
+    """(plant with the run's scenario, linearised plant, linear engine or None) for ``spec``.
+
+    The Exudyn engine gets a freshly built plant (its state is the integrator's); the linear
+    engine reuses the one built for the same plant parameters and step in this process."""
+    if spec.engine == "linear":
+        plant, lp = linear_plant_of(spec.preset, spec.params, scenario.key())
+        engine = _linear_engine(spec.preset, spec.params, scenario.key(), scenario.solver.step_size)
+        return dataclasses.replace(plant, scenario=scenario), lp, engine
+    from davi.model.build import build
+    from davi.model.linear import linearize
+    plant = build(scenario, log=lambda m: None)
+    return plant, (linearize(plant) if spec.controller_id is not None else None), None
+
+
 def run_one(spec: RunSpec) -> dict:
-    """Build, (linearise,) simulate and save one run; returns {label, path, status, wall_time_s}.
+    """Build, (linearise,) simulate and save one run; returns {label, path, status, wall_time_s, ...}.
 
     A run that stops early saves its partial result and reports why; it does not raise.
     """
-    from davi.model.build import build
-    from davi.model.linear import linearize
     from davi.model import interrupt
     from davi.model.provenance import record_provenance
     from davi.model.simulate import SimulationError, simulate
+    from davi.model.step_logic import check_engine
+    check_engine(spec.engine)
     scenario = scenario_for(spec)
     control = load_control(spec.control_file)
     if spec.controller_id is not None:          # bad input fails before the plant is built
@@ -123,18 +169,20 @@ def run_one(spec: RunSpec) -> dict:
         if spec.path_params is not None:
             from davi.model.params import load_scenario
             load_scenario(spec.preset, spec.path_params)
-    plant = build(scenario, log=lambda m: None)
+    plant, lp, engine = plant_for(spec, scenario)
     controller = None
     if spec.controller_id is not None:
-        controller = make_controller(linearize(plant), scenario, control, spec.controller_id,
-                                     spec.switch_on, spec.mu_scale, path_lp=path_plant(spec))
+        controller = make_controller(lp, scenario, control, spec.controller_id, spec.switch_on, spec.mu_scale,
+                                     path_lp=path_plant(spec))
     with interrupt.deferred():          # a signal stops the run at its next step; the result is kept
         try:
-            res = simulate(plant, controller, duration=spec.stop_at, label=spec.label, progress=spec.progress)
+            res = simulate(plant, controller, duration=spec.stop_at, label=spec.label, progress=spec.progress,
+                           engine=spec.engine, linear_model=engine)
             message = None
         except SimulationError as exc:
             res, message = exc.partial, str(exc)
         res.meta["controller_id"] = spec.controller_id
+        res.meta["seed"] = spec.seed
         if controller is not None:
             res.meta["controller_label"] = controller_config(control, spec.controller_id).label
             res.meta["reference"] = controller.reference.name
@@ -142,7 +190,8 @@ def run_one(spec: RunSpec) -> dict:
         record_provenance(res.meta, scenario, control)
         path = res.save(spec.out, store=spec.store)
     info = {"label": spec.label, "path": str(Path(path)), "status": res.meta["status"],
-            "wall_time_s": res.meta["wall_time_s"]}
+            "wall_time_s": res.meta["wall_time_s"], "engine": spec.engine,
+            "warnings": list(res.meta.get("warnings", []))}
     if message:
         info["message"] = message
     return info

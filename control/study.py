@@ -1,8 +1,12 @@
-"""The seed's study: passive suspension and the controllers on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)."""
+"""The seed's study: passive suspension and the controllers on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9).
+
+Its runs are Dask tasks (control/cluster.py): on a local cluster sized to the cores by default,
+or on an existing one (``scheduler``). A failing run is reported with its parameters while the
+others finish; Ctrl-C cancels what is left, keeps what is finished and writes a study.json that
+names the missing runs.
+"""
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
 import os
 import sys
 import time
@@ -11,71 +15,83 @@ from pathlib import Path
 import numpy as np
 
 from davi.control.config import CONTROLLER_IDS, load_control
-from davi.control.runs import RunSpec, run_one, scenario_for
+from davi.control.runs import RunSpec, scenario_for
 
 ACTUATORS = ("FR", "FL", "RR", "RL")
 
 
 def study_specs(out: Path, preset: str, params=None, control_file=None, controllers=CONTROLLER_IDS,
-                duration=None, progress=True, store="compact", run_options=None) -> list[RunSpec]:
+                duration=None, progress=True, engine="exudyn", store="compact", run_options=None) -> list[RunSpec]:
     """``run_options``: further RunSpec fields (case, stop_at, path_params); the load case is the
     parameter file's (the seed's sweep by default)."""
     base = dict(preset=preset, params=params, control_file=control_file, duration=duration,
-                progress=progress, store=store, **(run_options or {}))
+                progress=progress, engine=engine, store=store, **(run_options or {}))
     specs = [RunSpec("passive", None, str(out / "passive.npz"), **base)]
     specs += [RunSpec(f"controller_{c}", str(c), str(out / f"controller_{c}.npz"), **base) for c in controllers]
     return specs
 
 
-def run_jobs(specs: list[RunSpec], jobs: int, log=print) -> list[dict]:
-    """Run the specs in ``jobs`` independent processes (spawned: Exudyn state is per process)."""
-    if jobs <= 1:
-        return [run_one(s) for s in specs]
-    done = []
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
-        futures = {pool.submit(run_one, s): s for s in specs}
-        for fut in cf.as_completed(futures):
-            info = fut.result()
-            done.append(info)
-            log(f"[{len(done)}/{len(specs)}] {info['label']}: {info['status']} ({info['wall_time_s']:.1f} s)")
-    order = [s.label for s in specs]
-    return sorted(done, key=lambda d: order.index(d["label"]))
+def study_scenario(preset: str, params=None, control_file=None, duration=None, run_options=None):
+    """The scenario of the study's runs (the load case of the parameter file unless ``run_options``
+    names one)."""
+    return scenario_for(RunSpec("passive", None, "", preset, params, control_file, duration=duration,
+                                **(run_options or {})))
 
 
-def linear_plant(preset: str, params=None, control_file=None, duration=None, log=print, run_options=None):
-    """(scenario of the study, its linearised plant); building it also fills the mesh/reduction cache."""
-    from davi.model.build import build
-    from davi.model.linear import linearize
-    scenario = scenario_for(RunSpec("passive", None, "", preset, params, control_file, duration=duration,
-                                    **(run_options or {})))
-    return scenario, linearize(build(scenario, log=log))
+def bound_entry(preset: str, params, control_file, duration, run_options, controller_id: str) -> dict:
+    """The optimal bounds of one controller over the study's run (a Dask task: it builds, or reuses
+    in its process, the linearised plant).
+
+    Taken over the run's time window (bΩ at 201 instants to the run's end): the unconstrained
+    harmonic bound of bΩ (control.zone_bound.optimal_zone_change) and, per harmonic, the bound
+    under the controller's own constraints (force limit, leak: optimal_harmonic_change).
+    """
+    from davi.control.config import controller_config
+    from davi.control.metrics import zone_points
+    from davi.control.runs import linear_plant_of, make_controller
+    from davi.control.secondary_path import expand_channels
+    from davi.control.zone_bound import optimal_harmonic_change, optimal_zone_change
+    from davi.model.loads import RotorLoad
+    scenario = study_scenario(preset, params, control_file, duration, run_options)
+    _, lp = linear_plant_of(preset, params, scenario.key())
+    control = load_control(control_file)
+    zones = zone_points(control.zones, list(lp.sensor_names))
+    rotor = RotorLoad(scenario.rotor_load)
+    t_end = (run_options or {}).get("stop_at") or scenario.rotor_load.duration
+    times = np.linspace(0.0, float(t_end), 201)
+    freq = np.array([rotor.frequency_hz(t) for t in times])
+    channels = expand_channels(controller_config(control, controller_id).channels, lp.sensor_names)
+    bound = optimal_zone_change(lp, channels, zones, rotor.harmonic_phasor(1), freq)
+    ctrl = make_controller(lp, scenario, control, controller_id)
+    limited = optimal_harmonic_change(lp, channels, zones, rotor, times, ctrl.harmonics, ctrl.fxlms.force_limit,
+                                      ctrl.effort_weights)
+    return {"error_sensors": channels, "reference": ctrl.reference.name, "harmonics": list(ctrl.harmonics),
+            "optimal_rms_change_pct": bound["rms_change_pct"],
+            "optimal_max_force_n": dict(zip(ACTUATORS, bound["force_amplitude_n"].max(axis=0).tolist())),
+            "optimal_harmonic_rms_change_pct": limited["harmonic_rms_change_pct"]}
 
 
-def tables(out: Path, infos: list[dict], scenario, lp, control_file=None, log=print) -> dict:
-    """study.json content from the saved results, plus the optimal bounds from the linear plant ``lp``.
+def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=None, log=print) -> dict:
+    """study.json content from the saved results and the controllers' optimal ``bounds`` ({id: entry
+    of :func:`bound_entry`}).
 
-    The bounds are taken over the same time window as the runs (bΩ at the run's times, to the last
-    time the passive run reached); per harmonic, the measured change is that of the demodulated
-    components (control.metrics.harmonic_zone_rms) and the bound the controller's own
-    (force limit, leak: control.zone_bound.optimal_harmonic_change); null where the load has no
-    such harmonic.
+    Per harmonic, the measured change is that of the demodulated components
+    (control.metrics.harmonic_zone_rms), null where the load has no such harmonic.
     """
     from davi.control.config import controller_config
     from davi.control.metrics import actuator_figures, harmonic_zone_rms, rms_change_pct, zone_points, zone_rms
-    from davi.control.runs import make_controller
-    from davi.control.secondary_path import expand_channels
-    from davi.control.zone_bound import optimal_harmonic_change, optimal_zone_change
     from davi.model.loads import HARMONICS, RotorLoad
     from davi.model.results import SimulationResult
     control = load_control(control_file)
-    results = {i["label"]: SimulationResult.load(i["path"]) for i in infos}
+    results = {i["label"]: SimulationResult.load(i["path"]) for i in infos if i.get("path")}
+    if "passive" not in results:
+        return {"preset": scenario.preset, "controllers": {i["label"].removeprefix("controller_"): _bare(i)
+                                                           for i in infos}}
     passive = results["passive"]
     zones = zone_points(control.zones, passive.sensor_names)
     rms_passive = zone_rms(passive, zones)
     load = scenario.rotor_load
     rotor = RotorLoad(load)
-    times = np.linspace(0.0, float(passive.time[-1]), 201)
-    freq = np.array([rotor.frequency_hz(t) for t in times])
     present = [h for h in HARMONICS if np.any(rotor.harmonic_phasor(h) != 0)]
     harm_passive = {h: harmonic_zone_rms(passive, zones, h) for h in present}
     case = {"case": load.case, "bomega_range_hz": list(rotor.frequency_range()), "duration_s": load.duration,
@@ -85,63 +101,118 @@ def tables(out: Path, infos: list[dict], scenario, lp, control_file=None, log=pr
     if load.case == "profile":
         case["speed_profile"] = [list(p) for p in load.speed_profile]
     study = {"preset": scenario.preset, "zones": zones, "load_case": case,
+             "engine": passive.meta.get("engine", "exudyn"),
              "controllers": {"passive": {"rms_m_s2": rms_passive, "status": passive.meta["status"],
                                          "wall_time_s": passive.meta["wall_time_s"]}}}
     for info in infos:
         if info["label"] == "passive":
             continue
         cid = info["label"].split("_")[1]
-        res, cfg = results[info["label"]], controller_config(control, cid)
-        channels = expand_channels(cfg.channels, lp.sensor_names)
-        bound = optimal_zone_change(lp, channels, zones, rotor.harmonic_phasor(1), freq)
-        ctrl = make_controller(lp, scenario, control, cid)
-        limited = optimal_harmonic_change(lp, channels, zones, rotor, times, ctrl.harmonics, ctrl.fxlms.force_limit,
-                                          ctrl.effort_weights)
+        if info["label"] not in results or cid not in bounds:
+            study["controllers"][cid] = _bare(info)
+            continue
+        res, cfg, b = results[info["label"]], controller_config(control, cid), bounds[cid]
         rms = zone_rms(res, zones)
         measured = {str(h): (rms_change_pct(harmonic_zone_rms(res, zones, h), harm_passive[h]) if h in present
                              else None) for h in HARMONICS}
-        entry = {"label": cfg.label, "error_sensors": channels, "status": res.meta["status"],
-                 "reference": ctrl.reference.name, "harmonics": list(ctrl.harmonics),
+        entry = {"label": cfg.label, "error_sensors": b["error_sensors"], "status": res.meta["status"],
+                 "reference": b["reference"], "harmonics": b["harmonics"],
                  "rms_m_s2": rms, "rms_change_pct": rms_change_pct(rms, rms_passive),
-                 "optimal_rms_change_pct": bound["rms_change_pct"],
-                 "optimal_max_force_n": dict(zip(ACTUATORS, bound["force_amplitude_n"].max(axis=0).tolist())),
+                 "optimal_rms_change_pct": b["optimal_rms_change_pct"],
+                 "optimal_max_force_n": b["optimal_max_force_n"],
                  "harmonic_rms_change_pct": measured,
-                 "optimal_harmonic_rms_change_pct": limited["harmonic_rms_change_pct"],
+                 "optimal_harmonic_rms_change_pct": b["optimal_harmonic_rms_change_pct"],
                  "wall_time_s": res.meta["wall_time_s"]}
         entry.update(actuator_figures(res, scenario.actuator))
         study["controllers"][cid] = entry
     return study
 
 
+def _bare(info: dict) -> dict:
+    """study.json entry of a run without a result (failed or never run)."""
+    return {k: v for k, v in info.items() if k in ("status", "message", "parameters", "wall_time_s")}
+
+
+def complete_entries(study: dict) -> dict:
+    """The study with only the controllers whose tables are complete (for the text tables and figures)."""
+    keep = {k: v for k, v in study["controllers"].items() if k == "passive" or "rms_change_pct" in v}
+    return {**study, "controllers": keep}
+
+
+def gather_bounds(client, futures: dict, interrupted: bool, log=print) -> tuple[dict, bool]:
+    """({controller id: bound entry} of the bound tasks that succeeded, interrupted?); failures are
+    reported, and after (or on) Ctrl-C only the finished ones are kept."""
+    bounds = {}
+    try:
+        for cid, fut in futures.items():
+            if interrupted and fut.status != "finished":
+                continue
+            try:
+                bounds[cid] = fut.result()
+            except Exception as exc:
+                log(f"optimal bound of controller {cid} failed: {type(exc).__name__}: {exc}")
+    except KeyboardInterrupt:
+        interrupted = True
+    client.cancel([f for f in futures.values() if not f.done()])
+    return bounds, interrupted
+
+
 def run_study(out: Path, preset="default", params=None, control_file=None, jobs=None, controllers=CONTROLLER_IDS,
-              duration=None, log=print, store="compact", run_options=None) -> dict:
-    """Run everything, write results, study.json and figures into ``out``; returns the study dict."""
+              duration=None, log=print, engine="exudyn", scheduler=None, store="compact", run_options=None) -> dict:
+    """Run everything, write results, study.json and figures into ``out``; returns the study dict.
+
+    ``jobs``: workers of the local cluster (default: the cores); ``scheduler``: the address of an
+    existing Dask cluster instead. On Ctrl-C the finished runs are kept, study.json marks the
+    missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
+    """
     import json
     from davi.control import study_report
+    from davi.control.cluster import dask_client, run_tasks
     from davi.control.config import controller_config
     from davi.model.provenance import record_provenance
+    from davi.model.step_logic import check_engine
+    check_engine(engine)
     control = load_control(control_file)
     for cid in controllers:                  # bad input fails before anything runs
         controller_config(control, cid)
     from davi.control.runs import check_band, check_sampling
-    probe = scenario_for(study_specs(out, preset, params, control_file, (), duration, run_options=run_options)[0])
+    scenario = study_scenario(preset, params, control_file, duration, run_options)
     if controllers:
-        check_band(probe, control), check_sampling(probe, control)
+        check_band(scenario, control), check_sampling(scenario, control)
     out.mkdir(parents=True, exist_ok=True)
     jobs = jobs or os.cpu_count() or 1
-    specs = study_specs(out, preset, params, control_file, controllers, duration,
-                        progress=True if jobs == 1 else "lines", store=store, run_options=run_options)
+    specs = study_specs(out, preset, params, control_file, controllers, duration, progress=False, engine=engine,
+                        store=store, run_options=run_options)
     t0 = time.perf_counter()
-    log(f"study: {len(specs)} runs on {jobs} process(es), results in {out}")
-    scenario, lp = linear_plant(preset, params, control_file, duration,  # fills the cache before the jobs
-                                lambda m: print(m, file=sys.stderr, flush=True), run_options)
-    infos = run_jobs(specs, jobs, log)
-    study = tables(out, infos, scenario, lp, control_file, log)
+    where = f"the Dask cluster at {scheduler}" if scheduler else f"a local Dask cluster of {jobs} worker(s)"
+    log(f"study: {len(specs)} runs on {where}, engine {engine}, results in {out}")
+    with dask_client(scheduler, jobs) as client:       # a scheduler that does not answer fails here, first
+        from davi.model.build import build
+        build(scenario, log=lambda m: print(m, file=sys.stderr, flush=True))   # fills the cache before the tasks
+        bounds = {cid: client.submit(bound_entry, preset, params, control_file, duration, run_options, cid,
+                                    pure=False)
+                  for cid in controllers}
+        infos, interrupted = run_tasks(client, specs, log=log)
+        bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
+    study = tables(out, infos, scenario, bounds, control_file, log)
+    study["engine"] = engine
     record_provenance(study, scenario, control)          # code_version, parameters_hash, plant_hash
     study["wall_time_s"] = time.perf_counter() - t0
-    tmp = out / ".study.json.tmp"
+    missing = [i["label"] for i in infos if not i.get("path")]
+    if missing:
+        study["missing_runs"] = missing
+    study["interrupted"] = interrupted
+    tmp = out / f".study.json.{os.getpid()}.tmp"
     tmp.write_text(json.dumps(study, indent=1))
     os.replace(tmp, out / "study.json")
-    log(study_report.format_tables(study))
-    study_report.figures(out, study, preset, params, log)
+    if interrupted:
+        log(f"study interrupted: {len(missing)} run(s) missing ({', '.join(missing)}), finished ones kept; "
+            f"wrote {out / 'study.json'}")
+        from davi.model import interrupt
+        interrupt.raise_if_requested()       # the signal's own exit code (130 SIGINT, 143 SIGTERM)
+        raise KeyboardInterrupt
+    shown = complete_entries(study)
+    if "rms_m_s2" in shown["controllers"].get("passive", {}):
+        log(study_report.format_tables(shown))
+        study_report.figures(out, shown, preset, params, log)
     return study

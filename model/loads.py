@@ -76,17 +76,18 @@ class RotorLoad:
         values += [f for t, f in zip(self.t, self.f) if 0.0 < t < t_end]
         return min(values), max(values)
 
-    def envelope(self, t: float) -> float:
+    def envelope(self, t):
+        """(1 - cos) fade-in factor at t [s] (a number or an array of times)."""
         tr = self.p.ramp_time
-        if tr <= 0.0 or t >= tr:
-            return 1.0
-        return 0.5 * (1.0 - math.cos(math.pi * max(t, 0.0) / tr))
+        if tr <= 0.0:
+            return np.ones_like(np.asarray(t, dtype=float))
+        return 0.5 * (1.0 - np.cos(np.pi * np.clip(np.asarray(t, dtype=float) / tr, 0.0, 1.0)))
 
-    def hub_load(self, t: float) -> np.ndarray:
-        """(6,) hub force [N] and moment [N m] in the aircraft frame, eq. (12)."""
-        phi = self.phase_rad(t)
+    def hub_load(self, t) -> np.ndarray:
+        """(6,) hub force [N] and moment [N m] in the aircraft frame, eq. (12); (T, 6) for T times."""
+        phi = np.asarray(self.phase_rad(np.asarray(t, dtype=float)))[..., None, None]
         harm = np.array([[1.0], [2.0]])
-        return self.envelope(t) * np.sum(self.amp * np.cos(harm * phi - self.phase), axis=0)
+        return self.envelope(t)[..., None] * np.sum(self.amp * np.cos(harm * phi - self.phase), axis=-2)
 
     def harmonic_phasor(self, harmonic: int = 1) -> np.ndarray:
         """(6,) complex amplitudes of harmonic ``harmonic`` (1: bΩ, 2: 2bΩ), load = Re(P e^{j h φ})."""

@@ -223,7 +223,8 @@ def test_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linea
 # --- controller 5: strut forces --------------------------------------------------------------
 def test_strut_channels_have_the_sign_of_the_linear_model(coarse_plant, coarse_linear):
     """The hook's strut_XX signal must be the result's strut_force (which test_plant checks against
-    (k_b + jω c_b) C_strut q of the linear model, the basis of Ŝ), one step earlier."""
+    (k_b + jω c_b) C_strut q of the linear model, the basis of Ŝ), logged at the time it was read:
+    equal sample for sample (a one-step shift of the time stamp is 3 % of the amplitude at 17 Hz)."""
     class Probe:
         channels = ["strut_FR", "strut_RL", "pilot_seat"]
 
@@ -241,10 +242,14 @@ def test_strut_channels_have_the_sign_of_the_linear_model(coarse_plant, coarse_l
     elong = res.q.astype(float) @ lp.C_strut.T                         # (T, 4) elongation [m]
     linear_force = lp.strut_stiffness * elong + lp.strut_damping * np.gradient(elong, res.time, axis=0)
     for col, signal in ((0, linear_force[:, 0]), (1, linear_force[:, 3]), (2, res.sensor_acc[:, sensor, 2])):
-        hook, reference = res.error_signals[keep, col][1:], signal[keep][:-1]
+        hook, reference = res.error_signals[keep, col], signal[keep]
         assert np.corrcoef(hook, reference)[0, 1] > 0.99, res.error_sensor_names[col]
         ratio = np.dot(hook, reference) / np.dot(reference, reference)      # same sign and size
         assert 0.95 < ratio < 1.05, (res.error_sensor_names[col], ratio)
+    # and logged at the time it was read: sample for sample the result's own outputs at that time
+    for col, signal in ((0, res.strut_force[:, 0]), (1, res.strut_force[:, 3]), (2, res.sensor_acc[:, sensor, 2])):
+        scale = np.abs(signal[keep]).max()
+        assert np.allclose(res.error_signals[:, col], signal, rtol=0.0, atol=1e-9 * scale), res.error_sensor_names[col]
 
 
 STRUT_DURATION = 3.5

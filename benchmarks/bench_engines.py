@@ -1,0 +1,135 @@
+"""Linear vs Exudyn engine: the study (figures side by side, wall times) and the real-time factor.
+
+    python benchmarks/bench_engines.py study [--preset default] [--engines linear,exudyn] [--jobs 2]
+    python benchmarks/bench_engines.py realtime [--preset default] [--controller 6] [--duration 10]
+
+``study`` runs ``davi-simulate study`` as a subprocess per engine (and per --jobs value, e.g.
+``--jobs 1,2``) and times the whole command: cluster start, plant build, runs, bounds and figures.
+``realtime`` times one controlled run on the linear engine: the stepping alone (plant and engine
+built beforehand) and ``davi-simulate run`` end to end. The machine may be shared: repeat and
+report the spread.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ZONES = ("cockpit", "cabin", "global")
+
+
+def _cli() -> str:
+    return str(Path(sys.executable).with_name("davi-simulate"))
+
+
+def bench_study(preset: str, engines: list[str], jobs: list[int], out: Path) -> dict:
+    rows = {}
+    for engine in engines:
+        for n in jobs:
+            folder = out / f"{engine}-{n}"
+            start = time.perf_counter()
+            proc = subprocess.run([_cli(), "study", "--preset", preset, "--engine", engine, "--jobs", str(n),
+                                   "--out", str(folder)], capture_output=True, text=True)
+            wall = time.perf_counter() - start
+            if proc.returncode != 0:
+                raise SystemExit(f"{engine} study failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
+            study = json.loads((folder / "study.json").read_text())
+            rows[f"{engine}-{n}"] = {"engine": engine, "jobs": n, "command_wall_s": wall,
+                                     "run_wall_s": {k: v["wall_time_s"] for k, v in study["controllers"].items()},
+                                     "rms_change_pct": {k: v["rms_change_pct"] for k, v in study["controllers"].items()
+                                                        if k != "passive"}}
+            print(f"{engine:7s} jobs {n}: {wall:7.1f} s for the whole command", flush=True)
+    return rows
+
+
+def print_study(rows: dict) -> None:
+    keys = list(rows)
+    first = rows[keys[0]]["rms_change_pct"]
+    print("\nRMS change vs passive [%] per zone (cockpit / cabin / global)")
+    print(f"{'controller':>10s}" + "".join(f"{k:>26s}" for k in keys))
+    for cid in first:
+        cells = "".join("   " + " / ".join(f"{rows[k]['rms_change_pct'][cid][z]:+6.1f}" for z in ZONES) for k in keys)
+        print(f"{cid:>10s}{cells}")
+    print("\nwall time of the whole command [s]: " + ", ".join(f"{k} {rows[k]['command_wall_s']:.1f}" for k in keys))
+    lin = [k for k in keys if rows[k]["engine"] == "linear"]
+    exu = [k for k in keys if rows[k]["engine"] == "exudyn"]
+    if lin and exu:
+        fastest = min(rows[k]["command_wall_s"] for k in lin)
+        print(f"speed-up of the linear engine on the whole study: "
+              f"{min(rows[k]['command_wall_s'] for k in exu) / fastest:.1f} x")
+        diff = max(abs(rows[a]["rms_change_pct"][c][z] - rows[b]["rms_change_pct"][c][z])
+                   for a in lin for b in exu for c in rows[a]["rms_change_pct"] for z in ZONES)
+        print(f"largest difference of a figure between the engines: {diff:.2f} points")
+
+
+def bench_realtime(preset: str, controller: str, duration: float, repeats: int, out: Path) -> dict:
+    from davi.control.config import load_control
+    from davi.control.runs import RunSpec, make_controller, plant_for, scenario_for
+    from davi.model.simulate import simulate
+    spec = RunSpec("bench", controller, str(out / "bench.npz"), preset, case="sweep", duration=duration,
+                   progress=False, engine="linear")
+    scenario = scenario_for(spec)
+    t0 = time.perf_counter()
+    plant, lp, engine = plant_for(spec, scenario)
+    setup = time.perf_counter() - t0
+    control = load_control()
+    walls, cpus = [], []
+    for _ in range(repeats):
+        ctrl = make_controller(lp, scenario, control, controller)
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = simulate(plant, ctrl, label="bench", progress=False, engine="linear", linear_model=engine)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    t0 = time.perf_counter()
+    proc = subprocess.run([_cli(), "run", "--preset", preset, "--engine", "linear", "--controller", controller,
+                           "--case", "sweep", "--out", str(out / "run")], capture_output=True, text=True)
+    command = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"run failed:\n{proc.stderr[-3000:]}")
+    best = min(walls)
+    r = {"preset": preset, "controller": controller, "duration_s": duration, "stepping_wall_s": walls,
+         "stepping_cpu_s": cpus, "real_time_factor": duration / best, "real_time_factor_cpu": duration / min(cpus), "setup_wall_s": setup, "run_command_wall_s": command,
+         "run_command_real_time_factor": duration / command, "status": res.meta["status"]}
+    print(f"linear engine, controller {controller}, {duration:g} s ({preset}): stepping {best:.3f} s "
+          f"(best of {repeats}: {', '.join(f'{w:.3f}' for w in walls)}) = {duration / best:.1f} x real time "
+          f"(process CPU time {min(cpus):.3f} s = {duration / min(cpus):.1f} x); "
+          f"plant + engine setup {setup:.2f} s; `davi-simulate run` end to end {command:.1f} s "
+          f"= {duration / command:.1f} x real time")
+    return r
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    st = sub.add_parser("study")
+    st.add_argument("--preset", default="default")
+    st.add_argument("--engines", default="linear,exudyn")
+    st.add_argument("--jobs", default=str(os.cpu_count() or 1), help="comma-separated worker counts")
+    rt = sub.add_parser("realtime")
+    rt.add_argument("--preset", default="default")
+    rt.add_argument("--controller", default="6")
+    rt.add_argument("--duration", type=float, default=10.0)
+    rt.add_argument("--repeats", type=int, default=3)
+    for p in (st, rt):
+        p.add_argument("--out", default="results/bench_engines")
+        p.add_argument("--json", help="write the numbers here")
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if a.cmd == "study":
+        rows = bench_study(a.preset, a.engines.split(","), [int(x) for x in a.jobs.split(",")], out)
+        print_study(rows)
+        result = {"study": rows}
+    else:
+        result = {"realtime": bench_realtime(a.preset, a.controller, a.duration, a.repeats, out)}
+    if a.json:
+        Path(a.json).write_text(json.dumps(result, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

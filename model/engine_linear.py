@@ -1,0 +1,151 @@
+"""The linear engine: the plant of ``model.linear.linearize`` stepped exactly, same step logic as Exudyn.
+
+The hub load is a continuous function known at the samples (first-order hold); the actuator
+forces are what the controller writes before each step (zero-order hold at the end-of-step
+value, the Exudyn hook's convention). Both are exact discretisations (model/state_space.py).
+Superposition: the hub load's response on the controller's channels is computed for the whole
+run at once, so the loop steps only the actuator-driven part (one complex multiply per mode);
+after the loop every output (accelerations, struts, stroke velocity, q, q̈) comes in bulk from
+both inputs.
+
+What the linear engine leaves out: large motion (rotations where the small-angle model stops
+being true, see ``ROTATION_LIMIT``); a run that gets there carries a warning in
+``meta["warnings"]``.
+"""
+from __future__ import annotations
+
+import hashlib
+import time as wall
+
+import numpy as np
+
+from .linear import LinearPlant
+from .state_space import ModalSystem
+from .step_logic import StepLogic, second_moment
+
+ROTATION_LIMIT = 0.01   # rad: the neglected terms of a rotation are O(θ) relative, 1 % here
+HUB_HOLD, ACTUATOR_HOLD = "foh", "zoh"
+
+
+def channel_rows(lp: LinearPlant, channels) -> dict:
+    """Cq, Cv, Ca (E, n) of the controller channels, with the Exudyn reader's conventions."""
+    from .channels import UNIT_NAMES, parse_channel
+    E = len(channels)
+    cq, cv, ca = np.zeros((E, lp.n)), np.zeros((E, lp.n)), np.zeros((E, lp.n))
+    for i, ch in enumerate(channels):
+        kind, name, axis = parse_channel(ch, lp.sensor_names)
+        if kind == "strut":            # tension +: k_b elongation + c_b elongation rate
+            row = lp.C_strut[UNIT_NAMES.index(name)]
+            cq[i], cv[i] = lp.strut_stiffness * row, lp.strut_damping * row
+        else:
+            ca[i] = lp.C_acc[3 * lp.sensor_names.index(name) + axis]
+    return {"Cq": cq, "Cv": cv, "Ca": ca}
+
+
+class LinearEngine:
+    """A linearised plant ready to step with the shared :class:`StepLogic` (see the module docstring)."""
+
+    def __init__(self, lp: LinearPlant, step_size: float, rotation_index: np.ndarray | None = None):
+        self.lp, self.h = lp, step_size
+        self.sys = ModalSystem(lp.M, lp.K, lp.D, step_size)
+        self.hub = self.sys.inputs(lp.B_hub, HUB_HOLD)
+        self.act = self.sys.inputs(lp.B_act, ACTUATOR_HOLD)
+        self.rotation_index = rotation_index
+        self._hub_cache = None
+        self._B = B = np.hstack([lp.B_hub, lp.B_act])
+        ks, cs = lp.strut_stiffness, lp.strut_damping
+        self.out = {"strut_force": self.sys.outputs(Cq=ks * lp.C_strut, Cv=cs * lp.C_strut),
+                    "actuator_velocity": self.sys.outputs(Cv=lp.C_act),
+                    "q": self.sys.outputs(Cq=np.eye(lp.n)),
+                    "qdd": self.sys.outputs(Ca=np.eye(lp.n), B=B)}
+
+    @classmethod
+    def for_plant(cls, plant, lp: LinearPlant | None = None) -> "LinearEngine":
+        """The engine of an Exudyn plant, linearised by ``model.linear.linearize`` unless ``lp`` is given."""
+        from .linear import linearize
+        return cls(lp if lp is not None else linearize(plant), plant.scenario.solver.step_size,
+                   cls.rotations(plant))
+
+    @staticmethod
+    def rotations(plant) -> np.ndarray:
+        """Indices in q of the rotation coordinates of every rigid body and of the fuselage frame."""
+        nodes = [plant.fuselage.node_rigid, plant.gearbox_node, *(u.node for u in plant.units),
+                 *(e[1] for e in plant.engines.values())]
+        return np.array([plant.mbs.GetNodeODE2Index(nd) + i for nd in nodes for i in (3, 4, 5)])
+
+    def _hub_response(self, hub: np.ndarray):
+        """The modal trajectory under the hub load alone; kept for the next run with the same load
+        (a study's runs share it)."""
+        key = hashlib.sha256(hub.tobytes()).hexdigest()
+        if self._hub_cache is None or self._hub_cache[0] != key:
+            self._hub_cache = (key, *self.sys.trajectory([(self.hub, hub)]))
+        return self._hub_cache[1], self._hub_cache[2]
+
+    def _loop(self, logic: StepLogic, t: np.ndarray, hub: np.ndarray, z_hub, r_hub):
+        """Step the actuator-driven part with the controller: (forces U (T, 4), its modal trajectory
+        (Z, X_r) or None when passive, last step index reached)."""
+        n_steps = len(t) - 1
+        U = np.zeros((len(t), self.lp.B_act.shape[1]))
+        if logic.controller is None:
+            return U, None, n_steps
+        n_hub = self.lp.B_hub.shape[1]
+        rows = self.sys.outputs(**channel_rows(self.lp, logic.channels), B=self._B)
+        e_hub = self.sys.evaluate(rows, z_hub, r_hub, np.hstack([hub, U]))     # the hub load's part (U = 0)
+        yr, yu = rows.Yr, rows.Yu[:, n_hub:]
+        ez, phi_r, gr1 = self.sys.Ez, self.sys.Phi_r, self.act.Gr1
+        # the loop's state row V[k] = [z_k as interleaved (re, im) floats, u_k]: one real product
+        # gives the channels; z_k stays complex for the modal update
+        m2 = 2 * self.sys.m
+        yc = np.hstack([self.sys.interleaved(rows.Yz), yu])
+        g1 = np.stack([self.act.Gz1.real, self.act.Gz1.imag], axis=1).reshape(-1, self.act.Gz1.shape[1])
+        # actuator forces are internal (equal and opposite at the bob): they move no rigid-body mode
+        rigid = np.abs(gr1).max(initial=0.0) > 1e-6 * np.abs(g1).max(initial=1e-300)
+        V = np.zeros((len(t), m2 + U.shape[1]))
+        Z, U = V[:, :m2].view(complex), V[:, m2:]
+        X = np.zeros((len(t), 2 * self.sys.r))
+        control, times = logic.control, t.tolist()
+        for k in range(n_steps):
+            signals = e_hub[k] + yc @ V[k]
+            if rigid:
+                signals += yr @ X[k]
+            f = control(times[k + 1], signals)
+            if f is None:
+                return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
+            z = Z[k + 1]
+            np.multiply(ez, Z[k], out=z)
+            z += (g1 @ f).view(complex)
+            U[k + 1] = f
+            if rigid:
+                X[k + 1] = phi_r @ X[k] + gr1 @ f
+        signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
+        logic.last_signals(times[n_steps], signals)
+        return U, (Z, X), n_steps
+
+    def run(self, logic: StepLogic, duration: float) -> dict:
+        """The run of ``duration`` [s]: the result's arrays, ``meta`` (hold, warnings) and ``wall_time_s``."""
+        start = wall.perf_counter()
+        n_steps = int(round(duration / self.h))
+        t = np.arange(n_steps + 1) * self.h
+        hub = logic.hub_load(t).reshape(-1, 6)
+        z_hub, r_hub = self._hub_response(hub)
+        U, act, reached = self._loop(logic, t, hub, z_hub, r_hub)
+        t, hub, z, x_r = t[:reached + 1], hub[:reached + 1], z_hub[:reached + 1], r_hub[:reached + 1]
+        if act is not None:                    # superposition: the actuators' part on top of the hub load's
+            z, x_r = z + act[0], x_r + act[1]
+        u = np.hstack([hub, U])
+        out = {k: self.sys.evaluate(o, z, x_r, u) for k, o in self.out.items()}
+        qdd = out.pop("qdd")
+        out["sensor_acc"] = qdd @ self.lp.C_acc.T
+        meta = {"hold": {"hub_load": HUB_HOLD, "actuator": ACTUATOR_HOLD},
+                "modal_coupling_dropped": self.sys.coupling, "warnings": []}
+        if self.rotation_index is not None and len(t):
+            rot = float(np.abs(out["q"][:, self.rotation_index]).max())
+            meta["max_rotation_rad"] = rot
+            if rot > ROTATION_LIMIT:
+                meta["warnings"].append(f"large motion: a rotation reaches {rot:.3g} rad (> {ROTATION_LIMIT} rad), "
+                                        "beyond the small-angle linear model; use --engine exudyn")
+        return {"time": t, "sensor_names": list(self.lp.sensor_names),
+                "sensor_acc": out["sensor_acc"].reshape(len(t), -1, 3), "strut_force": out["strut_force"],
+                "actuator_velocity": out["actuator_velocity"], "q": out["q"],
+                "qdd_second_moment": second_moment(qdd), "meta": meta,
+                "wall_time_s": wall.perf_counter() - start}

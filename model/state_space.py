@@ -1,0 +1,187 @@
+"""Exact discretisation of M q̈ + D q̇ + K q = B u and its modal (diagonal) form (numpy/scipy only).
+
+Holds: over the step t_k -> t_{k+1} an input is either held at its end-of-step value u_{k+1}
+("zoh", the actuator force a controller writes before the step) or interpolated linearly from
+u_k to u_{k+1} ("foh", a continuous load known at the samples). Both are exact for inputs of
+that shape: x_{k+1} = Φ x_k + Γ0 u_k + Γ1 u_{k+1} with Φ = e^{A h} and Γ0, Γ1 from the matrix
+exponential (Van Loan's block form; per mode the functions φ1(x) = (eˣ - 1)/x and
+φ2(x) = (eˣ - 1 - x)/x², x = λ h).
+
+Modal form: the undamped modes (eigenvectors of K, M) split the free-flying aircraft's
+rigid-body modes from the elastic ones. The rigid block (double integrators up to round-off) is
+kept as a small real state-space system; the elastic block, first order, is diagonalised, so a
+step costs one complex multiply per mode. Coupling between the two blocks through D and K is
+round-off of an exact zero (stiffness-proportional joint damping, modal fuselage damping) and
+is dropped; :attr:`ModalSystem.coupling` records its relative size. So is the residual stiffness
+of the rigid-body modes (below ``FREE_HZ``; ``rigid_residual_hz``): the free body is an exact
+double integrator, stepped by cumulative sums.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.signal import lfilter
+
+HOLDS = ("zoh", "foh")
+RIGID_HZ = 0.5      # undamped modes below this are the free aircraft's rigid-body modes
+FREE_HZ = 0.01      # below this a rigid-body mode's residual stiffness (measured 0.002 Hz) is round-off: dropped
+
+
+def discretize(A: np.ndarray, B: np.ndarray, h: float, hold: str = "zoh") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Φ, Γ0, Γ1) of ẋ = A x + B u over one step h for the hold ``hold`` (see the module docstring)."""
+    if hold not in HOLDS:
+        raise ValueError(f"hold {hold!r} is not one of {HOLDS}")
+    n, m = B.shape
+    big = np.zeros((n + 2 * m, n + 2 * m))
+    big[:n, :n], big[:n, n:n + m], big[n:n + m, n + m:] = A * h, B * h, np.eye(m)
+    e = sla.expm(big)
+    phi, g_zoh, g_ramp = e[:n, :n], e[:n, n:n + m], e[:n, n + m:]
+    if hold == "zoh":
+        return phi, np.zeros_like(g_zoh), g_zoh
+    return phi, g_zoh - g_ramp, g_ramp
+
+
+def phi_functions(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """φ1(x) = (eˣ - 1)/x and φ2(x) = (eˣ - 1 - x)/x², by series where |x| is small."""
+    x = np.asarray(x, dtype=complex)
+    small = np.abs(x) < 1e-3
+    xs = np.where(small, 1.0, x)
+    p1 = np.where(small, 1 + x / 2 + x * x / 6 + x ** 3 / 24, np.expm1(xs) / xs)
+    p2 = np.where(small, 0.5 + x / 6 + x * x / 24 + x ** 3 / 120, (np.expm1(xs) - xs) / (xs * xs))
+    return p1, p2
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """y = Re(Yz z) + Yr x_r + Yu u for the modal state z, the rigid state x_r and the inputs u."""
+    Yz: np.ndarray      # (p, m) complex
+    Yr: np.ndarray      # (p, 2 r)
+    Yu: np.ndarray      # (p, n_u)
+
+
+@dataclass(frozen=True)
+class Discrete:
+    """One input group's exact step: z' = Ez z + Gz0 u_k + Gz1 u_{k+1}; x_r' = Er x_r + Gr0 u_k + Gr1 u_{k+1}."""
+    hold: str
+    Gz0: np.ndarray     # (m, n_u) complex
+    Gz1: np.ndarray
+    Gr0: np.ndarray     # (2 r, n_u)
+    Gr1: np.ndarray
+
+
+class ModalSystem:
+    """The modal form of (M, K, D) stepped with h [s]; see the module docstring."""
+
+    def __init__(self, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float):
+        self.h, self.n = h, M.shape[0]
+        w2, phi = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
+        rigid = np.abs(w2) < (2 * np.pi * RIGID_HZ) ** 2
+        self.phi_r, phi_e = phi[:, rigid], phi[:, ~rigid]
+        r, ne = self.phi_r.shape[1], phi_e.shape[1]
+        kt, dt = phi.T @ K @ phi, phi.T @ D @ phi
+        scale = max(np.abs(dt).max(), np.abs(kt).max(), 1e-300)
+        self.coupling = float(max(np.abs(dt[np.ix_(rigid, ~rigid)]).max(initial=0.0),
+                                  np.abs(kt[np.ix_(rigid, ~rigid)]).max(initial=0.0)) / scale)
+        # rigid block: x_r = [eta_r, eta_r'] (2 r); a free body's residual stiffness and damping are round-off
+        k_rr, d_rr = kt[np.ix_(rigid, rigid)], dt[np.ix_(rigid, rigid)]
+        self.rigid_residual_hz = float(np.sqrt(np.abs(w2[rigid]).max(initial=0.0)) / (2 * np.pi))
+        self.free = self.rigid_residual_hz < FREE_HZ and np.abs(d_rr).max(initial=0.0) < 2 * np.pi * FREE_HZ
+        if self.free:
+            k_rr, d_rr = np.zeros((r, r)), np.zeros((r, r))
+        self.A_r = np.block([[np.zeros((r, r)), np.eye(r)], [-k_rr, -d_rr]])
+        self.Phi_r = sla.expm(self.A_r * h)
+        # elastic block: x_e = [eta_e, eta_e'] = W z, one eigenvalue per conjugate pair (weight 2) or real (weight 1)
+        a_e = np.block([[np.zeros((ne, ne)), np.eye(ne)],
+                        [-kt[np.ix_(~rigid, ~rigid)], -dt[np.ix_(~rigid, ~rigid)]]])
+        lam, vec = sla.eig(a_e)
+        left = np.linalg.inv(vec)                      # rows: left eigenvectors, z = left x_e
+        real = np.abs(lam.imag) <= 1e-9 * np.abs(lam)
+        keep = (lam.imag > 0) & ~real | real
+        weight = np.where(real, 1.0, 2.0)[keep]
+        self.lam = np.where(real, lam.real, lam)[keep]
+        self.Ez = np.exp(self.lam * h)
+        self._w_top = phi_e @ (vec[:ne, keep] * weight)        # q_e = Re(w_top z)
+        self._w_bot = phi_e @ (vec[ne:, keep] * weight)        # q̇_e
+        self._left = left[keep][:, ne:]                        # z' = lam z + left_bot phi_eᵀ B u
+        self.phi_e = phi_e
+        self.minv = phi @ phi.T                                # M⁻¹ (mass-normalised modes)
+        self.m, self.r = len(self.lam), r
+
+    def inputs(self, B: np.ndarray, hold: str) -> Discrete:
+        """The exact step of the inputs B (n, n_u) under ``hold``."""
+        bz = self._left @ (self.phi_e.T @ B)                   # (m, n_u)
+        p1, p2 = phi_functions(self.lam * self.h)
+        br = np.vstack([np.zeros((self.r, B.shape[1])), self.phi_r.T @ B])
+        _, gr0, gr1 = discretize(self.A_r, br, self.h, hold)
+        if hold == "zoh":
+            gz0, gz1 = np.zeros_like(bz), (self.h * p1)[:, None] * bz
+        else:
+            gz0, gz1 = (self.h * (p1 - p2))[:, None] * bz, (self.h * p2)[:, None] * bz
+        return Discrete(hold, gz0, gz1, gr0, gr1)
+
+    def outputs(self, Cq=None, Cv=None, Ca=None, B: np.ndarray | None = None) -> Outputs:
+        """y = Cq q + Cv q̇ + Ca q̈ (each (p, n) or None); ``B``: the inputs whose feedthrough q̈ carries."""
+        p = next(c.shape[0] for c in (Cq, Cv, Ca) if c is not None)
+        r = self.r
+        yz = np.zeros((p, self.m), dtype=complex)
+        yr = np.zeros((p, 2 * r))
+        yu = np.zeros((p, 0 if B is None else B.shape[1]))
+        if Cq is not None:
+            yz += Cq @ self._w_top
+            yr[:, :r] += Cq @ self.phi_r
+        if Cv is not None:
+            yz += Cv @ self._w_bot
+            yr[:, r:] += Cv @ self.phi_r
+        if Ca is not None:
+            yz += (Ca @ self._w_bot) * self.lam
+            yr += (Ca @ self.phi_r) @ self.A_r[r:]
+            if B is not None:
+                yu = Ca @ (self.minv @ B)
+        return Outputs(yz, yr, yu)
+
+    def trajectory(self, groups: list[tuple[Discrete, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+        """(Z (T, m) complex, X_r (T, 2 r)) from rest at t_0 under the input histories U (T, n_u) of
+        each group; trajectories of the same system add (superposition)."""
+        T = len(groups[0][1])
+        force = np.zeros((self.m, T), dtype=complex)       # force[:, k] drives the step t_{k-1} -> t_k
+        force_r = np.zeros((T, 2 * self.r))
+        for d, u in groups:
+            force[:, 1:] += d.Gz1 @ u[1:].T
+            force_r[1:] += u[1:] @ d.Gr1.T
+            if d.hold == "foh":
+                force[:, 1:] += d.Gz0 @ u[:-1].T
+                force_r[1:] += u[:-1] @ d.Gr0.T
+        z = np.empty((T, self.m), dtype=complex)
+        for i in range(self.m):          # one first-order recursion per mode, contiguous in time
+            z[:, i] = lfilter([1.0], [1.0, -self.Ez[i]], force[i])
+        return z, self._rigid_trajectory(force_r)
+
+    def _rigid_trajectory(self, force_r: np.ndarray) -> np.ndarray:
+        """x_r[k] = Φ_r x_r[k-1] + force_r[k] from rest; by cumulative sums for the free body's double
+        integrator (Φ_r = [[I, h I], [0, I]]), step by step otherwise."""
+        r, h = self.r, self.h
+        if self.free:
+            v = np.cumsum(force_r[:, r:], axis=0)
+            shifted = np.vstack([np.zeros((1, r)), v[:-1]])              # v[k-1]
+            return np.hstack([np.cumsum(force_r[:, :r] + h * shifted, axis=0), v])
+        x_r = np.empty_like(force_r)
+        x = np.zeros(2 * r)
+        for k in range(len(force_r)):
+            x = self.Phi_r @ x + force_r[k]
+            x_r[k] = x
+        return x_r
+
+    @staticmethod
+    def interleaved(Yz: np.ndarray) -> np.ndarray:
+        """(p, 2 m) real Y with Re(Yz z) = Y @ z.view(float) for a complex z (re, im interleaved)."""
+        return np.stack([Yz.real, -Yz.imag], axis=2).reshape(len(Yz), -1)
+
+    @classmethod
+    def evaluate(cls, out: Outputs, z: np.ndarray, x_r: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        """(T, p) outputs along a trajectory (Z, X_r); ``u`` (T, n_u): the inputs of the feedthrough."""
+        y = z.view(float) @ cls.interleaved(out.Yz).T + x_r @ out.Yr.T
+        if out.Yu.shape[1]:
+            y += u @ out.Yu.T
+        return y

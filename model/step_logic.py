@@ -1,0 +1,194 @@
+"""What every time step does, whichever engine integrates the plant (written once, used by both).
+
+An engine advances the plant from t - h to t. Before the step it asks :class:`StepLogic` for the
+hub load at t and, with the controller's channels as read at the end of the previous step
+(time t - h), for the actuator forces of the step; both are held at their end-of-step values.
+The logic checks the signals and the controller's output, logs them with the time at which they
+hold (signals: t - h, when they were read; forces: t), stops on divergence and shows progress.
+:func:`assemble_result` turns an engine's outputs and these logs into a :class:`SimulationResult`
+and :func:`finish` applies the checks after the run, the same for both engines.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time as wall
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from . import interrupt
+from .actuator import coil_signals
+from .params_base import ParameterError
+from .results import SimulationResult
+
+ACC_LIMIT = 1.0e4      # m/s², an accelerometer beyond this means the run diverged
+ENGINES = ("exudyn", "linear")
+
+
+def check_engine(engine: str) -> str:
+    """``engine`` itself, or a ParameterError (bad input) naming the allowed engines."""
+    if engine not in ENGINES:
+        raise ParameterError(f"unknown engine {engine!r}: choose one of {', '.join(ENGINES)} (--engine)")
+    return engine
+
+
+class Controller(Protocol):
+    """What the plant needs from a controller."""
+    channels: Sequence[str]   # "point:axis" accelerometer channels (axis x|y|z, default z) or "strut_FR".. force
+
+    def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
+        """signals: (E,) channel values at the previous step -> (4,) actuator forces [N] for FR FL RR RL."""
+
+    def state_history(self) -> tuple[np.ndarray, np.ndarray]:
+        """Optional: (times (K,), states (K, m)) to keep in the result, e.g. adaptive weights."""
+
+
+class SimulationError(RuntimeError):
+    """The run stopped early; ``partial`` holds everything computed up to ``t_reached``."""
+
+    def __init__(self, message: str, t_reached: float, partial: SimulationResult | None):
+        super().__init__(message)
+        self.t_reached = t_reached
+        self.partial = partial
+
+
+class Progress:
+    """Progress on stderr: a bar redrawn twice a second on a terminal, a line per 10 % otherwise."""
+
+    def __init__(self, label: str, t_end: float, enabled: bool | str):
+        self.label, self.t_end, self.enabled = label, t_end, bool(enabled) and t_end > 0
+        self.start = self.last = wall.monotonic()
+        self.tty = sys.stderr.isatty() and enabled != "lines"
+        self.next_tenth = 1
+        self.next_check = 0.0
+
+    def update(self, t: float, force: bool = False):
+        if not self.enabled or (t < self.next_check and not force):
+            return
+        self.next_check = t + 0.01 * self.t_end          # the clock is read at most 100 times a run
+        now = wall.monotonic()
+        frac = min(max(t / self.t_end, 0.0), 1.0)
+        if self.tty and (now - self.last >= 0.5 or force):
+            self.last = now
+            sys.stderr.write(f"\r{self.label} [{'#' * int(30 * frac):<30}] t = {t:6.2f}/{self.t_end:.2f} s"
+                             f"  wall {now - self.start:6.1f} s" + ("\n" if force else ""))
+        elif not self.tty and (frac * 10 >= self.next_tenth or (force and frac * 10 > self.next_tenth - 1)):
+            self.next_tenth = int(frac * 10) + 1
+            sys.stderr.write(f"{self.label}: t = {t:.2f}/{self.t_end:.2f} s, wall {now - self.start:.1f} s\n")
+        sys.stderr.flush()
+
+
+class StepLogic:
+    """Hub load, controller call and checks, logs and progress of one run (see the module docstring)."""
+
+    def __init__(self, load, controller: Controller | None, n_actuators: int, step_size: float,
+                 progress: Progress):
+        self.load, self.controller, self.h = load, controller, step_size
+        self.channels = list(controller.channels) if controller is not None else []
+        self.n_act, self.bar = n_actuators, progress
+        self.force_t: list[float] = []        # time of each commanded force (end of its step)
+        self.forces: list[np.ndarray] = []
+        self.signal_t: list[float] = []       # time at which each error-signal vector was read
+        self.signals: list[np.ndarray] = []
+        self.stop: list[str] = []             # why the run stopped (first entry), empty while it runs
+
+    def hub_load(self, t):
+        """(6,) hub force and moment at t [s]; (T, 6) for an array of T times."""
+        return self.load.hub_load(t)
+
+    def control(self, t: float, signals: np.ndarray) -> np.ndarray | None:
+        """Forces (4,) for the step ending at t from ``signals`` read at t - h; None: no forces (passive),
+        or stop the run when :attr:`stop` says why (SIGINT/SIGTERM included)."""
+        if interrupt.requested() is not None:         # stop before this step
+            self.stop.append(f"interrupted at t = {t - self.h:.4f} s")
+            return None
+        self.bar.update(t)
+        if self.controller is None:
+            return None
+        self.signal_t.append(t - self.h)
+        self.signals.append(signals)
+        if not signals @ signals <= ACC_LIMIT * ACC_LIMIT:      # cheap test first; NaN fails it too
+            peak = np.abs(signals).max(initial=0.0)
+            if not peak <= ACC_LIMIT:
+                self.stop.append(f"error signals out of bounds ({peak:.3g}) at t = {t - self.h:.4f} s")
+                return None
+        try:
+            forces = self.controller.update(t, self.load.phase_rad(t), self.load.frequency_hz(t), signals)
+            if type(forces) is not np.ndarray or forces.dtype != np.float64:
+                forces = np.asarray(forces, dtype=float)
+            if forces.shape != (self.n_act,) or not math.isfinite(forces @ forces):
+                raise ValueError(f"update() must return {self.n_act} finite actuator forces [N], got {forces!r}")
+        except Exception as exc:          # the controller's own message says why
+            self.stop.append(f"controller stopped at t = {t:.4f} s: {exc}")
+            return None
+        self.force_t.append(t)
+        self.forces.append(forces)
+        return forces
+
+    def last_signals(self, t: float, signals: np.ndarray) -> None:
+        """The channels at the end of the run (read by no controller step), so the log covers every time."""
+        if self.controller is not None and not self.stop:
+            self.signal_t.append(t)
+            self.signals.append(signals)
+
+    def force_history(self, t: np.ndarray) -> np.ndarray:
+        """(T, 4) commanded forces on the result's time grid (0 before the first)."""
+        if not self.forces:
+            return np.zeros((len(t), self.n_act))
+        ft, f = np.asarray(self.force_t), np.asarray(self.forces)
+        return np.stack([np.interp(t, ft, f[:, i], left=0.0) for i in range(self.n_act)], axis=1)
+
+    def signal_history(self, t: np.ndarray) -> np.ndarray:
+        """(T, E) error signals on the result's time grid, each at the time it was read."""
+        if not self.signals or not self.channels:
+            return np.zeros((len(t), len(self.channels)))
+        st, e = np.asarray(self.signal_t), np.asarray(self.signals)
+        return np.stack([np.interp(t, st, e[:, i]) for i in range(e.shape[1])], axis=1)
+
+
+def assemble_result(logic: StepLogic, actuator, time: np.ndarray, sensor_names, sensor_acc, strut_force,
+                    actuator_velocity, q, qdd_second_moment, actuator_names, meta: dict) -> SimulationResult:
+    """One :class:`SimulationResult` from an engine's outputs on ``time`` and the step logic's logs."""
+    force = logic.force_history(time)
+    coil = coil_signals(actuator, time, force, actuator_velocity)
+    load = logic.load
+    return SimulationResult(
+        time=time, sensor_names=list(sensor_names), sensor_acc=sensor_acc, actuator_names=list(actuator_names),
+        actuator_force=force, actuator_velocity=actuator_velocity, strut_force=strut_force, current=coil.current,
+        voltage=coil.voltage, power=coil.power, hub_load=np.asarray(logic.hub_load(time)).reshape(-1, 6),
+        frequency_hz=np.asarray(load.frequency_hz(time), dtype=float) + np.zeros(len(time)),
+        phase=np.asarray(load.phase_rad(time), dtype=float) + np.zeros(len(time)), error_sensor_names=list(logic.channels),
+        error_signals=logic.signal_history(time), q=np.asarray(q, dtype=np.float32),
+        qdd_second_moment=qdd_second_moment, meta=meta)
+
+
+def second_moment(qdd: np.ndarray) -> np.ndarray:
+    """(n, n) mean of q̈ q̈ᵀ over the finite rows of ``qdd`` (T, n)."""
+    ok = qdd[np.all(np.isfinite(qdd), axis=1)]
+    return ok.T @ ok / max(len(ok), 1)
+
+
+def _first_bad_time(res: SimulationResult) -> float | None:
+    flat = res.sensor_acc.reshape(len(res.time), -1)
+    bad = ~np.all(np.isfinite(flat), axis=1)
+    bad |= np.abs(np.nan_to_num(flat, nan=np.inf)).max(axis=1, initial=0.0) > ACC_LIMIT
+    return float(res.time[np.argmax(bad)]) if bad.any() else None
+
+
+def finish(res: SimulationResult, logic: StepLogic, label: str, duration: float) -> SimulationResult:
+    """Controller history into the result, divergence check, status; raises :class:`SimulationError`
+    (with the partial result) when the run stopped early or diverged."""
+    controller, stop = logic.controller, logic.stop
+    if hasattr(controller, "state_history"):
+        res.controller_time, res.controller_state = controller.state_history()
+    t_bad = _first_bad_time(res)
+    if t_bad is not None and not stop:
+        stop.append(f"the state became non-finite or unbounded at t = {t_bad:.4f} s")
+    res.meta.setdefault("status", "completed")
+    if stop:
+        res.meta["status"] = stop[0] if stop[0].startswith("interrupted") else "stopped: " + stop[0]
+        t_end = float(res.time[-1]) if len(res.time) else 0.0
+        raise SimulationError(f"{label}: {stop[0]} (simulated time reached {t_end:.4f} s of {duration} s)",
+                              t_end, res)
+    return res

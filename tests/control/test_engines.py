@@ -1,0 +1,95 @@
+"""The linear engine against the Exudyn engine on the coarse plant: study figures, outputs, bad input.
+
+The study is shortened to a 2.5 s sweep 15 -> 19 Hz (the full 10 s one costs minutes with Exudyn);
+with the study's switch-on at t = 0 the controllers still change the zone RMS by tens of percent,
+so a wrong sign, delay or gain in the linear engine's actuator path shows as far more than 2 points.
+"""
+import numpy as np
+import pytest
+
+from davi.control.config import CONTROLLER_IDS, load_control
+from davi.control.metrics import rms_change_pct, zone_points, zone_rms
+from davi.control.runs import RunSpec, run_one
+from davi.control.study import study_specs
+from davi.model.results import SimulationResult
+from davi.model.simulate import simulate
+
+pytestmark = pytest.mark.slow
+
+DURATION = 2.5
+ZONES = ("cockpit", "cabin", "global")
+
+
+@pytest.fixture(scope="module")
+def study_runs(tmp_path_factory):
+    out = tmp_path_factory.mktemp("engines")
+    runs = {}
+    for engine in ("linear", "exudyn"):
+        for spec in study_specs(out / engine, "coarse", controllers=CONTROLLER_IDS, duration=DURATION,
+                                progress=False, engine=engine):
+            info = run_one(spec)
+            assert info["status"] == "completed", info
+            runs[engine, spec.label] = SimulationResult.load(info["path"])
+    return runs
+
+
+def figures(runs, engine):
+    zones = zone_points(load_control().zones, runs[engine, "passive"].sensor_names)
+    passive = zone_rms(runs[engine, "passive"], zones)
+    return {cid: rms_change_pct(zone_rms(runs[engine, f"controller_{cid}"], zones), passive) for cid in CONTROLLER_IDS}
+
+
+def test_study_figures_agree_within_two_points(study_runs, record_property):
+    lin, exu = figures(study_runs, "linear"), figures(study_runs, "exudyn")
+    record_property("linear", lin)
+    record_property("exudyn", exu)
+    for cid in CONTROLLER_IDS:
+        print(f"controller {cid}: " + ", ".join(f"{z} {lin[cid][z]:+6.2f} (exudyn {exu[cid][z]:+6.2f})" for z in ZONES))
+    assert max(abs(v) for f in exu.values() for v in f.values()) > 15.0     # the controllers act in this run
+    for cid in CONTROLLER_IDS:
+        for z in ZONES:
+            assert abs(lin[cid][z] - exu[cid][z]) < 2.0, (cid, z, lin[cid][z], exu[cid][z])
+
+
+def test_results_carry_the_engine_and_every_output(study_runs):
+    a, b = study_runs["linear", "controller_3"], study_runs["exudyn", "controller_3"]
+    assert (a.meta["engine"], b.meta["engine"]) == ("linear", "exudyn")
+    assert a.meta["hold"] == {"hub_load": "foh", "actuator": "zoh"} and a.meta["warnings"] == []
+    for name in ("time", "sensor_acc", "strut_force", "actuator_velocity", "actuator_force", "error_signals",
+                 "q", "qdd_second_moment", "current", "voltage", "hub_load"):
+        assert getattr(a, name).shape == getattr(b, name).shape, name
+    assert a.sensor_names == b.sensor_names and a.error_sensor_names == b.error_sensor_names
+    last = a.time > DURATION - 1.0
+    for name in ("strut_force", "actuator_velocity", "voltage"):
+        x, y = getattr(a, name)[last], getattr(b, name)[last]
+        assert np.sqrt(np.mean((x - y) ** 2)) < 0.05 * np.sqrt(np.mean(y ** 2)), name
+    s, t = a.qdd_second_moment, b.qdd_second_moment
+    assert np.abs(s - t).max() < 0.05 * np.abs(t).max()
+    # the error signals are the outputs at the time they were read, in the linear engine too
+    i = a.sensor_names.index("fitting_FR")
+    assert np.allclose(a.error_signals[:, 0], a.sensor_acc[:, i, 2], rtol=0.0, atol=1e-9 * np.abs(a.sensor_acc).max())
+
+
+def test_large_motion_is_flagged(coarse_plant):
+    """A 1 MN m hub yaw moment turns the free aircraft by degrees: the linear result says so."""
+    import dataclasses
+    s = coarse_plant.scenario
+    load = dataclasses.replace(s.rotor_load, amplitudes=(0.0,) * 5 + (1e6,), case="tone", tone_hz=17.0, duration=1.0)
+    plant = dataclasses.replace(coarse_plant, scenario=dataclasses.replace(s, rotor_load=load))
+    res = simulate(plant, None, engine="linear", progress=False)
+    assert res.meta["max_rotation_rad"] > 0.01
+    assert any("large motion" in w and "--engine exudyn" in w for w in res.meta["warnings"])
+    quiet = simulate(coarse_plant, None, duration=1.0, engine="linear", progress=False)
+    assert quiet.meta["warnings"] == [] and quiet.meta["max_rotation_rad"] < 0.01
+
+
+def test_unknown_engine_is_rejected(tmp_path, coarse_plant, capsys):
+    from davi.control.cli import main
+    with pytest.raises(ValueError, match="unknown engine 'euler': choose one of exudyn, linear"):
+        simulate(coarse_plant, None, duration=0.1, engine="euler", progress=False)
+    with pytest.raises(ValueError, match="unknown engine 'ode45'"):
+        run_one(RunSpec("passive", None, str(tmp_path / "p.npz"), preset="coarse", engine="ode45"))
+    for cmd in ("run", "tone", "study"):
+        assert main([cmd, "--preset", "coarse", "--engine", "lineaire", "--out", str(tmp_path)]) == 2
+        assert "unknown engine 'lineaire'" in capsys.readouterr().err
+    assert not list(tmp_path.glob("*.npz"))
