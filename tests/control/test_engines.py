@@ -26,7 +26,7 @@ def study_runs(tmp_path_factory):
     runs = {}
     for engine in ("linear", "exudyn"):
         for spec in study_specs(out / engine, "coarse", controllers=CONTROLLER_IDS, duration=DURATION,
-                                progress=False, engine=engine):
+                                progress=False, engine=engine, store="full"):
             info = run_one(spec)
             assert info["status"] == "completed", info
             runs[engine, spec.label] = SimulationResult.load(info["path"])
