@@ -60,13 +60,27 @@ class RotorLoad:
             return self.f[0] * dt
         return self.cycles[i] + self.f[i] * dt + 0.5 * self.rate[i] * dt * dt
 
-    def frequency_hz(self, t: float) -> float:
-        """bΩ(t) [Hz]."""
+    def _segments(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(segment index, time into the segment) for an array of times."""
+        i = np.maximum(np.searchsorted(self.t, t, side="right") - 1, 0)
+        return i, t - np.asarray(self.t)[i]
+
+    def frequency_hz(self, t):
+        """bΩ(t) [Hz] (a number, or an array for an array of times)."""
+        if np.ndim(t):
+            i, dt = self._segments(np.asarray(t, dtype=float))
+            return np.asarray(self.f)[i] + np.asarray(self.rate)[i] * np.maximum(dt, 0.0)
         i = self._segment(t)
         return self.f[i] + self.rate[i] * max(t - self.t[i], 0.0)
 
-    def phase_rad(self, t: float) -> float:
-        """Rotor reference phase φ(t) = 2π ∫_0^t bΩ dt [rad] of the bΩ harmonic."""
+    def phase_rad(self, t):
+        """Rotor reference phase φ(t) = 2π ∫_0^t bΩ dt [rad] of the bΩ harmonic (a number, or an
+        array for an array of times)."""
+        if np.ndim(t):
+            i, dt = self._segments(np.asarray(t, dtype=float))
+            f, rate, cyc = np.asarray(self.f)[i], np.asarray(self.rate)[i], np.asarray(self.cycles)[i]
+            cycles = np.where(dt < 0.0, self.f[0] * dt, cyc + f * dt + 0.5 * rate * dt * dt)
+            return 2.0 * math.pi * (cycles - self.cycles0)
         return 2.0 * math.pi * (self._cycles(t) - self.cycles0)
 
     def frequency_range(self, t_end: float | None = None) -> tuple[float, float]:
