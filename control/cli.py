@@ -36,7 +36,7 @@ def _common(p, out_default: str, duration_help: str):
                    help=duration_help)
     add_store_option(p)
     p.add_argument("--stop-at", metavar="S", type=field_type(RotorLoadParams, "duration", "--stop-at"),
-                   help="end the run(s) early at this time [s] (<= the load case's duration)")
+                   help="end the run(s) early at this time [s], <= the load case's duration (default: at the end of the load case)")
     p.add_argument("--path-params", metavar="FILE", help="plant TOML of the controller's secondary-path model Ŝ "
                    "(default: the plant's own; e.g. another payload)")
     add_debug(p)
