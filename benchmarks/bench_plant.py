@@ -2,7 +2,7 @@
 linearisation and eigen-analysis times, and the step-size accuracy at 19 Hz and at the 17 Hz notch.
 
     python benchmarks/bench_plant.py [--preset default|coarse] [--duration 2] [--steps 0.001,0.0005]
-                                     [--freqs 17,19] [--builds normal,fast]
+                                     [--freqs 17,19] [--builds normal,fast] [--load-factors 1]
 
 Each timing runs in a fresh process (a process holds one Exudyn build). Numbers go in the
 issue notes; nothing here is asserted.
@@ -19,7 +19,7 @@ CHILD = r"""
 import dataclasses, json, sys, time
 from davi.model.params import load_scenario
 preset, fast, step, freq, duration = sys.argv[1], sys.argv[2] == "1", float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])
-s = load_scenario(preset)
+s = load_scenario(preset, load_factor=float(sys.argv[6]))
 s = dataclasses.replace(s, solver=dataclasses.replace(s.solver, fast_module=fast, step_size=step))
 t = time.perf_counter()
 from davi.model.build import build
@@ -39,10 +39,10 @@ print(json.dumps({"build_s": t_build, "linearize_s": t_lin, "eigen_s": t_eig, "n
 """
 
 
-def child(preset, fast, step, freq, duration) -> dict:
+def child(preset, fast, step, freq, duration, load_factor) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "EXUDYN_MODULE"}
     out = subprocess.run([sys.executable, "-c", CHILD, preset, "1" if fast else "0", str(step), str(freq),
-                          str(duration)], capture_output=True, text=True, env=env, check=True)
+                          str(duration), str(load_factor)], capture_output=True, text=True, env=env, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -53,19 +53,21 @@ def main() -> None:
     ap.add_argument("--steps", default="0.001,0.0005")
     ap.add_argument("--freqs", default="17,19", help="tone frequencies [Hz] (2bΩ: e.g. 28,34,40)")
     ap.add_argument("--builds", default="normal,fast")
+    ap.add_argument("--load-factors", default="1", help="flight load factors, e.g. 0,1 (real-time ratio loaded vs not)")
     a = ap.parse_args()
     steps = [float(x) for x in a.steps.split(",")]
     print(f"preset {a.preset}, passive tone runs of {a.duration} s (1 s fade-in), fit over the last 1.5 s")
-    print(f"{'build':>6s} {'h [ms]':>7s} {'f [Hz]':>7s} {'wall/sim s':>11s} {'ms/step':>8s} {'amp err %':>10s} "
+    print(f"{'n':>4s} {'build':>6s} {'h [ms]':>7s} {'f [Hz]':>7s} {'wall/sim s':>11s} {'ms/step':>8s} {'amp err %':>10s} "
           f"{'phase err deg':>14s} {'build s':>8s} {'lin s':>6s} {'eig s':>6s}")
-    for fast in [b == "fast" for b in a.builds.split(",")]:
-        for step in steps:
-            for freq in [float(x) for x in a.freqs.split(",")]:
-                r = child(a.preset, fast, step, freq, a.duration)
-                print(f"{'fast' if r['fast'] else 'normal':>6s} {1e3 * step:7.2f} {freq:7.1f} "
-                      f"{r['wall_s'] / r['duration_s']:11.2f} {1e3 * r['wall_s'] / r['steps']:8.3f} "
-                      f"{100 * r['amp_err']:10.3f} {r['phase_err_deg']:14.3f} {r['build_s']:8.2f} "
-                      f"{r['linearize_s']:6.2f} {r['eigen_s']:6.3f}", flush=True)
+    for n in (float(x) for x in a.load_factors.split(",")):
+        for fast in [b == "fast" for b in a.builds.split(",")]:
+            for step in steps:
+                for freq in [float(x) for x in a.freqs.split(",")]:
+                    r = child(a.preset, fast, step, freq, a.duration, n)
+                    print(f"{n:4.1f} {'fast' if r['fast'] else 'normal':>6s} {1e3 * step:7.2f} {freq:7.1f} "
+                          f"{r['wall_s'] / r['duration_s']:11.2f} {1e3 * r['wall_s'] / r['steps']:8.3f} "
+                          f"{100 * r['amp_err']:10.3f} {r['phase_err_deg']:14.3f} {r['build_s']:8.2f} "
+                          f"{r['linearize_s']:6.2f} {r['eigen_s']:6.3f}", flush=True)
 
 
 if __name__ == "__main__":

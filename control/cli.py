@@ -40,6 +40,8 @@ def _common(p, out_default: str, duration_help: str):
     p.add_argument("--path-params", metavar="FILE", help="plant TOML of the controller's secondary-path model Ŝ "
                    "(default: the plant's own; e.g. another payload)")
     add_debug(p)
+    from davi.model.params import add_load_factor_option
+    add_load_factor_option(p)
     _engine_option(p)
 
 
@@ -75,7 +77,8 @@ def cmd_study(a) -> int:
     kwargs = {"controllers": ids} if ids else {}
     study = run_study(Path(a.out), a.preset, a.params, a.control, a.jobs, duration=a.duration,
                       log=lambda m: print(m, flush=True), store=a.store, engine=a.engine,
-                      scheduler=a.scheduler, run_options={**_run_options(a), "case": a.case}, **kwargs)
+                      scheduler=a.scheduler,
+                      run_options={**_run_options(a), "case": a.case, "load_factor": a.load_factor}, **kwargs)
     bad = [k for k, v in study["controllers"].items() if v["status"] != "completed"]
     return 1 if bad else 0
 
@@ -86,7 +89,8 @@ def _run(a, controller_id, case, **extra) -> tuple[dict, Path]:
     label = "passive" if controller_id is None else f"controller_{controller_id}"
     out = Path(a.out)
     spec = RunSpec(label, controller_id, str(out / f"{label}.npz"), a.preset, a.params, a.control, case=case,
-                   duration=a.duration, store=a.store, engine=a.engine, **_run_options(a), **extra)
+                   duration=a.duration, store=a.store, engine=a.engine, **_run_options(a),
+                   load_factor=a.load_factor, **extra)
     info = run_one(spec)
     print(f"{label}: {info['status']} in {info['wall_time_s']:.1f} s wall -> {info['path']}")
     if info["status"] != "completed":

@@ -33,6 +33,7 @@ class RunSpec:
     progress: bool | str = True      # True: bar, "lines": a line per 10 % (parallel jobs), False
     store: str = "compact"           # result file: "compact" (thinned, float32) or "full" (model/results.py)
     engine: str = "exudyn"           # "exudyn" | "linear" (model/engine_linear.py)
+    load_factor: float | None = None # flight load factor n (default: [flight] load_factor)
     seed: int = 0                    # seed of the run's random inputs (today's load cases have none), recorded
 
     def parameters(self) -> dict:
@@ -43,7 +44,7 @@ class RunSpec:
 def scenario_for(spec: RunSpec):
     """The plant scenario of a run: the preset and override file, then the run's load case."""
     from davi.model.params import load_scenario
-    s = load_scenario(spec.preset, spec.params)
+    s = load_scenario(spec.preset, spec.params, load_factor=spec.load_factor)
     changes = {k: v for k, v in (("case", spec.case), ("tone_hz", spec.tone_hz), ("duration", spec.duration))
                if v is not None}
     if changes:

@@ -1,8 +1,17 @@
 """Assemble the Exudyn multibody plant: fuselage (FFRF, Craig-Bampton), MGB + hub, four SARIB
 units, two engines; every joint a 6x6 spring-damper (no constraints, as in the seed).
 
-``build(scenario)`` returns a :class:`Plant` handle record of Exudyn indices; nothing is kept in
-module state. All rigid bodies use Rxyz rotation nodes (rotation-vector nodes linearise wrongly).
+``build(scenario)`` returns a :class:`Plant` handle record of Exudyn indices, settled at its static
+equilibrium for the scenario's load factor (:mod:`equilibrium`); nothing is kept in module state.
+All rigid bodies use Rxyz rotation nodes (rotation-vector nodes linearise wrongly).
+
+Flight loads (:func:`add_flight_loads`): gravity on every mass (``LoadMassProportional``, the
+fuselage's FE mass with its non-structural mass included), the rotor thrust as a follower force
+on the hub (``LoadForceVector`` with ``bodyFixed``) and a temporary soft support of the fuselage
+frame used only by the static solve. They are created here with zero values; the equilibrium
+module sets the trimmed vectors.
+
+:func:`rigid_body`, :func:`spring` and :func:`iso6` are the joint helpers other modules share.
 """
 from __future__ import annotations
 
@@ -52,10 +61,42 @@ class Plant:
     engines: dict             # "R"/"L" -> (body, node, com)
     k_theta: float            # tuned leaf-spring rotational stiffness [N m/rad]
     coordinate_sensors: tuple # (node, coordinates sensor, second-derivative sensor) per node
+    flight: "FlightLoads"     # gravity, thrust and temporary-support handles
+    equilibrium: object = None  # equilibrium.Equilibrium once settled (None only inside build)
 
     @property
     def sensor_names(self) -> list[str]:
         return list(self.fuselage.sensors)
+
+
+@dataclass(frozen=True)
+class MassItem:
+    """One body of the mass budget: name, mass [kg], centre of mass at the reference [m], Exudyn body."""
+    name: str
+    mass: float
+    com: np.ndarray
+    body: object
+    suspended: bool           # its weight reaches the fuselage through the four fittings
+
+
+@dataclass(frozen=True)
+class FlightLoads:
+    masses: tuple             # MassItem per body, fuselage first
+    gravity: tuple            # LoadMassProportional per MassItem (same order)
+    thrust: object            # LoadForceVector, bodyFixed, at the hub marker
+    support: object           # ObjectConnectorRigidBodySpringDamper ground - fuselage frame (static solve only)
+    support_stiffness: tuple  # (N/m, N m/rad)
+
+
+# The leaf spring (no vertical stiffness) and the strut (axial along e_z) measure the arm's motion in
+# the MGB's frame: their axes belong to the MGB. Exudyn's intrinsic mid-rotation frame would turn the
+# stiff in-plane leaf axis by half the arm rotation, so that the MGB's static stroke (about 7 mm per g)
+# loads it: measured on the unit rig, +0.40 Hz of anti-resonance at 1 g and +2.1 Hz at 2.5 g, against
+# +0.026 / +0.16 Hz with the MGB frame, which is the pinned strut's physical term (sarib.geometric_stiffness).
+# At the unloaded reference both formulations give the same linearisation.
+LEAF_INTRINSIC = False
+STRUT_INTRINSIC = False
+SUPPORT_STIFFNESS = (1.0e6, 1.0e8)   # N/m, N m/rad: soft next to the joints (>= 1e7), firm against round-off
 
 
 def _inertia(exu_rbu, mass: float, tensor_at_com: np.ndarray):
@@ -63,7 +104,7 @@ def _inertia(exu_rbu, mass: float, tensor_at_com: np.ndarray):
                                     com=np.zeros(3), inertiaTensorAtCOM=True)
 
 
-def _rigid_body(mbs, exu, name: str, com: np.ndarray, mass: float, tensor: np.ndarray):
+def rigid_body(mbs, exu, name: str, com: np.ndarray, mass: float, tensor: np.ndarray):
     import exudyn.rigidBodyUtilities as rbu
     d = mbs.CreateRigidBody(name=name, referencePosition=list(map(float, com)),
                             inertia=_inertia(rbu, mass, tensor), nodeType=exu.NodeType.RotationRxyz,
@@ -71,14 +112,28 @@ def _rigid_body(mbs, exu, name: str, com: np.ndarray, mass: float, tensor: np.nd
     return d["bodyNumber"], d["nodeNumber"]
 
 
-def _spring(mbs, item0, p0_local, item1, p1_local, k6: np.ndarray, d6: np.ndarray, frame=np.eye(3)):
+def spring(mbs, item0, p0_local, item1, p1_local, k6: np.ndarray, d6: np.ndarray, frame=np.eye(3),
+           intrinsic: bool = True):
+    """6x6 spring-damper between two bodies; ``frame`` (3, 3) global joint axes at the reference.
+
+    ``intrinsic``: Exudyn's intrinsic formulation (mid-point, mid-rotation frame); False measures the
+    relative motion in the frame of body ``item0`` (its joint axes follow ``item0``).
+    """
     return mbs.CreateRigidBodySpringDamper(itemNumbers=[item0, item1], localPosition0=list(map(float, p0_local)),
                                            localPosition1=list(map(float, p1_local)), stiffness=k6,
                                            damping=d6, rotationMatrixJoint=frame, useGlobalFrame=True,
-                                           useIntrinsicFormulation=True, show=False)
+                                           useIntrinsicFormulation=intrinsic, show=False)
 
 
-def _iso6(k_t: float, k_r: float) -> np.ndarray:
+def in_frame(k6: np.ndarray, old: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """A 6x6 joint matrix given in the axes ``old`` (3x3, columns) re-expressed in the axes ``new``."""
+    r = old.T @ new
+    t = np.zeros((6, 6))
+    t[:3, :3] = t[3:, 3:] = r
+    return t.T @ np.asarray(k6) @ t
+
+
+def iso6(k_t: float, k_r: float) -> np.ndarray:
     return np.diag([k_t] * 3 + [k_r] * 3)
 
 
@@ -93,7 +148,7 @@ def add_gearbox(mbs, exu, s: Scenario, z_pad: float):
     for m, p in ((g.mgb_mass, p_mgb), (g.hub_mass, p_hub)):
         r = p - com
         tensor = tensor + m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
-    body, node = _rigid_body(mbs, exu, "gearbox", com, mass, tensor)
+    body, node = rigid_body(mbs, exu, "gearbox", com, mass, tensor)
     return body, node, com, p_hub
 
 
@@ -103,14 +158,19 @@ def add_unit(mbs, exu, s: Scenario, name: str, pad_marker, pad_point: np.ndarray
     import exudyn.itemInterface as eii
     p = s.sarib
     geo = sr.unit_geometry(name, pad_point, s.gearbox.axis_x, p)
-    body, node = _rigid_body(mbs, exu, f"arm_{name}", geo.com, p.arm_mass + p.bob_mass,
+    body, node = rigid_body(mbs, exu, f"arm_{name}", geo.com, p.arm_mass + p.bob_mass,
                              sr.unit_inertia_at_com(p, geo))
     k = sr.joint_stiffness(p, k_theta)
     damp = {key: sr.proportional_damping(val, p.joint_damping_ratio, p.antiresonance_hz) for key, val in k.items()}
-    fitting = _spring(mbs, pad_marker, [0, 0, 0], body, geo.pivot - geo.com, k["fitting"], damp["fitting"], geo.frame)
-    leaf = _spring(mbs, mgb_body, geo.pivot - mgb_com, body, geo.pivot - geo.com, k["leaf"], damp["leaf"], geo.frame)
-    strut = _spring(mbs, mgb_body, geo.strut_point - mgb_com, body, geo.strut_point - geo.com,
-                    k["strut"], damp["strut"], geo.frame)
+    fitting = spring(mbs, pad_marker, [0, 0, 0], body, geo.pivot - geo.com, k["fitting"], damp["fitting"], geo.frame)
+    # the MGB-frame springs measure rotations as Tait-Bryan angles: the hinge axis e_t goes first, where a
+    # large arm rotation is no singularity (the second angle is); (e_t, -e_r, e_z) keeps the strut axis third
+    hinge = np.column_stack([geo.e_t, -geo.e_r, geo.frame[:, 2]])
+    leaf = spring(mbs, mgb_body, geo.pivot - mgb_com, body, geo.pivot - geo.com, in_frame(k["leaf"], geo.frame, hinge),
+                  in_frame(damp["leaf"], geo.frame, hinge), hinge, intrinsic=LEAF_INTRINSIC)
+    strut = spring(mbs, mgb_body, geo.strut_point - mgb_com, body, geo.strut_point - geo.com,
+                   in_frame(k["strut"], geo.frame, hinge), in_frame(damp["strut"], geo.frame, hinge), hinge,
+                   intrinsic=STRUT_INTRINSIC)
     m_bob = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=body, localPosition=list(geo.bob - geo.com)))
     m_mgb = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=mgb_body, localPosition=list(geo.bob - mgb_com)))
     load_bob = mbs.AddLoad(eii.LoadForceVector(markerNumber=m_bob, loadVector=[0.0, 0.0, 0.0]))
@@ -127,19 +187,47 @@ def add_engine(mbs, exu, s: Scenario, side: str, pad_marker, pad_point: np.ndarr
     """Engine on its fuselage mount pad, coupled to the MGB by the drive-shaft spring."""
     e = s.engines
     com = np.asarray(pad_point) + np.array([0.0, 0.0, e.cg_height])
-    body, node = _rigid_body(mbs, exu, f"engine_{side}", com, e.mass, np.diag(e.inertia))
-    beta = 2.0 * e.damping_ratio / (2.0 * np.pi * s.sarib.antiresonance_hz)
-    k_mount, k_shaft = _iso6(*e.mount_stiffness), _iso6(*e.shaft_stiffness)
-    _spring(mbs, pad_marker, [0, 0, 0], body, np.asarray(pad_point) - com, k_mount, beta * k_mount)
-    _spring(mbs, mgb_body, com - mgb_com, body, [0, 0, 0], k_shaft, beta * k_shaft)
+    body, node = rigid_body(mbs, exu, f"engine_{side}", com, e.mass, np.diag(e.inertia))
+    beta = 2.0 * e.damping_ratio / (2.0 * np.pi * e.damping_reference_hz)
+    k_mount, k_shaft = iso6(*e.mount_stiffness), iso6(*e.shaft_stiffness)
+    spring(mbs, pad_marker, [0, 0, 0], body, np.asarray(pad_point) - com, k_mount, beta * k_mount)
+    spring(mbs, mgb_body, com - mgb_com, body, [0, 0, 0], k_shaft, beta * k_shaft)
     return body, node, com
 
 
+def add_flight_loads(mbs, exu, reduced, fus: FuselageHandles, gearbox: MassItem, hub_marker,
+                     units: tuple, engines: dict) -> FlightLoads:
+    """Gravity on every body, the follower thrust at the hub and the (inactive) soft frame support.
+
+    All vectors start at zero; :func:`equilibrium.settle` sets them for the load factor.
+    """
+    import exudyn.itemInterface as eii
+    items = [MassItem("fuselage", float(reduced.mass), np.asarray(reduced.center_of_mass, dtype=float), fus.body,
+                      False), gearbox]
+    items += [MassItem(f"unit {u.name}", float(u_mass), u.geometry.com, u.body, True) for u, u_mass in units]
+    items += [MassItem(f"engine {side}", float(mass), com, body, False) for side, (body, mass, com) in engines.items()]
+    gravity = tuple(mbs.AddLoad(eii.LoadMassProportional(
+        markerNumber=mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=it.body)), loadVector=[0.0, 0.0, 0.0]))
+        for it in items)
+    thrust = mbs.AddLoad(eii.LoadForceVector(markerNumber=hub_marker, loadVector=[0.0, 0.0, 0.0], bodyFixed=True))
+    ground = mbs.AddObject(eii.ObjectGround())
+    m_ground = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=ground, localPosition=[0.0, 0.0, 0.0]))
+    m_frame = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=fus.node_rigid))
+    k6 = iso6(*SUPPORT_STIFFNESS)
+    support = mbs.AddObject(eii.ObjectConnectorRigidBodySpringDamper(
+        markerNumbers=[m_ground, m_frame], stiffness=k6.tolist(), damping=np.zeros((6, 6)).tolist(),
+        activeConnector=False, visualization=eii.VObjectConnectorRigidBodySpringDamper(show=False)))
+    return FlightLoads(tuple(items), gravity, thrust, support, SUPPORT_STIFFNESS)
+
+
 def build(s: Scenario, reduced=None, log=print) -> Plant:
-    """Build and assemble the whole plant for scenario ``s`` (reduction loaded from the cache)."""
+    """Build and assemble the whole plant for scenario ``s`` (reduction loaded from the cache) and settle
+    it at the static equilibrium of ``s.flight.load_factor`` (cached; see :mod:`equilibrium`)."""
     exu = load_exudyn(s.solver.fast_module)     # before anything else imports exudyn
     import exudyn.itemInterface as eii
     from .craig_bampton import reduce_fuselage
+    from .equilibrium import settle
+    from .tuning import flight_tuned_leaf_stiffness
     reduced = reduced if reduced is not None else reduce_fuselage(s.fuselage, log=log)
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
@@ -147,7 +235,7 @@ def build(s: Scenario, reduced=None, log=print) -> Plant:
     pads = fus.attach_points
     z_pad = float(np.mean([pads[f"fitting_{u}"][2] for u in UNIT_NAMES]))
     mgb_body, mgb_node, mgb_com, hub = add_gearbox(mbs, exu, s, z_pad)
-    k_theta = sr.tuned_leaf_stiffness(s.sarib)
+    k_theta = flight_tuned_leaf_stiffness(s)
     units = tuple(add_unit(mbs, exu, s, u, fus.markers[f"fitting_{u}"], pads[f"fitting_{u}"],
                            mgb_body, mgb_com, k_theta) for u in UNIT_NAMES)
     engines = {side: add_engine(mbs, exu, s, side, fus.markers[pad], pads[pad], mgb_body, mgb_com)
@@ -155,11 +243,17 @@ def build(s: Scenario, reduced=None, log=print) -> Plant:
     m_hub = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=mgb_body, localPosition=list(hub - mgb_com)))
     hub_force = mbs.AddLoad(eii.LoadForceVector(markerNumber=m_hub, loadVector=[0.0, 0.0, 0.0]))
     hub_torque = mbs.AddLoad(eii.LoadTorqueVector(markerNumber=m_hub, loadVector=[0.0, 0.0, 0.0]))
+    g = s.gearbox
+    flight = add_flight_loads(
+        mbs, exu, reduced, fus, MassItem("gearbox", g.mgb_mass + g.hub_mass, mgb_com, mgb_body, True), m_hub,
+        tuple((u, s.sarib.arm_mass + s.sarib.bob_mass) for u in units),
+        {side: (e[0], s.engines.mass, e[2]) for side, e in engines.items()})
     nodes = [fus.node_rigid, fus.node_modal, mgb_node] + [u.node for u in units] + [e[1] for e in engines.values()]
     coords = tuple(_coordinate_sensors(mbs, exu, node) for node in nodes)
     mbs.Assemble()
-    return Plant(s, exu, sc, mbs, reduced, fus, mgb_body, mgb_node, mgb_com, hub, hub_force, hub_torque,
-                 units, engines, k_theta, coords)
+    plant = Plant(s, exu, sc, mbs, reduced, fus, mgb_body, mgb_node, mgb_com, hub, hub_force, hub_torque,
+                  units, engines, k_theta, coords, flight)
+    return settle(plant, log=log)
 
 
 def _coordinate_sensors(mbs, exu, node):

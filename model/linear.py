@@ -45,15 +45,36 @@ class LinearPlant:
 
 
 def rigid_point_rows(mbs, exu, node, point: np.ndarray) -> np.ndarray:
-    """(3, n): displacement of a body-fixed ``point`` [m] of the rigid body on Rxyz ``node``."""
+    """(3, n): displacement of a body-fixed ``point`` [m] (given at the reference) of the rigid body on
+    Rxyz ``node``, about the Current configuration: δp = δc - [A r]ₓ G δθ, with A the rotation, r the
+    point's body-fixed offset and G (from Exudyn's angular velocity per unit rotation-coordinate rate)
+    the Rxyz kinematics; at the reference A = G = I."""
     n = mbs.systemData.ODE2Size()
     start = mbs.GetNodeODE2Index(node)
-    c = np.asarray(mbs.GetNodeOutput(node, exu.OutputVariableType.Position,
-                                     configuration=exu.ConfigurationType.Reference))
+    ref, cur = exu.ConfigurationType.Reference, exu.ConfigurationType.Current
+    c_ref = np.asarray(mbs.GetNodeOutput(node, exu.OutputVariableType.Position, configuration=ref))
+    a = np.asarray(mbs.GetNodeOutput(node, exu.OutputVariableType.RotationMatrix, configuration=cur)).reshape(3, 3)
     rows = np.zeros((3, n))
     rows[:, start:start + 3] = np.eye(3)
-    rows[:, start + 3:start + 6] = -_skew(np.asarray(point) - c)
+    rows[:, start + 3:start + 6] = -_skew(a @ (np.asarray(point) - c_ref)) @ rotation_rate_map(mbs, exu, node)
     return rows
+
+
+def rotation_rate_map(mbs, exu, node) -> np.ndarray:
+    """(3, 3) G: global angular velocity per unit rate of the node's three rotation coordinates (Current)."""
+    sd, cur = mbs.systemData, exu.ConfigurationType.Current
+    start = mbs.GetNodeODE2Index(node)
+    saved = np.asarray(sd.GetODE2Coordinates_t(configuration=cur))
+    g = np.zeros((3, 3))
+    try:
+        for k in range(3):
+            v = np.zeros_like(saved)
+            v[start + 3 + k] = 1.0
+            sd.SetODE2Coordinates_t(v.tolist(), configuration=cur)
+            g[:, k] = mbs.GetNodeOutput(node, exu.OutputVariableType.AngularVelocity, configuration=cur)
+    finally:
+        sd.SetODE2Coordinates_t(saved.tolist(), configuration=cur)
+    return g
 
 
 class CoordinateMap:
@@ -72,16 +93,26 @@ class CoordinateMap:
         return rigid_point_rows(self.plant.mbs, self.plant.exu, node, point)
 
     def fuselage_rows(self, mesh_nodes) -> np.ndarray:
-        """(3 k, n): displacements of fuselage mesh nodes (rows x0 y0 z0 x1 ...)."""
-        red = self.plant.reduced
+        """(3 k, n): displacements of fuselage mesh nodes (rows x0 y0 z0 x1 ...) about the Current
+        configuration: δp = δp_f - [A u]ₓ G δθ_f + A Ψ δη with u = x + Ψ η the deformed body-fixed
+        position, A and G the frame's rotation and Rxyz rate map (identity at the reference)."""
+        plant, red = self.plant, self.plant.reduced
+        mbs, exu = plant.mbs, plant.exu
+        cur = exu.ConfigurationType.Current
+        node_f = plant.fuselage.node_rigid
+        a = np.asarray(mbs.GetNodeOutput(node_f, exu.OutputVariableType.RotationMatrix, configuration=cur)).reshape(3, 3)
+        g = rotation_rate_map(mbs, exu, node_f)
+        eta = np.asarray(mbs.GetNodeOutput(plant.fuselage.node_modal, exu.OutputVariableType.Coordinates,
+                                           configuration=cur))
         basis = red.fem.modeBasis["matrix"]
         nodes = np.asarray(mesh_nodes, dtype=int)
         rows = np.zeros((3 * len(nodes), self.n))
         for i, node in enumerate(nodes):
             r = slice(3 * i, 3 * i + 3)
+            psi = basis[3 * node:3 * node + 3]
             rows[r, self.fus_frame:self.fus_frame + 3] = np.eye(3)
-            rows[r, self.fus_frame + 3:self.fus_frame + 6] = -_skew(red.node_positions[node])
-            rows[r, self.fus_modal:self.fus_modal + self.n_modes] = basis[3 * node:3 * node + 3]
+            rows[r, self.fus_frame + 3:self.fus_frame + 6] = -_skew(a @ (red.node_positions[node] + psi @ eta)) @ g
+            rows[r, self.fus_modal:self.fus_modal + self.n_modes] = a @ psi
         return rows
 
 
@@ -100,7 +131,7 @@ def input_output_maps(plant: Plant) -> dict:
     b_hub = np.zeros((cmap.n, 6))
     b_hub[:, :3] = hub.T
     start = plant.mbs.GetNodeODE2Index(plant.gearbox_node)
-    b_hub[start + 3:start + 6, 3:] = np.eye(3)
+    b_hub[start + 3:start + 6, 3:] = rotation_rate_map(plant.mbs, plant.exu, plant.gearbox_node).T   # Q = Gᵀ M
     b_act, c_strut, c_act, c_fit = [], [], [], []
     for u in plant.units:
         g = u.geometry
@@ -118,9 +149,21 @@ def input_output_maps(plant: Plant) -> dict:
 
 
 def linearize(plant: Plant) -> LinearPlant:
-    """Exudyn's linearisation at the reference configuration plus the input/output maps."""
+    """Exudyn's linearisation at the plant's equilibrium (the reference when unloaded) plus the
+    input/output maps about the same state (rigid-body rows with the rotated offsets and the Rxyz
+    kinematics there: at 1 g the arms turn ~2.7°, enough to spoil the small fitting motion if the
+    reference rows were used)."""
     from .sarib import proportional_damping
-    m, k, d = plant.mbs.ComputeLinearizedSystem()
+    from .static_solve import linearized_system
+    eq = plant.equilibrium
+    if eq is not None:      # the maps below read the Current configuration: the equilibrium
+        from .equilibrium import at_rest
+        at_rest(plant.mbs, plant.exu, eq.q0, ("Current",))
+    if eq is not None and eq.load_factor > 0:
+        # about the loaded equilibrium (Initial configuration), with the follower thrust's and gravity's stiffness
+        m, k, d = linearized_system(plant.mbs, plant.exu, tuple(plant.flight.gravity) + (plant.flight.thrust,))
+    else:
+        m, k, d = plant.mbs.ComputeLinearizedSystem()
     p = plant.scenario.sarib
     beta = proportional_damping(1.0, p.joint_damping_ratio, p.antiresonance_hz)
     return LinearPlant(np.asarray(m), np.asarray(k), np.asarray(d), **input_output_maps(plant),

@@ -19,15 +19,31 @@ class Modes:
     shapes: np.ndarray           # (n, n) mass-normalised eigenvectors (columns)
     asymmetry_m: float           # max |M - Mᵀ| / max |M|
     asymmetry_k: float
+    symmetrisation_rel_error: float = 0.0  # max |f(general K) / f(symmetrised K) - 1| over the elastic modes
 
 
 def eigen(lp: LinearPlant) -> Modes:
-    """Undamped modes of (K, M); K and M are symmetrised after measuring their asymmetry."""
+    """Undamped modes of (K, M).
+
+    The loaded stiffness is unsymmetric (the follower thrust's load stiffness, preloaded joints), so
+    the frequencies come from the general eigenproblem K φ = ω² M φ; the mass-normalised shapes used
+    for descriptions and the viewer come from the symmetrised pair, and the largest frequency
+    relative difference between the two over the elastic modes is reported (it shows the
+    symmetrisation is harmless for the elastic shapes; the rigid-body modes need the general problem:
+    symmetrised, the follower thrust's stiffness gives them ±0.3 Hz).
+    """
     asym_m = float(np.abs(lp.M - lp.M.T).max() / np.abs(lp.M).max())
     asym_k = float(np.abs(lp.K - lp.K.T).max() / np.abs(lp.K).max())
     w2, phi = sla.eigh(0.5 * (lp.K + lp.K.T), 0.5 * (lp.M + lp.M.T))
-    f = np.sign(w2) * np.sqrt(np.abs(w2)) / (2 * np.pi)
-    return Modes(f, phi, asym_m, asym_k)
+    f_sym = np.sign(w2) * np.sqrt(np.abs(w2)) / (2 * np.pi)
+    if asym_k == 0.0:
+        return Modes(f_sym, phi, asym_m, asym_k)
+    lam = sla.eigvals(lp.K, lp.M)
+    lam = lam.real                                      # complex pairs only among the rigid-body modes
+    f = np.sort(np.sign(lam) * np.sqrt(np.abs(lam)) / (2 * np.pi))
+    elastic = np.abs(f_sym) >= RIGID_HZ
+    err = float(np.abs(f[elastic] / f_sym[elastic] - 1).max()) if elastic.any() else 0.0
+    return Modes(f, phi, asym_m, asym_k, err)
 
 
 def part_slices(plant: Plant) -> dict[str, slice]:

@@ -12,10 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .fuselage import FuselageParams
-from .params_base import (ParameterError, apply_layers, flag, from_table, integer, pairs, positive, preset_files,
+from .params_base import (ParameterError, apply_layers, flag, from_table, integer, merge, pairs, positive, preset_files,
                           quantity, read_toml, text, to_table, vector)
 
-PLANT_FILES = ("fuselage.toml", "suspension.toml", "loads.toml", "actuator.toml", "solver.toml")
+PLANT_FILES = ("fuselage.toml", "suspension.toml", "flight.toml", "loads.toml", "actuator.toml", "solver.toml")
+LOAD_FACTOR_RANGE = (0.0, 4.0)
 PRESETS = ("default", "coarse")
 
 
@@ -54,6 +55,7 @@ class SaribParams:
     leaf_translation_stiffness: tuple = vector("N/m", 2, 0.0, 1e10, doc="leaf spring: horizontal, vertical")
     leaf_rotation_stiffness: float = quantity("N m/rad", 0.0, 1e9, doc="leaf spring rotational stiffness about the non-hinge axes")
     joint_damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="stiffness-proportional damping of every joint, as a ratio at antiresonance_hz")
+    tuning_load_factor: float = quantity("-", *LOAD_FACTOR_RANGE, doc="load factor n at which the isolated unit, preloaded, sits at antiresonance_hz (0: unloaded closed form)")
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,18 @@ class EngineParams:
     size: tuple = vector("m", 3, 0.05, 5.0, doc="drawing box (x, y, z)")
     mount_stiffness: tuple = vector("N/m | N m/rad", 2, 1e3, 1e10, doc="engine mount translational, rotational")
     shaft_stiffness: tuple = vector("N/m | N m/rad", 2, 0.0, 1e10, doc="drive-shaft coupling to the MGB: translational, rotational")
-    damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="stiffness-proportional damping ratio at 17 Hz")
+    damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="stiffness-proportional damping ratio at damping_reference_hz")
+    damping_reference_hz: float = quantity("Hz", 0.1, 200.0, doc="frequency at which mounts and coupling have damping_ratio")
+
+
+@dataclass(frozen=True)
+class FlightParams:
+    """Flight condition: load factor n (1 = level flight or hover, 2.5 = pull-up).
+
+    Gravity n g acts on every mass and the trimmed rotor thrust n g m_total at the hub, a follower
+    load along the line from the hub through the aircraft's centre of mass (model/equilibrium.py).
+    """
+    load_factor: float = quantity("-", *LOAD_FACTOR_RANGE, doc="n: thrust / weight; 0 is the unloaded aircraft")
 
 
 @dataclass(frozen=True)
@@ -126,6 +139,7 @@ class Scenario:
     gearbox: GearboxParams
     sarib: SaribParams
     engines: EngineParams
+    flight: FlightParams
     rotor_load: RotorLoadParams
     actuator: ActuatorParams
     solver: SolverParams
@@ -133,7 +147,7 @@ class Scenario:
 
     def key(self, *parts: str) -> str:
         """Hash of the plant parameters (not the load or solver) for caches."""
-        plant = {k: to_table(getattr(self, k)) for k in ("fuselage", "gearbox", "sarib", "engines")}
+        plant = {k: to_table(getattr(self, k)) for k in ("fuselage", "gearbox", "sarib", "engines", "flight")}
         text_ = json.dumps([plant, parts], sort_keys=True)
         return hashlib.sha256(text_.encode()).hexdigest()[:16]
 
@@ -151,8 +165,9 @@ def _plant_table(data: Path) -> tuple[dict, dict]:
 
 
 def load_scenario(preset: str = "default", overrides: Path | str | None = None,
-                  data: Path | str | None = None) -> Scenario:
-    """Load the default parameter set, apply ``preset`` and then an ``overrides`` TOML file.
+                  data: Path | str | None = None, load_factor: float | None = None) -> Scenario:
+    """Load the default parameter set, apply ``preset``, an ``overrides`` TOML file, then ``load_factor``
+    (the ``--load-factor`` option, checked against the range of ``[flight] load_factor``).
 
     Raises :class:`ParameterError` naming the file, the key and the allowed range.
     """
@@ -164,6 +179,9 @@ def load_scenario(preset: str = "default", overrides: Path | str | None = None,
     layers = preset_files(preset, data) + ([Path(overrides)] if overrides else [])
     table, origin = apply_layers(table, origin, layers)
     _profile_duration_default(table, layers)
+    if load_factor is not None:
+        table = merge(table, {"flight": {"load_factor": load_factor}})
+        origin["flight"] = "--load-factor"
     fields = {f.name: f for f in dataclasses.fields(Scenario) if f.name != "preset"}
     missing = [k for k in fields if k not in table]
     if missing:
@@ -186,7 +204,17 @@ def _profile_duration_default(table: dict, layers) -> None:
         table["rotor_load"]["duration"] = float(points[-1][0])
 
 
+def add_load_factor_option(parser) -> None:
+    """``--load-factor N`` on an argparse parser (default: ``[flight] load_factor`` of the data files)."""
+    from .cli_args import field_type
+    lo, hi = LOAD_FACTOR_RANGE
+    parser.add_argument("--load-factor", type=field_type(FlightParams, "load_factor", "--load-factor"),
+                        default=None, metavar="N",
+                        help=f"load factor n in [{lo:g}, {hi:g}] (thrust / weight; 1 = level flight, 0 = unloaded); "
+                             "default: [flight] load_factor")
+
+
 def _type_of(name: str):
     return {"fuselage": FuselageParams, "gearbox": GearboxParams, "sarib": SaribParams,
-            "engines": EngineParams, "rotor_load": RotorLoadParams, "actuator": ActuatorParams,
+            "engines": EngineParams, "flight": FlightParams, "rotor_load": RotorLoadParams, "actuator": ActuatorParams,
             "solver": SolverParams}[name]

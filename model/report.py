@@ -35,9 +35,11 @@ def modes_report(plant: Plant, lp: LinearPlant, nonlinear: bool = True, log=prin
         "frequencies_hz": modes.frequencies_hz.tolist(),
         "n_rigid_body_modes": int(np.sum(np.abs(modes.frequencies_hz) < RIGID_HZ)),
         "mode_descriptions": {str(i): describe(plant, lp, modes, i) for i in below},
-        "symmetry": {"M_rel_asymmetry": modes.asymmetry_m, "K_rel_asymmetry": modes.asymmetry_k},
-        "antiresonance_hz": {k: v for k, v in isolated_unit_antiresonance(plant.scenario).items()
-                             if k in ("analytic", "model")},
+        "symmetry": {"M_rel_asymmetry": modes.asymmetry_m, "K_rel_asymmetry": modes.asymmetry_k,
+                     "symmetrisation_rel_error": modes.symmetrisation_rel_error},
+        "antiresonance_hz": {k: v for k, v in isolated_unit_antiresonance(
+            plant.scenario, plant.k_theta, plant.scenario.flight.load_factor).items() if k in ("analytic", "model")},
+        "load_factor": plant.scenario.flight.load_factor,
         "leaf_spring_k_theta": plant.k_theta,
         "passive_notch_hz": {"transmitted_force": tr["notch_hz"], "cabin_accelerance": tr["cabin_notch_hz"],
                              "min_transmissibility": float(tr["transmissibility"].min())},
@@ -60,7 +62,8 @@ def _frequency(f: float) -> str:
 def format_report(r: dict) -> str:
     """Readable text of :func:`modes_report`: aligned tables with headers, errors in %, phases in deg."""
     n_rigid = r["n_rigid_body_modes"]
-    lines = [f"davi-model modes ({r['preset']} preset, {r['n_coordinates']} coordinates)", "",
+    lines = [f"davi-model modes ({r['preset']} preset, {r['n_coordinates']} coordinates, load factor "
+             f"{r.get('load_factor', 0.0):g})", "",
              f"Eigenfrequencies below {REPORT_MAX_HZ:.0f} Hz ({n_rigid} rigid-body modes of the free aircraft, "
              "shown as 0 Hz);",
              "'kinetic energy' gives the bodies' shares of the mode's kinetic energy",
@@ -69,12 +72,13 @@ def format_report(r: dict) -> str:
         lines.append(f"  {int(i) + 1:4d}  {_frequency(r['frequencies_hz'][int(i)])}  {text}")
     a = r["antiresonance_hz"]
     n = r["passive_notch_hz"]
-    lines += ["", f"Isolated SARIB unit anti-resonance: analytic {a['analytic']:.3f} Hz, Exudyn rig {a['model']:.3f} Hz "
+    lines += ["", f"Isolated SARIB unit anti-resonance at this preload: closed form {a['analytic']:.3f} Hz, Exudyn rig {a['model']:.3f} Hz "
                   f"(difference {1000 * (a['model'] - a['analytic']):+.1f} mHz; leaf-spring k_theta = {r['leaf_spring_k_theta']:.4g} N m/rad)",
               f"Full passive model, hub Fz -> fuselage: transmitted-force notch {n['transmitted_force']:.3f} Hz "
               f"(|T| = {n['min_transmissibility']:.3g}), cabin accelerance minimum {n['cabin_accelerance']:.3f} Hz",
               f"Symmetry: |M - M^T|/|M| = {r['symmetry']['M_rel_asymmetry']:.2e}, "
-              f"|K - K^T|/|K| = {r['symmetry']['K_rel_asymmetry']:.2e}"]
+              f"|K - K^T|/|K| = {r['symmetry']['K_rel_asymmetry']:.2e} (general vs symmetrised eigenproblem: "
+              f"{r['symmetry']['symmetrisation_rel_error']:.2e} relative at most on the elastic modes)"]
     cb = r["craig_bampton"]
     lines += ["", f"Craig-Bampton vs full FE, free-free elastic modes below {cb.get('f_max_hz', 40.0):g} Hz "
                   f"(max error {100 * r['cb_max_rel_error']:.3f} %)",

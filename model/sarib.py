@@ -60,6 +60,40 @@ def antiresonance_hz(p: SaribParams, k_theta: float) -> float:
     return math.sqrt(num / den) / (2 * math.pi)
 
 
+def loaded_antiresonance_hz(p: SaribParams, k_theta: float, strut_tension: float, arm_rotation: float,
+                            load_factor: float) -> float:
+    """Closed form of the unit at a static preload: :func:`antiresonance_hz` about the rotated arm.
+
+    At the static arm rotation θ₀ (positive with the bob moving down) the strut, vertical in the MGB's
+    frame, acts at the lever a cos θ₀ and the bob's first moment seen vertically is S cos θ₀; the hinge
+    gains :func:`geometric_stiffness`. ``strut_tension`` [N] and ``arm_rotation`` [rad] come from the
+    static solution (e.g. the Exudyn rig); gravity is ``load_factor`` g.
+    """
+    c = math.cos(arm_rotation)
+    i_p, s = hinge_inertia(p)
+    k_b, k_lv, a = p.strut_stiffness, p.leaf_translation_stiffness[1], p.strut_arm * c
+    k_t = k_theta + p.hinge_stiffness + geometric_stiffness(p, strut_tension, arm_rotation, load_factor)
+    num = k_t * (k_b + k_lv) + k_lv * k_b * a * a
+    den = i_p * (k_b + k_lv) - s * c * k_b * a
+    return math.sqrt(num / den) / (2 * math.pi)
+
+
+def geometric_stiffness(p: SaribParams, strut_tension: float, arm_rotation: float, load_factor: float) -> float:
+    """Hinge stiffness [N m/rad] the preload adds about the rotated arm,
+    k_geo = (n g S - a F) sin θ₀ + k_s a² sin² θ₀.
+
+    The strut tension F pulls the strut point A = P + a (cos θ e_r - sin θ e_z) along e_z, a moment
+    -a F cos θ about e_t whose slope stiffens the hinge by -a F sin θ₀ (θ₀ < 0 when the strut lifts A);
+    the arm's weight n g m at its first moment S gives n g S sin θ₀; and A now moves radially by
+    -a sin θ₀ δθ against the strut's rod-end shear stiffness k_s. All three vanish unloaded.
+    """
+    from .unit_rig import STANDARD_GRAVITY
+    _, s = hinge_inertia(p)
+    sin0 = math.sin(arm_rotation)
+    shear = p.strut_shear_ratio * p.strut_stiffness
+    return (load_factor * STANDARD_GRAVITY * s - p.strut_arm * strut_tension) * sin0 + shear * (p.strut_arm * sin0) ** 2
+
+
 def tuned_leaf_stiffness(p: SaribParams) -> float:
     """k_θ [N m/rad] that puts the analytic anti-resonance at ``p.antiresonance_hz``."""
     i_p, s = hinge_inertia(p)

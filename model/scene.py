@@ -94,7 +94,8 @@ def scene_arrays(plant: Plant, lp: LinearPlant) -> dict:
                                        else "rigid-body mode" for i in keep]),
         "tf_freq_hz": tr["freq_hz"], "tf_transmissibility": tr["transmissibility"],
         "tf_accelerance": tr["cabin_accelerance"],
-        "antiresonance_hz": np.array(isolated_unit_antiresonance(plant.scenario)["model"]),
+        "antiresonance_hz": np.array(isolated_unit_antiresonance(plant.scenario, plant.k_theta,
+                                                                 plant.scenario.flight.load_factor)["model"]),
     }
 
 

@@ -27,14 +27,21 @@ def channel_reader(plant: Plant, channels: Sequence[str]):
     """A function () -> (E,) reading the named channels from Exudyn's current sensor values."""
     get = plant.mbs.GetSensorValues
     units = {u.name: u for u in plant.units}
+    static = _static_strut_forces(plant)
     plan = []
     for ch in channels:
         kind, name, axis = parse_channel(ch, plant.fuselage.sensors)
-        if kind == "strut":
-            plan.append((units[name].strut_force, axis, -1.0))      # tension + (ForceLocal z is compression +)
-        else:
-            plan.append((plant.fuselage.sensors[name], axis, 1.0))
-    return lambda: np.array([sign * get(s)[i] for s, i, sign in plan])
+        if kind == "strut":     # tension +, the dynamic part about the equilibrium (ForceLocal z is compression +)
+            plan.append((units[name].strut_force, axis, -1.0, static[[u.name for u in plant.units].index(name)]))
+        else:                   # accelerations are zero at the equilibrium
+            plan.append((plant.fuselage.sensors[name], axis, 1.0, 0.0))
+    return lambda: np.array([sign * get(s)[i] - offset for s, i, sign, offset in plan])
+
+
+def _static_strut_forces(plant: Plant) -> np.ndarray:
+    """(4,) static strut tensions [N] at the plant's equilibrium (zero unloaded)."""
+    eq = plant.equilibrium
+    return np.zeros(len(plant.units)) if eq is None else np.asarray(eq.strut_force_n, dtype=float)
 
 
 def _settings(plant: Plant, duration: float):
@@ -75,7 +82,7 @@ def _exudyn_outputs(plant: Plant) -> dict:
     names = list(plant.fuselage.sensors)
     acc = [_stored(plant, plant.fuselage.sensors[k]) for k in names]
     rows = min(len(a) for a in acc)
-    strut = np.stack([-_stored(plant, u.strut_force)[:rows, 3] for u in plant.units], axis=1)
+    strut = np.stack([-_stored(plant, u.strut_force)[:rows, 3] for u in plant.units], axis=1) - _static_strut_forces(plant)
     vel = np.stack([_stored(plant, u.velocity_bob)[:rows, 3] - _stored(plant, u.velocity_mgb)[:rows, 3]
                     for u in plant.units], axis=1)
     q, qdd = _coordinates(plant, rows)
@@ -91,7 +98,8 @@ def run_meta(plant: Plant, label: str, duration: float, engine: str, wall_time_s
             "n_coordinates": plant.mbs.systemData.ODE2Size(),
             "n_fuselage_vertices": int(len(np.unique(plant.reduced.surface_faces))),
             "wall_time_s": wall_time_s, "duration_s": duration, "step_size_s": sc.solver.step_size,
-            "load_case": sc.rotor_load.case, "status": "completed"}
+            "load_case": sc.rotor_load.case, "status": "completed", "load_factor": float(sc.flight.load_factor),
+            "static_strut_force_n": _static_strut_forces(plant).tolist()}
     return record_provenance(meta, sc)          # code_version, parameters_hash, plant_hash
 
 
@@ -170,6 +178,8 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
         model = linear_model if linear_model is not None else LinearEngine.for_plant(plant)
         with interrupt.deferred():
             out = model.run(logic, duration)
+        if plant.equilibrium is not None:      # the linear engine steps the motion about the equilibrium
+            out["q"] = out["q"] + np.asarray(plant.equilibrium.q0, dtype=out["q"].dtype)
         out["meta"] = {**run_meta(plant, label, duration, "linear", out.pop("wall_time_s")), **out["meta"]}
     res = assemble_result(logic, sc.actuator, out["time"], out["sensor_names"], out["sensor_acc"],
                           out["strut_force"], out["actuator_velocity"], out["q"], out["qdd_second_moment"],

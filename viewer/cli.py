@@ -54,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--plain", action="store_true",
                         help=f"no environment map, no shadows (also ${PLAIN_ENV}=1) (default: off)")
     parser.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)
+    parser.add_argument("--load-factor", type=float, default=None, metavar="N",
+                        help="flight load factor n in [0, 4] of the scene's plant (default: [flight] load_factor)")
     return parser
 
 
@@ -61,11 +63,13 @@ class ViewerInputError(Exception):
     """Bad input of davi-view (a busy port, a bad port number, ...): message only, exit 2."""
 
 
-def produce_scene(preset: str, params: Path | None = None) -> Path | None:
+def produce_scene(preset: str, params: Path | None = None, load_factor: float | None = None) -> Path | None:
     """Run the scene producer in an isolated subprocess, echo its progress; None (with a message) on failure."""
     cmd = [sys.executable, "-I", "-m", "davi.model.cli", "scene", "--preset", preset]
     if params is not None:
         cmd += ["--params", str(params)]
+    if load_factor is not None:
+        cmd += ["--load-factor", repr(load_factor)]
     print(f"davi-view: building or reusing the scene: {' '.join(cmd[1:])}", flush=True)
     try:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True)
@@ -128,9 +132,11 @@ def main(argv=None) -> int:
 
 def _main(args) -> int:
     check_address(args.host, args.port)
+    if args.load_factor is not None and not 0.0 <= args.load_factor <= 4.0:
+        raise ViewerInputError(f"--load-factor = {args.load_factor!r} is outside the allowed range [0, 4]")
     if args.params is not None and not args.params.is_file():
         raise ViewerInputError(f"--params {args.params}: no such file")
-    scene_path = args.scene or produce_scene(args.preset, args.params)
+    scene_path = args.scene or produce_scene(args.preset, args.params, args.load_factor)
     if scene_path is None:
         return 2
     try:

@@ -15,6 +15,7 @@ def test_modes_json_and_export(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "Isolated SARIB unit anti-resonance" in text and "Craig-Bampton vs full FE" in text
     r = json.loads(out_json.read_text())
+    assert r["load_factor"] == 1.0                       # the default flight condition: 1 g
     f = np.array(r["frequencies_hz"])
     assert np.all(np.diff(f) >= 0) and np.sum(np.abs(f) < 0.5) == 6
     assert abs(r["antiresonance_hz"]["model"] - 17.0) < 0.1
@@ -22,6 +23,7 @@ def test_modes_json_and_export(tmp_path, capsys):
     assert r["linear_vs_nonlinear"]["max_amplitude_rel_error"] < 0.02
     assert r["linear_vs_nonlinear"]["max_phase_error_deg"] < 2.0
     z = np.load(out_npz)
+    assert float(z["load_factor"]) == 1.0
     n = len(f)
     assert z["M"].shape == z["K"].shape == z["D"].shape == (n, n)
     assert z["B_hub"].shape == (n, 6) and z["B_act"].shape == (n, 4)

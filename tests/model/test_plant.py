@@ -10,10 +10,14 @@ from davi.model.modes import eigen, zone_participation
 from davi.model.simulate import SimulationError, simulate
 
 
-def test_matrices_symmetric_six_rigid_modes(coarse_linear):
+def test_loaded_plant_six_rigid_modes(coarse_linear):
+    """At 1 g (the default) K carries the follower thrust's and the preloads' unsymmetric stiffness
+    (the unloaded K is symmetric: tests/model/test_flight.py); the general eigenproblem still has
+    exactly six modes below 1 Hz, and symmetrising moves no elastic mode by more than 0.1 % (measured 2e-4)."""
     m = eigen(coarse_linear)
     assert m.asymmetry_m < 1e-10
-    assert m.asymmetry_k < 1e-6
+    assert m.symmetrisation_rel_error < 1e-3
+    assert np.sum(np.abs(m.frequencies_hz) < 1.0) == 6
     rigid = np.abs(m.frequencies_hz) < 0.5
     assert rigid.sum() == 6
     assert np.all(m.frequencies_hz[~rigid] > 1.0)       # every elastic mode positive, none spurious-soft
@@ -27,22 +31,23 @@ def test_nose_mode_between_15_and_19_hz(coarse_linear):
 
 
 def _numeric_rows(plant, read, eps=1e-7):
-    """(3, n) central differences of a position read from Exudyn (Current configuration)."""
+    """(3, n) central differences of a position read from Exudyn about the equilibrium (Current configuration)."""
     exu, sd = plant.exu, plant.mbs.systemData
-    n = sd.ODE2Size()
-    rows = np.zeros((3, n))
-    for j in range(n):
+    q0 = np.asarray(plant.equilibrium.q0)
+    rows = np.zeros((3, len(q0)))
+    for j in range(len(q0)):
         for sign in (1, -1):
-            q = np.zeros(n)
-            q[j] = sign * eps
+            q = q0.copy()
+            q[j] += sign * eps
             sd.SetODE2Coordinates(q.tolist(), configuration=exu.ConfigurationType.Current)
             rows[:, j] += sign * np.asarray(read()) / (2 * eps)
-    sd.SetODE2Coordinates(np.zeros(n).tolist(), configuration=exu.ConfigurationType.Current)
+    sd.SetODE2Coordinates(q0.tolist(), configuration=exu.ConfigurationType.Current)
     return rows
 
 
 def test_output_maps_match_exudyn_positions(coarse_plant, coarse_linear):
-    """Analytic point maps (rigid bodies and FFRF mesh nodes) against Exudyn's own position outputs."""
+    """Analytic point maps (rigid bodies and FFRF mesh nodes) against Exudyn's own position outputs,
+    about the loaded equilibrium (the arms turned by ~2.7°)."""
     exu, mbs, red = coarse_plant.exu, coarse_plant.mbs, coarse_plant.reduced
     pos, cur = exu.OutputVariableType.Position, exu.ConfigurationType.Current
     for name in ("pilot_seat", "tail_rotor", "fitting_RL"):
