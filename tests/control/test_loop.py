@@ -237,9 +237,10 @@ def test_strut_channels_have_the_sign_of_the_linear_model(coarse_plant, coarse_l
     assert np.abs(res.strut_force[keep, 0]).max() > 50.0     # N magnitude: a force, not an acceleration
     sensor = res.sensor_names.index("pilot_seat")
     # against the linear model's strut force k_b C_strut q + c_b C_strut q' computed from the run's
-    # coordinates (independent of the sign the result file and the hook apply to Exudyn's force)
+    # coordinates (independent of the sign the result file and the hook apply to Exudyn's force); the
+    # channel is the dynamic part about the equilibrium, so q is taken about it too
     lp = coarse_linear
-    elong = res.q.astype(float) @ lp.C_strut.T                         # (T, 4) elongation [m]
+    elong = (res.q.astype(float) - coarse_plant.equilibrium.q0) @ lp.C_strut.T   # (T, 4) elongation [m]
     linear_force = lp.strut_stiffness * elong + lp.strut_damping * np.gradient(elong, res.time, axis=0)
     for col, signal in ((0, linear_force[:, 0]), (1, linear_force[:, 3]), (2, res.sensor_acc[:, sensor, 2])):
         hook, reference = res.error_signals[keep, col], signal[keep]
