@@ -54,6 +54,12 @@ def export_matrices(lp, path: Path, load_factor: float = 0.0) -> Path:
     return path
 
 
+def _write_json(path: str, content) -> None:
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(content, indent=1, default=_json_default))
+    print(f"wrote {path}")
+
+
 def cmd_modes(args) -> int:
     from .report import format_report, modes_report, plot_transmissibility
     log = lambda m: print(m, file=sys.stderr, flush=True)
@@ -62,9 +68,7 @@ def cmd_modes(args) -> int:
     report["load_factor"] = plant.scenario.flight.load_factor
     print(format_report(report))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(report, indent=1, default=_json_default))
-        print(f"wrote {args.json}")
+        _write_json(args.json, report)
     if args.export:
         print(f"wrote {export_matrices(lp, Path(args.export), plant.scenario.flight.load_factor)}")
     if args.plot:
@@ -113,9 +117,7 @@ def cmd_equilibrium(args) -> int:
     if args.sweep:
         print(format_sweep(rows))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=1, default=_json_default))
-        print(f"wrote {args.json}")
+        _write_json(args.json, out)
     if args.plot:
         plot_sweep(rows, args.plot, scenarios[0].sarib.antiresonance_hz)
         print(f"wrote {args.plot}")

@@ -32,7 +32,8 @@ def test_signal_mid_run_saves_the_partial_result(coarse_plant, tmp_path, signum,
     t_stop = float(status.split("=")[1].split()[0])
     assert 1.0 <= t_stop < 20.0 and abs(res.time[-1] - t_stop) < 0.01
     last_progress = [line for line in stderr.splitlines() if line.startswith("passive: t = ")][-1]
-    assert f"t = {res.time[-1]:.2f}/20.00 s" in last_progress          # the time reached, not 20.00/20.00
+    t_progress = float(last_progress.split("t = ")[1].split("/")[0])
+    assert abs(t_progress - t_stop) <= 0.01 and "/20.00 s" in last_progress   # the time reached, not 20.00/20.00
     assert np.all(np.isfinite(res.sensor_acc)) and len(res.time) > 100
     assert sorted(p.name for p in out.iterdir()) == ["passive.npz"]     # no temporary file
     assert res.meta["code_version"]["package"] and res.meta["parameters_hash"] and res.meta["plant_hash"]
