@@ -230,8 +230,11 @@ def _cached(plant: Plant, log) -> Equilibrium:
     """The equilibrium from the cache, solved (and stored as plain arrays) when it has no usable entry."""
     from .cache import get_or_compute
     name, inputs, sources = cache_entry(plant)
-    arrays = get_or_compute(name, inputs, sources,
-                            lambda: {k: np.asarray(getattr(solve(plant, log), k)) for k in FIELDS}, log=log)
+    def compute() -> dict:
+        eq = solve(plant, log)                  # once: every field comes from the same solve
+        return {k: np.asarray(getattr(eq, k)) for k in FIELDS}
+
+    arrays = get_or_compute(name, inputs, sources, compute, log=log)
     values = {k: (v if v.ndim else v.item()) for k, v in ((k, np.asarray(arrays[k])) for k in FIELDS)}
     if values["q0"].shape != (plant.mbs.systemData.ODE2Size(),):
         raise RuntimeError(f"equilibrium cache entry has {values['q0'].shape} coordinates for a plant of "

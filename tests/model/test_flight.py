@@ -115,7 +115,8 @@ def test_equilibrium_is_cached_and_a_damaged_entry_is_recomputed(coarse_plant):
     entry.arrays.write_bytes(b"not an npz")
     messages = []
     again = build(coarse_plant.scenario, log=messages.append)
-    assert any("rebuilding" in m for m in messages) and any("equilibrium at n = 1" in m for m in messages)
+    assert any("rebuilding" in m for m in messages)
+    assert sum("equilibrium at n = 1" in m for m in messages) == 1       # one static solve per miss
     assert np.allclose(again.equilibrium.q0, coarse_plant.equilibrium.q0, atol=1e-9)
     messages.clear()
     cached = build(coarse_plant.scenario, log=messages.append)
