@@ -22,16 +22,6 @@ def cache(session_cache):
 
 
 @pytest.fixture(scope="session")
-def params():
-    return fz.load_fuselage_params(preset="coarse")
-
-
-@pytest.fixture(scope="session")
-def red(params, cache):
-    return cb.reduce_fuselage(params, cache_dir=cache, log=lambda msg: None)
-
-
-@pytest.fixture(scope="session")
 def check(red, cache):
     return cb.craig_bampton_check(red, f_max_hz=40.0, cache_dir=cache, log=lambda msg: None)
 

@@ -11,16 +11,6 @@ from davi.model import fuselage as fz
 from davi.model.interface_modes import interface_reduced_basis
 
 
-@pytest.fixture(scope="module")
-def params():
-    return fz.load_fuselage_params(preset="coarse")
-
-
-@pytest.fixture(scope="module")
-def red(params, session_cache):
-    return cb.reduce_fuselage(params, cache_dir=session_cache, log=lambda msg: None)
-
-
 def free_free_elastic_hz(red, basis):
     from scipy.linalg import eigh
     phi = np.hstack([cb.rigid_fields(red.node_positions, red.center_of_mass), basis])
