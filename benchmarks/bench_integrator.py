@@ -12,8 +12,10 @@ phase errors at the sensors of model/checks.py's linear vs nonlinear check are t
 show when the integrator is what differs (benchmarks/bench_realtime.py measures the runs).
 
 ``--prewarp-hz F`` adds, for rho = 1 (the trapezoidal rule, whose sampled steady state at w is the
-continuous one at w' = (2/h) tan(w h/2)), the correction of that known period error: masses / c^2,
-damping / c and sensor accelerations / c^2 with c = w'/w at F, exact at F.
+continuous one at w' = (2/h) tan(w h/2)), the correction of that known period error as the time runs
+make it (``[solver] prewarp_hz``, model/simulate.py): Exudyn steps with h' = h c, c = w'/w at F
+(``SolverParams.time_warp``), each step standing for the physical time h, exact at F. It equals
+masses / c^2, damping / c and sensor accelerations / c^2 at the step h (``--check-equivalence``).
 """
 from __future__ import annotations
 
@@ -30,10 +32,12 @@ def coefficients(rho: float) -> tuple[float, float, float, float]:
     return am, af, gamma, 0.25 * (gamma + 0.5) ** 2
 
 
-def discrete_operators(w: float, h: float, rho: float) -> tuple[complex, complex]:
-    """(s_v, g): velocity and displacement per unit acceleration of the sampled steady state."""
+def discrete_operators(w: float, h: float, rho: float, h_step: float | None = None) -> tuple[complex, complex]:
+    """(s_v, g): velocity and displacement per unit acceleration of the sampled steady state of a
+    load sampled every h (physical time) when the integrator's step is ``h_step`` (default h)."""
     am, af, gamma, beta = coefficients(rho)
     z = np.exp(1j * w * h)
+    h = h if h_step is None else h_step
     r = ((1 - af) * z + af) / ((1 - am) * z + am)           # algorithmic / true acceleration
     s_v = h * ((1 - gamma) + gamma * z) / (z - 1) * r
     g = (h * s_v + h * h * ((0.5 - beta) + beta * z) * r) / (z - 1)
@@ -41,20 +45,25 @@ def discrete_operators(w: float, h: float, rho: float) -> tuple[complex, complex
 
 
 def warp(f_hz: float, h: float) -> float:
-    """w'/w of the trapezoidal rule (rho = 1): its sampled steady state at w is the continuous one at
-    w' = (2/h) tan(w h/2)."""
-    x = np.pi * f_hz * h
-    return np.tan(x) / x
+    """h'/h of the time runs' pre-warp at ``f_hz`` (``SolverParams.time_warp``)."""
+    from davi.model.params import SolverParams
+    return SolverParams(h, 1.0, 1e-3, 1e-4, True, True, 1, False, f_hz).time_warp()
 
 
 def sampled_accelerance(lp, rows: np.ndarray, load: np.ndarray, f_hz: float, h: float | None, rho: float,
-                        prewarp_hz: float | None = None):
-    """Sensor accelerations; ``prewarp_hz``: masses scaled by 1/warp^2, damping by 1/warp and the
-    accelerations by 1/warp^2 at that frequency, which undoes the rho = 1 period error there exactly."""
+                        prewarp_hz: float | None = None, scaled_matrices: bool = False):
+    """Sensor accelerations; ``prewarp_hz``: the integrator steps with h' = h warp (the time runs' way);
+    ``scaled_matrices``: instead masses / warp^2, damping / warp, accelerations / warp^2 at the step h."""
     w = 2 * np.pi * f_hz
-    s_v, g = (1 / (1j * w), -1 / w ** 2) if h is None else discrete_operators(w, h, rho)
     c = 1.0 if prewarp_hz is None or h is None else warp(prewarp_hz, h)
-    return rows @ np.linalg.solve(lp.M / c ** 2 + s_v * lp.D / c + g * lp.K, lp.B_hub @ load) / c ** 2
+    if h is None:
+        s_v, g = 1 / (1j * w), -1 / w ** 2
+    elif scaled_matrices:
+        s_v, g = discrete_operators(w, h, rho)
+        return rows @ np.linalg.solve(lp.M / c ** 2 + s_v * lp.D / c + g * lp.K, lp.B_hub @ load) / c ** 2
+    else:
+        s_v, g = discrete_operators(w, h, rho, h * c)
+    return rows @ np.linalg.solve(lp.M + s_v * lp.D + g * lp.K, lp.B_hub @ load)
 
 
 def main(argv=None) -> int:
@@ -64,6 +73,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", default="0.0005,0.0006,0.00075,0.001")
     ap.add_argument("--rho", default="0.6,0.8,0.9,1.0")
     ap.add_argument("--prewarp-hz", type=float, help="also show the period-error correction tuned at this frequency")
+    ap.add_argument("--check-equivalence", action="store_true",
+                    help="print the largest difference between the time warp and the scaled-matrix form")
     a = ap.parse_args(argv)
     from davi.model.build import build
     from davi.model.linear import linearize
@@ -87,6 +98,11 @@ def main(argv=None) -> int:
             cells.append(f"{amp:6.2f} /{ph:6.2f}")
         print(f"{1e3 * h:6.2f} {rho:5.2f} {cells[0]:>14s} {cells[1]:>14s}"
               + (f"  corrected at {pre:g} Hz" if pre else ""), flush=True)
+        if pre and a.check_equivalence:
+            d = max(np.max(np.abs(sampled_accelerance(lp, rows, phasor, f, h, rho, pre)
+                                  / sampled_accelerance(lp, rows, phasor, f, h, rho, pre, scaled_matrices=True) - 1))
+                    for f in (15.0, 17.0, 19.0))
+            print(f"{'':12s} time warp vs scaled matrices: max relative difference {d:.1e}")
     return 0
 
 

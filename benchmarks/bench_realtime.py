@@ -5,7 +5,8 @@
         --config "h1ms:solver.step_size=0.001;solver.spectral_radius=0.9"
 
 A configuration is ``label:key=value;key=value`` with ``table.key`` names of data/*.toml (written
-to a temporary override file). The first configuration is the reference, or ``--reference
+to a temporary override file) or ``fxlms.key`` of data/control.toml's [fxlms] table (the controlled
+sweep's controller, e.g. ``fxlms.sample_rate_hz=1000.0`` with a 1 ms step). The first configuration is the reference, or ``--reference
 FILE.json:LABEL`` names one of an earlier run's. Each runs in a fresh
 process and reports:
 - the cost per simulated second, wall and CPU time of the process (the machine is shared: CPU time
@@ -27,6 +28,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import tomllib
 
 import numpy as np
 
@@ -37,7 +39,7 @@ import dataclasses, json, sys, time
 import numpy as np
 from davi.model.params import load_scenario
 preset, overrides, duration, sweep, controller_id = sys.argv[1], sys.argv[2] or None, float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
-sensors = json.loads(sys.argv[6])
+sensors, fxlms_overrides = json.loads(sys.argv[6]), json.loads(sys.argv[7])
 s = load_scenario(preset, overrides)
 t = time.perf_counter()
 from davi.model.build import build
@@ -63,30 +65,47 @@ def zero_hub():
     plant.mbs.SetLoadParameter(plant.hub_force, "loadVector", [0.0, 0.0, 0.0])
     plant.mbs.SetLoadParameter(plant.hub_torque, "loadVector", [0.0, 0.0, 0.0])
 
+from davi.model.engine_linear import LinearEngine
+engine = LinearEngine.for_plant(plant, lp)
 for f in (19.0, 17.0):
     zero_hub()
     res, cost = timed(lambda: tone_run(plant, f, duration), duration)
     r = linear_vs_nonlinear(plant, lp, sensors, freq_hz=f, duration=duration, window=1.5, res=res)
-    out[f"tone{f:g}"] = cost | {"nonlinear": r["nonlinear_re_im"], "linear": r["linear_re_im"]}
+    lin = linear_vs_nonlinear(plant, lp, sensors, freq_hz=f, duration=duration, window=1.5,
+                              res=tone_run(plant, f, duration, engine="linear", linear_model=engine))
+    out[f"tone{f:g}"] = cost | {"nonlinear": r["nonlinear_re_im"], "linear": r["linear_re_im"],
+                                "linear_engine": lin["nonlinear_re_im"]}
 if sweep > 0:
     from davi.control.config import load_control
     from davi.control.runs import make_controller
     zero_hub()
     _, out["sweep_passive"] = timed(lambda: simulate(plant, None, duration=sweep, progress=False), sweep)
-    fx = make_controller(lp, plant.scenario, load_control(), controller_id, switch_on=0.0)
+    control = load_control()
+    control = dataclasses.replace(control, fxlms=dataclasses.replace(control.fxlms, **fxlms_overrides))
+    fx = make_controller(lp, plant.scenario, control, controller_id, switch_on=0.0)
     zero_hub()
     _, out["sweep_controller"] = timed(lambda: simulate(plant, fx, duration=sweep, progress=False), sweep)
 print(json.dumps(out, default=lambda o: o.item()))
 """
 
 
-def write_overrides(assignments: str) -> str:
-    """A temporary TOML file from ``table.key=value;...`` (values in TOML syntax); '' for none."""
+def split_assignments(assignments: str) -> tuple[dict[str, list[str]], dict]:
+    """(plant tables {table: ["key = value", ...]}, control.toml [fxlms] overrides {key: value}) from
+    ``table.key=value;...``; keys ``fxlms.*`` go to the controller's table."""
     tables: dict[str, list[str]] = {}
+    fxlms: dict = {}
     for item in filter(None, (x.strip() for x in assignments.split(";"))):
         key, value = item.split("=", 1)
         table, name = key.strip().rsplit(".", 1)
-        tables.setdefault(table, []).append(f"{name} = {value.strip()}")
+        if table == "fxlms":
+            fxlms[name] = tomllib.loads(f"v = {value.strip()}")["v"]
+        else:
+            tables.setdefault(table, []).append(f"{name} = {value.strip()}")
+    return tables, fxlms
+
+
+def write_overrides(tables: dict[str, list[str]]) -> str:
+    """A temporary TOML file of the plant tables of :func:`split_assignments`; '' for none."""
     if not tables:
         return ""
     fd, path = tempfile.mkstemp(suffix=".toml", prefix="bench_rt_")
@@ -96,10 +115,11 @@ def write_overrides(assignments: str) -> str:
 
 
 def child(preset: str, assignments: str, duration: float, sweep: float, controller: str) -> dict:
-    path = write_overrides(assignments)
+    tables, fxlms = split_assignments(assignments)
+    path = write_overrides(tables)
     try:
         out = subprocess.run([sys.executable, "-c", CHILD, preset, path, str(duration), str(sweep), controller,
-                              json.dumps(SENSORS)], capture_output=True, text=True, check=False)
+                              json.dumps(SENSORS), json.dumps(fxlms)], capture_output=True, text=True, check=False)
     finally:
         if path:
             os.unlink(path)
@@ -123,6 +143,8 @@ def accuracy(run: dict, ref: dict) -> dict:
     for f in ("19", "17"):
         r, r0 = run[f"tone{f}"], ref[f"tone{f}"]
         out[f] = {"nl_vs_own_linear": error(phasors(r, "nonlinear"), phasors(r, "linear")),
+                  "nl_vs_own_linear_run": error(phasors(r, "nonlinear"), phasors(r, "linear_engine")),
+                  "nl_vs_reference_linear_run": error(phasors(r, "nonlinear"), phasors(r0, "linear_engine")),
                   "linear_vs_reference": error(phasors(r, "linear"), phasors(r0, "linear")),
                   "nl_vs_reference_linear": error(phasors(r, "nonlinear"), phasors(r0, "linear"))}
     return out
@@ -130,23 +152,27 @@ def accuracy(run: dict, ref: dict) -> dict:
 
 def print_table(rows: list[tuple[str, dict, dict]]) -> None:
     print("cost per simulated second [s]: wall (cpu); errors: amplitude % / phase deg, max over "
-          f"{', '.join(SENSORS)}")
+          f"{', '.join(SENSORS)}; 'run': against the linear engine's run of the same load (its transient too)")
     print(f"{'config':14s} {'n':>4s} {'modes':>5s} {'h ms':>5s} {'tone19':>12s} {'tone17':>12s} {'sweep pass':>12s} "
           f"{'sweep ctrl':>12s} {'Nw/st':>5s} {'NL/own lin 19':>14s} {'NL/own lin 17':>14s} "
-          f"{'lin/ref 19':>12s} {'lin/ref 17':>12s} {'NL/ref 19':>12s} {'NL/ref 17':>12s} {'CB %':>6s}")
+          f"{'lin/ref 19':>12s} {'lin/ref 17':>12s} {'NL/ref 19':>12s} {'NL/ref 17':>12s} "
+          f"{'NL/run 19':>12s} {'NL/run 17':>12s} {'NL/ref run19':>12s} {'NL/ref run17':>12s} {'CB %':>6s}")
 
     def cost(c):
         return f"{c['wall_per_s']:5.2f}({c['cpu_per_s']:4.2f})" if c else f"{'-':>12s}"
 
     def err(e):
         return f"{e[0]:5.2f}/{e[1]:5.2f}"
+    cols = [("19", "nl_vs_own_linear", 14), ("17", "nl_vs_own_linear", 14), ("19", "linear_vs_reference", 12),
+            ("17", "linear_vs_reference", 12), ("19", "nl_vs_reference_linear", 12),
+            ("17", "nl_vs_reference_linear", 12), ("19", "nl_vs_own_linear_run", 12), ("17", "nl_vs_own_linear_run", 12),
+            ("19", "nl_vs_reference_linear_run", 12), ("17", "nl_vs_reference_linear_run", 12)]
     for label, run, acc in rows:
         print(f"{label:14s} {run['n']:4d} {run['n_modes']:5d} {1e3 * run['h']:5.2f} {cost(run['tone19'])} "
               f"{cost(run['tone17'])} {cost(run.get('sweep_passive'))} {cost(run.get('sweep_controller'))} "
-              f"{run['tone19']['newton_per_step']:5.2f} {err(acc['19']['nl_vs_own_linear']):>14s} "
-              f"{err(acc['17']['nl_vs_own_linear']):>14s} {err(acc['19']['linear_vs_reference']):>12s} "
-              f"{err(acc['17']['linear_vs_reference']):>12s} {err(acc['19']['nl_vs_reference_linear']):>12s} "
-              f"{err(acc['17']['nl_vs_reference_linear']):>12s} {100 * run['cb_max_rel_error']:6.3f}", flush=True)
+              f"{run['tone19']['newton_per_step']:5.2f} "
+              + " ".join(f"{err(acc[f][k]):>{w}s}" for f, k, w in cols)
+              + f" {100 * run['cb_max_rel_error']:6.3f}", flush=True)
 
 
 def main(argv=None) -> int:

@@ -43,13 +43,16 @@ def fit_harmonic(t: np.ndarray, y: np.ndarray, freq_hz: float) -> np.ndarray:
     return coef[0] + 1j * coef[1]
 
 
-def tone_run(plant: Plant, freq_hz: float = 17.0, duration: float = 5.0, progress: bool = False):
-    """Passive nonlinear run with the load case's harmonic-1 hub load as a fixed tone, faded in over 1 s."""
+def tone_run(plant: Plant, freq_hz: float = 17.0, duration: float = 5.0, progress: bool = False,
+             engine: str = "exudyn", linear_model=None):
+    """Passive run (nonlinear by default, ``engine`` of :func:`simulate`) with the load case's harmonic-1
+    hub load as a fixed tone, faded in over 1 s."""
     s = plant.scenario
     load = dataclasses.replace(s.rotor_load, case="tone", tone_hz=freq_hz, duration=duration,
                                ramp_time=1.0, amplitudes_2=(0.0,) * 6)
     tone_plant = dataclasses.replace(plant, scenario=dataclasses.replace(s, rotor_load=load))
-    return simulate(tone_plant, None, duration=duration, label=f"tone {freq_hz:g} Hz", progress=progress)
+    return simulate(tone_plant, None, duration=duration, label=f"tone {freq_hz:g} Hz", progress=progress,
+                    engine=engine, linear_model=linear_model)
 
 
 def linear_vs_nonlinear(plant: Plant, lp: LinearPlant, sensors: list[str], freq_hz: float = 17.0,

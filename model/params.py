@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -131,6 +132,24 @@ class SolverParams:
     fast_module: bool = flag("load Exudyn's AVX2 build (EXUDYN_MODULE=fast equivalent)")
     store_every: int = integer(1, 1000, "keep every n-th step in the result")
     progress: bool = flag("show a progress bar on the console")
+    prewarp_hz: float = quantity("Hz", 0.0, 1000.0, doc="frequency at which the trapezoidal rule (spectral_radius "
+                                 "= 1) is made exact by a time warp (0: none)")
+
+    def check(self):
+        if self.prewarp_hz > 0.0 and self.spectral_radius != 1.0:
+            return (f"prewarp_hz = {self.prewarp_hz:g} needs the trapezoidal rule: spectral_radius = 1 "
+                    f"(got {self.spectral_radius:g}; or prewarp_hz = 0)")
+        if self.prewarp_hz * self.step_size >= 0.5:
+            return (f"prewarp_hz = {self.prewarp_hz:g} must stay below the step's Nyquist frequency: allowed "
+                    f"[0, {0.5 / self.step_size:g}) Hz at step_size = {self.step_size:g} s")
+        return None
+
+    def time_warp(self) -> float:
+        """h'/h: Exudyn integrates with the step h' = 2 tan(w0 h/2) / w0 (w0 = 2 pi prewarp_hz) while each
+        step stands for the physical time h. The trapezoidal rule's sampled steady state at w is the
+        continuous one at (2/h') tan(w h/2), so this warp makes it exact at w0 (1.0 without pre-warp)."""
+        x = math.pi * self.prewarp_hz * self.step_size
+        return math.tan(x) / x if x > 0.0 else 1.0
 
 
 @dataclass(frozen=True)

@@ -45,17 +45,18 @@ def _static_strut_forces(plant: Plant) -> np.ndarray:
 
 
 def _settings(plant: Plant, duration: float):
+    """Exudyn's settings for ``duration`` physical seconds: its own time runs ``time_warp()`` times faster."""
     exu, p = plant.exu, plant.scenario.solver
     s = exu.SimulationSettings()
     s.timeIntegration.numberOfSteps = int(round(duration / p.step_size))
-    s.timeIntegration.endTime = duration
+    s.timeIntegration.endTime = duration * p.time_warp()
     s.timeIntegration.verboseMode = 0
     s.timeIntegration.generalizedAlpha.spectralRadius = p.spectral_radius
     s.timeIntegration.newton.relativeTolerance = p.newton_tolerance
     s.timeIntegration.newton.absoluteTolerance = p.newton_absolute_tolerance
     s.timeIntegration.newton.useModifiedNewton = p.modified_newton
     s.solution.file.write = False
-    s.solution.sensors.writePeriod = p.step_size * p.store_every
+    s.solution.sensors.writePeriod = p.step_size * p.time_warp() * p.store_every
     s.show.statistics = False
     s.show.computationTime = False
     return s
@@ -78,7 +79,9 @@ def _coordinates(plant: Plant, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _exudyn_outputs(plant: Plant) -> dict:
-    """Exudyn's stored sensor data as the arrays of a result (time, accelerations, struts, stroke, q, q̈)."""
+    """Exudyn's stored sensor data as the arrays of a result (physical time, accelerations, struts, stroke,
+    q, q̈). Values are taken as they are: with the time warp the trapezoidal steady state at the pre-warp
+    frequency is the continuous one, velocities and accelerations included."""
     names = list(plant.fuselage.sensors)
     acc = [_stored(plant, plant.fuselage.sensors[k]) for k in names]
     rows = min(len(a) for a in acc)
@@ -86,7 +89,7 @@ def _exudyn_outputs(plant: Plant) -> dict:
     vel = np.stack([_stored(plant, u.velocity_bob)[:rows, 3] - _stored(plant, u.velocity_mgb)[:rows, 3]
                     for u in plant.units], axis=1)
     q, qdd = _coordinates(plant, rows)
-    return {"time": acc[0][:rows, 0], "sensor_names": names,
+    return {"time": acc[0][:rows, 0] / plant.scenario.solver.time_warp(), "sensor_names": names,
             "sensor_acc": np.stack([a[:rows, 1:4] for a in acc], axis=1), "strut_force": strut,
             "actuator_velocity": vel, "q": q, "qdd_second_moment": second_moment(qdd)}
 
@@ -104,12 +107,16 @@ def run_meta(plant: Plant, label: str, duration: float, engine: str, wall_time_s
 
 
 def _simulate_exudyn(plant: Plant, logic: StepLogic, duration: float, label: str) -> dict:
-    """Integrate with Exudyn, the step logic in the pre-step hook; returns the result's arrays and meta."""
+    """Integrate with Exudyn, the step logic in the pre-step hook; returns the result's arrays and meta.
+    Exudyn's time t is the physical time t / warp (``solver.time_warp()``, 1 without pre-warp): the hook
+    maps it before the load, the controller and the logs see it."""
     mbs, set_load = plant.mbs, plant.mbs.SetLoadParameter
+    warp = plant.scenario.solver.time_warp()
     read = channel_reader(plant, logic.channels) if logic.controller is not None else None
     zero = [0.0, 0.0, 0.0]
 
     def hook(mbs_, t):
+        t = t / warp
         f_hub = logic.hub_load(t)
         set_load(plant.hub_force, "loadVector", [f_hub[0], f_hub[1], f_hub[2]])
         set_load(plant.hub_torque, "loadVector", [f_hub[3], f_hub[4], f_hub[5]])
@@ -142,6 +149,7 @@ def _simulate_exudyn(plant: Plant, logic: StepLogic, duration: float, label: str
         logic.last_signals(float(out["time"][-1]), read())
     meta = run_meta(plant, label, duration, "exudyn", elapsed)
     meta["exudyn_build"] = "fast" if is_fast(plant.exu) else "normal"
+    meta["exudyn_step_s"] = plant.scenario.solver.step_size * warp
     return {**out, "meta": meta}
 
 
