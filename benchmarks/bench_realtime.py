@@ -1,5 +1,6 @@
 """Real-time benchmark of the nonlinear plant: speed and accuracy of each configuration in one table.
 
+    python benchmarks/bench_realtime.py --levers --duration 5 --sweep 3     # the lever table of the issue
     python benchmarks/bench_realtime.py [--preset default] [--duration 4] [--sweep 3] \
         --config "baseline:" --config "cc12:fuselage.interface_modes=12" \
         --config "h1ms:solver.step_size=0.001;solver.spectral_radius=0.9"
@@ -175,6 +176,20 @@ def print_table(rows: list[tuple[str, dict, dict]]) -> None:
               + f" {100 * run['cb_max_rel_error']:6.3f}", flush=True)
 
 
+PREVIOUS = "solver.step_size=0.0005;solver.spectral_radius=0.8;solver.prewarp_hz=0.0;solver.newton_tolerance=1e-3;" \
+           "fxlms.sample_rate_hz=2000.0"
+TRAPEZOID = "solver.step_size=0.001;solver.spectral_radius=1.0;fxlms.sample_rate_hz=1000.0"
+LEVERS = [                      # --levers: issue 14's table, the first row is the reference
+    f"h0.5 rho0.8:{PREVIOUS}",
+    "default:",
+    f"trapezoid 1ms:{TRAPEZOID};solver.prewarp_hz=0.0;solver.newton_tolerance=3e-3",
+    f"warp tol1e-3:{TRAPEZOID};solver.prewarp_hz=17.0;solver.newton_tolerance=1e-3",
+    "default cc24:fuselage.interface_modes=24",
+    "default cc12:fuselage.interface_modes=12",
+    "default 30 fixed:fuselage.n_eigen_modes=30",
+]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="default", choices=["coarse", "default"])
@@ -182,10 +197,12 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep", type=float, default=3.0, help="simulated seconds of the default sweep, 0: none (default 3)")
     ap.add_argument("--controller", default="3", help="controller of the sweep run (default 3)")
     ap.add_argument("--config", action="append", default=None, help="label:table.key=value;... (first: reference)")
+    ap.add_argument("--levers", action="store_true", help="the lever table of issue 14 (before any --config): "
+                    + "; ".join(c.split(":")[0] for c in LEVERS))
     ap.add_argument("--json", help="write every run's numbers here")
     ap.add_argument("--reference", help="JSON:LABEL: take the reference configuration from an earlier --json file")
     a = ap.parse_args(argv)
-    configs = [c.split(":", 1) for c in (a.config or ["baseline:"])]
+    configs = [c.split(":", 1) for c in (LEVERS if a.levers else []) + (a.config or [])] or [["baseline", ""]]
     print(f"preset {a.preset}; tones {a.duration} s, sweep {a.sweep} s, controller {a.controller}; "
           f"shared machine (load average {os.getloadavg()[0]:.1f}): compare ratios within this run")
     rows, runs = [], {}

@@ -10,9 +10,9 @@ the run statistics "stat.<kind>.<field>" (kind abs_max | mean | mean_square, per
 
 Two ways of storing a run (meta "store"):
 
-- "full": every solver step (h = 0.5 ms by default), float64 (q float32), uncompressed.
+- "full": every solver step (h = 1 ms by default), float64 (q float32), uncompressed.
 - "compact" (default): every time history, q included, kept at every k-th step so that the
-  stored rate is COMPACT_RATE_HZ (250 Hz at h = 0.5 ms: every 8th step), plain samples (no
+  stored rate is COMPACT_RATE_HZ (250 Hz at h = 1 ms: every 4th step), plain samples (no
   filtering), float32, zip-compressed. What the tables need is exact all the same: the
   statistics are computed from every step before thinning, and qdd_second_moment (float64)
   is the mean over every step.

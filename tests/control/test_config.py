@@ -59,7 +59,7 @@ def test_shipped_file_loads():
     ("harmonics = [1]", "harmonics = [2, 1]", r"harmonics = \[2, 1\] must be increasing without repeats"),
     ("harmonics = [1]", "harmonics = []", r"fxlms\.harmonics must be a list of at least 1 integers in \[1, 2\]"),
     ('reference = "tachometer"', 'reference = "gps"', r"fxlms\.reference = 'gps' is not one of \['tachometer', 'exact'\]"),
-    ("sample_rate_hz = 2000.0", "sample_rate_hz = 30.0", r"harmonic 1 of band_hz \[14\.0, 20\.0\] reaches 20 Hz, at or "
+    ("sample_rate_hz = 1000.0", "sample_rate_hz = 30.0", r"harmonic 1 of band_hz \[14\.0, 20\.0\] reaches 20 Hz, at or "
                                                          r"above the controller's Nyquist frequency"),
     ("path_error_phase_deg = 0.0", "path_error_phase_deg = 200.0",
      r"fxlms\.path_error_phase_deg = 200\.0 is outside the allowed range \[-180, 180\] deg"),

@@ -56,8 +56,8 @@ def run_cli(argv, tmp_path, capsys):
      r"the load case spans bΩ = 17-21 Hz, outside the tabulated secondary path \[14\.0, 20\.0\] Hz "
      r"\(control\.toml fxlms\.band_hz; allowed bΩ range: that band\)"),
     (["run", "--controller", "1", "--control", "RATE"],
-     r"1 / fxlms\.sample_rate_hz = 0\.333333 ms is not a whole multiple of the integration step "
-     r"solver\.step_size = 0\.5 ms"),
+     r"1 / fxlms\.sample_rate_hz = 1\.33333 ms is not a whole multiple of the integration step "
+     r"solver\.step_size = 1 ms"),
     (["study", "--controllers", "1", "--control", "RATE"], r"is not a whole multiple of the integration step"),
     (["run", "--controller", "1", "--params", "BAD_PROFILE"], r"speed_profile times must increase"),
     (["study", "--params", "BAD_PROFILE"], r"speed_profile times must increase"),
@@ -72,7 +72,7 @@ def test_bad_operating_input_fails_before_building(extra, pattern, tmp_path, cap
             path.write_text(files[a])
             a = str(path)
         elif a == "RATE":
-            a = str(edited_control(tmp_path, "sample_rate_hz = 2000.0", "sample_rate_hz = 3000.0"))
+            a = str(edited_control(tmp_path, "sample_rate_hz = 1000.0", "sample_rate_hz = 750.0"))
         argv.append(a)
     code, err = run_cli(argv, tmp_path, capsys)
     assert code == 2, err
@@ -145,7 +145,7 @@ def test_path_phase_error_in_the_loop(coarse_plant, coarse_linear, phase, conver
 @pytest.mark.slow
 def test_two_harmonics_in_the_loop(coarse_plant, coarse_linear):
     """8 kN at bΩ = 17 Hz and 2.5 kN at 2bΩ = 34 Hz (vertical), controller 1 with harmonics [1, 2] at
-    h = 0.25 ms (the 2bΩ scenario's step; the controller keeps its 2 kHz: m = 2, Ŝ with the hold of 2
+    h = 0.25 ms (the 2bΩ scenario's step; the controller keeps its 1 kHz: m = 4, Ŝ with the hold of 4
     steps). Both harmonics of the seat errors fall below -10 dB after 3.5 s of control, and the joint
     force limit holds."""
     duration = 4.5
@@ -155,7 +155,7 @@ def test_two_harmonics_in_the_loop(coarse_plant, coarse_linear):
         s, solver=dataclasses.replace(s.solver, step_size=2.5e-4)))
     ctrl = make_controller(coarse_linear, plant.scenario, with_fxlms(load_control(), harmonics=(1, 2)), "1",
                            switch_on=ON)
-    assert ctrl.m == 2 and ctrl.harmonics == (1, 2)
+    assert ctrl.m == 4 and ctrl.harmonics == (1, 2)
     res = simulate(plant, ctrl, duration=duration, label="two harmonics", progress=False)
     db1, db2 = harmonic_db(res, 1), harmonic_db(res, 2)
     Y = ctrl.fxlms.amplitudes
