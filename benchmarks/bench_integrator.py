@@ -72,6 +72,7 @@ def main(argv=None) -> int:
     ap.add_argument("--params", help="TOML overrides")
     ap.add_argument("--steps", default="0.0005,0.0006,0.00075,0.001")
     ap.add_argument("--rho", default="0.6,0.8,0.9,1.0")
+    ap.add_argument("--freqs", default="19,17", help="frequencies of the table [Hz] (default 19,17)")
     ap.add_argument("--prewarp-hz", type=float, help="also show the period-error correction tuned at this frequency")
     ap.add_argument("--check-equivalence", action="store_true",
                     help="print the largest difference between the time warp and the scaled-matrix form")
@@ -85,18 +86,19 @@ def main(argv=None) -> int:
     phasor = np.array(load.amplitudes) * np.exp(-1j * np.radians(load.phases_deg))
     rows = lp.C_acc[[3 * lp.sensor_names.index(n) + 2 for n in SENSORS]]
     print(f"preset {a.preset}, {lp.n} coordinates; max over {', '.join(SENSORS)} (vertical): amplitude % / phase deg")
-    print(f"{'h ms':>6s} {'rho':>5s} {'19 Hz':>14s} {'17 Hz':>14s}")
+    freqs = [float(f) for f in a.freqs.split(",")]
+    print(f"{'h ms':>6s} {'rho':>5s} " + " ".join(f"{f'{f:g} Hz':>14s}" for f in freqs))
     cases = [(float(h), float(r), None) for h in a.steps.split(",") for r in a.rho.split(",")]
     cases += [(float(h), 1.0, a.prewarp_hz) for h in a.steps.split(",")] if a.prewarp_hz else []
     for h, rho, pre in cases:
         cells = []
-        for f in (19.0, 17.0):
+        for f in freqs:
             exact = sampled_accelerance(lp, rows, phasor, f, None, rho)
             disc = sampled_accelerance(lp, rows, phasor, f, h, rho, pre)
             amp = 100 * np.max(np.abs(np.abs(disc) / np.abs(exact) - 1))
             ph = np.max(np.degrees(np.abs(np.angle(disc / exact))))
             cells.append(f"{amp:6.2f} /{ph:6.2f}")
-        print(f"{1e3 * h:6.2f} {rho:5.2f} {cells[0]:>14s} {cells[1]:>14s}"
+        print(f"{1e3 * h:6.2f} {rho:5.2f} " + " ".join(f"{c:>14s}" for c in cells)
               + (f"  corrected at {pre:g} Hz" if pre else ""), flush=True)
         if pre and a.check_equivalence:
             d = max(np.max(np.abs(sampled_accelerance(lp, rows, phasor, f, h, rho, pre)

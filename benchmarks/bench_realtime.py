@@ -7,9 +7,9 @@
 
 A configuration is ``label:key=value;key=value`` with ``table.key`` names of data/*.toml (written
 to a temporary override file) or ``fxlms.key`` of data/control.toml's [fxlms] table (the controlled
-sweep's controller, e.g. ``fxlms.sample_rate_hz=1000.0`` with a 1 ms step). The first configuration is the reference, or ``--reference
-FILE.json:LABEL`` names one of an earlier run's. Each runs in a fresh
-process and reports:
+sweep's controller, e.g. ``fxlms.sample_rate_hz=1000.0`` with a 1 ms step). The first
+configuration is the reference, or ``--reference FILE.json:LABEL`` names one of an earlier run's.
+Each runs in a fresh process and reports:
 - the cost per simulated second, wall and CPU time of the process (the machine is shared: CPU time
   is the less disturbed figure; compare ratios within one run), for passive tones at 19 and 17 Hz
   (``--duration`` s, 1 s fade-in, fitted over the last 1.5 s), and for the first ``--sweep`` s of
@@ -17,7 +17,9 @@ process and reports:
 - Newton iterations per step;
 - accuracy: nonlinear vs its own linear model (integrator + nonlinearity), its linear model vs the
   reference configuration's (the reduction), and nonlinear vs the reference linear model (all of
-  it): max amplitude error [%] and phase error [deg] over the sensors, at 19 and 17 Hz;
+  it): max amplitude error [%] and phase error [deg] over the sensors, at 19 and 17 Hz; the same
+  against the linear engine's run of the same tone ("run" columns: the exact discrete linear plant
+  with the same fade-in transient, so a transient still ringing in the fit window cancels);
 - Craig-Bampton vs full FE: max free-free frequency error below 40 Hz (cached check).
 Nothing is asserted; the numbers go in the issue notes.
 """
