@@ -40,4 +40,4 @@ def add_store_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--store", default="compact", choices=STORES,
                    help=f"result files: compact keeps every time history at {COMPACT_RATE_HZ:g} Hz in float32 "
                         "(2-2.5 MB per 10 s run, tables exact), full keeps every solver step "
-                        "(27-31 MB) (default: compact)")
+                        "(about 14 MB at h = 1 ms) (default: compact)")
