@@ -78,7 +78,8 @@ class FxlmsController:
         for k in self.harmonics:
             path(path.freq_hz[0], k)                    # a harmonic that is not tabulated fails here
         self.true_path = path
-        self.path = path.scaled(lambda f: path_error * sampling_factor(f, step_size, self.m, self.delay))
+        self.path_factor = lambda f: path_error * sampling_factor(f, step_size, self.m, self.delay)   # Ŝ / S
+        self.path = path.scaled(self.path_factor)
         self.channels = path.channels
         self.reference = ExactReference() if reference is None else reference
         self.tau, self.mu_scale, self.fixed_mu = time_constant_periods, mu_scale, mu
@@ -119,9 +120,7 @@ class FxlmsController:
         if t < self.switch_on_time or estimate is None:
             y = self.zero
         else:
-            phase_hat, f_hat = estimate
-            self.fxlms.mu = self.mu_for(f_hat)
-            y = self.fxlms.step(phase_hat, self.s_hats(f_hat), signals)
+            y = self.control_step(*estimate, signals)
             self.log_t.append(t)
             self.log_w.append(self.fxlms.weights)
         if self.delay:
@@ -129,6 +128,11 @@ class FxlmsController:
             y = self._queue.popleft()
         self._held = y
         return y
+
+    def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
+        """One controller sample with the estimated phase and bΩ: the commands (R,) [N]."""
+        self.fxlms.mu = self.mu_for(f_hat)
+        return self.fxlms.step(phase_hat, self.s_hats(f_hat), signals)
 
     def state_history(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (K,), weights (K, 2 R H): harmonic 1's w_FR0, w_FR1, w_FL0, ..., then harmonic 2's)

@@ -113,8 +113,21 @@ def cmd_tone(a) -> int:
     figs = tone_figures(res, a.switch_on)
     print(format_tone(figs))
     (path.parent / "tone.json").write_text(json.dumps(figs, indent=1))
+    if a.json:
+        _write_json(Path(a.json), figs)
+        print(f"wrote {a.json}")
     print(f"wrote {tone_plot(res, a.switch_on, path.with_name('tone.png'))}")
     return 0 if info["status"] == "completed" else 1
+
+
+def _write_json(path: Path, data: dict) -> None:
+    """Write ``data`` to ``path`` (its folder created); a ParameterError naming --json if that fails."""
+    from davi.model.params_base import ParameterError
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(data, indent=1))
+    except OSError as exc:
+        raise ParameterError(f"tone --json {path}: cannot write ({exc.strerror})") from None
 
 
 def cmd_run(a) -> int:
@@ -149,6 +162,9 @@ def build_parser():
     to.add_argument("--switch-on", metavar="S", type=switch_on, default=4.0,
                     help="controller switch-on time [s] (default: 4)")
     to.add_argument("--controller", metavar="ID", default="1", help="controller 1-6 (default: 1)")
+    to.add_argument("--json", metavar="PATH", help="also write the tone figures (attenuation_db per error sensor, "
+                    "time_to_20db_s, time_to_20db_raw_s, weights_settling_time_s, ...) to PATH (default: only "
+                    "OUT/tone.json)")
     ru = add_subparser(sub, "run", "one scenario, result saved for the viewer")
     _common(ru, "results/run", "simulated time [s] (default: the load case's, 10 s)")
     ru.add_argument("--controller", metavar="ID", default="passive", help="passive or 1-6 (default: passive)")

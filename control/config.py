@@ -11,6 +11,8 @@ LOAD_HARMONICS = (1, 2)     # harmonics of bΩ the hub load model has (davi.mode
 
 CONTROLLER_IDS = ("1", "2", "3", "4", "5", "6")
 
+ALGORITHMS = ("observer", "fxlms")
+
 
 @dataclass(frozen=True)
 class ZoneParams:
@@ -35,6 +37,15 @@ class FxlmsParams:
     computation_delay_samples: int = integer(0, 100, "controller periods between reading an error and its output")
     path_error_gain_db: float = quantity("dB", -40.0, 40.0, doc="gain error g of the controller's Ŝ = 10^(g/20) e^(jφ) S")
     path_error_phase_deg: float = quantity("deg", -180.0, 180.0, doc="phase error φ of Ŝ (phasor convention of the loads)")
+    algorithm: str = text(ALGORITHMS, "control law: the hub-load observer (control/observer.py) or the seed's "
+                          "FXLMS (control/fxlms.py); a controller table's own key algorithm overrides it")
+    observer_time_constant_periods: float = positive("periods", "observer: 1 / gain of the hub-load update per "
+                                                     "period of bΩ")
+    observer_source_reg: float = quantity("-", 0.0, 1.0, doc="observer: regularisation of the hub-load update, "
+                                          "relative to tr(PᴴP) / 6")
+    observer_effort_reg: float = quantity("-", 0.0, 1.0, doc="observer: effort weight β relative to tr(ŜᴴŜ) / R")
+    observer_transient_model: bool = flag("observer: subtract the modelled ringing of the plant's modes after each "
+                                          "command change (control/transient.py) from the demodulated error")
 
     def check(self):
         if self.band_hz[1] <= self.band_hz[0]:
@@ -71,6 +82,7 @@ class ControlParams:
     fxlms: FxlmsParams
     tachometer: TachometerParams
     controllers: dict     # id -> ControllerConfig
+    algorithms: dict = None   # id -> the controller table's own ``algorithm`` (absent: [fxlms] algorithm)
 
 
 def load_control(path: str | Path | None = None) -> ControlParams:
@@ -85,7 +97,9 @@ def load_control(path: str | Path | None = None) -> ControlParams:
     for key in allowed:
         if key not in table:
             raise ParameterError(f"{path}: table [{key}] is missing")
+    overrides = pop_algorithm_overrides(table, path)
     return ControlParams(
+        algorithms=overrides,
         zones=from_table(ZoneParams, table["zones"], path, "zones."),
         fxlms=from_table(FxlmsParams, table["fxlms"], path, "fxlms."),
         tachometer=from_table(TachometerParams, table["tachometer"], path, "tachometer."),
@@ -99,3 +113,25 @@ def controller_config(params: ControlParams, controller_id) -> ControllerConfig:
     if key not in params.controllers:
         raise ParameterError(f"unknown controller {controller_id!r}: choose one of {', '.join(CONTROLLER_IDS)}")
     return params.controllers[key]
+
+
+def pop_algorithm_overrides(table: dict, path) -> dict:
+    """Remove and check the optional key ``algorithm`` of every controller table: {table name: value}."""
+    out = {}
+    for name, sub in table.items():
+        if name.startswith("controller") and isinstance(sub, dict) and "algorithm" in sub:
+            value = sub.pop("algorithm")
+            if value not in ALGORITHMS:
+                raise ParameterError(f"{path}: {name}.algorithm = {value!r} is not one of {', '.join(ALGORITHMS)}")
+            out[name] = value
+    return out
+
+
+def controller_algorithm(params: ControlParams, controller_id) -> str:
+    """The control law of controller ``controller_id``: its table's ``algorithm``, else ``[fxlms] algorithm``."""
+    own = (params.algorithms or {})
+    key = str(controller_id)
+    for name in (f"controller_{key}", key):
+        if name in own:
+            return own[name]
+    return params.fxlms.algorithm

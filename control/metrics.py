@@ -61,8 +61,14 @@ def demodulate(res: SimulationResult, harmonic: int, periods: int = 4) -> np.nda
     ``periods`` bΩ periods of rotor phase centred on each sample (trapezoidal in φ, window ends
     interpolated), so the other harmonics of bΩ cancel whatever the speed profile; shorter windows at
     the ends of the run."""
-    phi = res.phase
-    z = 2.0 * res.sensor_acc.reshape(len(phi), -1) * np.exp(-1j * harmonic * phi)[:, None]
+    out = demodulate_signals(res.phase, res.sensor_acc.reshape(len(res.phase), -1), harmonic, periods)
+    return out.reshape(res.sensor_acc.shape)
+
+
+def demodulate_signals(phi: np.ndarray, y: np.ndarray, harmonic: int = 1, periods: float = 4) -> np.ndarray:
+    """(T, k) complex phasors of the signals y (T, k) at ``harmonic`` x the rotor phase ``phi`` (T,), as
+    :func:`demodulate`."""
+    z = 2.0 * y * np.exp(-1j * harmonic * phi)[:, None]
     cum = np.concatenate([np.zeros((1, z.shape[1]), dtype=complex),
                           np.cumsum(0.5 * (z[1:] + z[:-1]) * np.diff(phi)[:, None], axis=0)])
     half = np.pi * periods
@@ -70,8 +76,7 @@ def demodulate(res: SimulationResult, harmonic: int, periods: int = 4) -> np.nda
     def window(c):
         return np.interp(hi, phi, c) - np.interp(lo, phi, c)
 
-    out = np.stack([window(c.real) + 1j * window(c.imag) for c in cum.T], axis=1) / (hi - lo)[:, None]
-    return out.reshape(res.sensor_acc.shape)
+    return np.stack([window(c.real) + 1j * window(c.imag) for c in cum.T], axis=1) / (hi - lo)[:, None]
 
 
 def harmonic_zone_rms(res: SimulationResult, zones: dict[str, list[str]], harmonic: int) -> dict[str, float]:
@@ -83,3 +88,37 @@ def harmonic_zone_rms(res: SimulationResult, zones: dict[str, list[str]], harmon
         idx = [res.sensor_names.index(p) for p in points]
         out[zone] = float(np.sqrt(np.mean(np.sum(np.abs(z[:, idx, :]) ** 2, axis=2)) / 2))
     return out
+
+
+WINDOW_S, WINDOW_STEP_S, WINDOW_START_S = 0.5, 0.125, 1.0    # worst_window_change_db's windows
+
+
+def window_change_db(res: SimulationResult, passive: SimulationResult, zones: dict[str, list[str]],
+                     window: float = WINDOW_S, step: float = WINDOW_STEP_S, start: float = WINDOW_START_S):
+    """(window start times (W,), {zone: (W,) 20 log10(RMS controlled / RMS passive) [dB]}) over windows of
+    ``window`` s starting every ``step`` s from ``start`` while they fit in both runs; the zone RMS as in
+    :func:`zone_rms` (mean over the zone's points and the window of |a|², three axes), from the stored
+    histories (both runs must share their time stamps)."""
+    t = res.time
+    n = min(len(t), len(passive.time))
+    if n < 2 or not np.allclose(t[:n], passive.time[:n], atol=1e-9):
+        raise ValueError("window_change_db: the controlled and passive runs must share their time stamps")
+    t = t[:n]
+    starts = np.arange(start, t[-1] - window + 1e-9, step)
+    out = {}
+    for zone, points in zones.items():
+        levels = []
+        for r in (res, passive):
+            idx = [r.sensor_names.index(p) for p in points]
+            power = np.sum(r.sensor_acc[:n, idx, :].astype(float) ** 2, axis=(1, 2)) / len(idx)
+            cum = np.concatenate([[0.0], np.cumsum(power)])
+            lo, hi = np.searchsorted(t, starts), np.searchsorted(t, starts + window)
+            levels.append((cum[hi] - cum[lo]) / np.maximum(hi - lo, 1))
+        out[zone] = 10.0 * np.log10(np.maximum(levels[0], 1e-300) / np.maximum(levels[1], 1e-300))
+    return starts, out
+
+
+def worst_window_change_db(res: SimulationResult, passive: SimulationResult, zones: dict[str, list[str]]) -> dict:
+    """{zone: the largest :func:`window_change_db` [dB]} (None when the run is too short for a window)."""
+    _, changes = window_change_db(res, passive, zones)
+    return {z: (float(np.max(c)) if len(c) else None) for z, c in changes.items()}

@@ -91,20 +91,30 @@ def make_controller(lp, scenario, control: ControlParams, controller_id: str, sw
     from ``path_lp`` (another plant's linearisation, the controller's model of a different aircraft)
     when given."""
     from davi.control.adapter import FxlmsController, path_error_factor
+    from davi.control.config import controller_algorithm
     from davi.control.secondary_path import SecondaryPath, expand_channels
     cfg = controller_config(control, controller_id)
     check_band(scenario, control)
     f = control.fxlms
     model_lp = lp if path_lp is None else path_lp
-    path = SecondaryPath(model_lp, expand_channels(cfg.channels, model_lp.sensor_names), f.band_hz, f.band_points,
-                         harmonics=f.harmonics)
+    channels = expand_channels(cfg.channels, model_lp.sensor_names)
+    path = SecondaryPath(model_lp, channels, f.band_hz, f.band_points, harmonics=f.harmonics)
+    sampling = dict(sample_rate_hz=f.sample_rate_hz, computation_delay_samples=f.computation_delay_samples,
+                    reference=make_reference(control), harmonics=f.harmonics,
+                    path_error=path_error_factor(f.path_error_gain_db, f.path_error_phase_deg))
+    switch_on = f.switch_on_time if switch_on is None else switch_on
+    if controller_algorithm(control, controller_id) == "observer":
+        from davi.control.observer_adapter import ObserverController, primary_path
+        from davi.control.transient import transient_model
+        primary = primary_path(model_lp, channels, f.band_hz, f.band_points, f.harmonics, scenario.solver.step_size)
+        transient = transient_model(model_lp, channels) if f.observer_transient_model else None
+        return ObserverController(path, primary, scenario.solver.step_size, f.observer_time_constant_periods,
+                                  f.observer_source_reg, f.observer_effort_reg, force_limit=f.force_limit,
+                                  switch_on_time=switch_on, transient=transient, **sampling)
     return FxlmsController(path, scenario.solver.step_size, f.time_constant_periods, leak=f.leak,
-                           force_limit=f.force_limit,
-                           switch_on_time=f.switch_on_time if switch_on is None else switch_on,
+                           force_limit=f.force_limit, switch_on_time=switch_on,
                            normalized=f.normalized, mu_scale=cfg.mu_scale if mu_scale is None else mu_scale,
-                           sample_rate_hz=f.sample_rate_hz, computation_delay_samples=f.computation_delay_samples,
-                           reference=make_reference(control), harmonics=f.harmonics,
-                           path_error=path_error_factor(f.path_error_gain_db, f.path_error_phase_deg))
+                           **sampling)
 
 
 def path_plant(spec: RunSpec, log=lambda m: None):

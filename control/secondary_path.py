@@ -48,17 +48,23 @@ def channel_response(lp: LinearPlant, channels, freq_hz, inputs: np.ndarray) -> 
     freq_hz = np.atleast_1d(np.asarray(freq_hz, dtype=float))
     q = _response(lp, freq_hz, inputs)                             # (F, n, k)
     w = 2 * np.pi * freq_hz
-    rows, factors = [], []
+    rows, kinds = channel_rows(lp, channels)
+    factors = [lp.strut_stiffness + 1j * w * lp.strut_damping if k == "strut" else -(w ** 2) + 0j for k in kinds]
+    return np.array(factors).T[:, :, None] * np.einsum("en,fnk->fek", rows, q)
+
+
+def channel_rows(lp: LinearPlant, channels) -> tuple[np.ndarray, list[str]]:
+    """(rows (E, n), kinds): each channel's row of C_strut (kind "strut": the strut's axial
+    displacement; force = k_b x + c_b ẋ) or C_acc (kind "acc": that coordinate's q̈)."""
+    rows, kinds = [], []
     for ch in channels:
         kind, name, axis = parse_channel(ch, lp.sensor_names)
         if kind == "strut":
             rows.append(lp.C_strut[UNIT_NAMES.index(name)])
-            factors.append(lp.strut_stiffness + 1j * w * lp.strut_damping)
         else:
             rows.append(lp.C_acc[3 * lp.sensor_names.index(name) + axis])
-            factors.append(-(w ** 2) + 0j)
-    c = np.array(rows)                                              # (E, n)
-    return np.array(factors).T[:, :, None] * np.einsum("en,fnk->fek", c, q)
+        kinds.append("strut" if kind == "strut" else "acc")
+    return np.array(rows), kinds
 
 
 class SecondaryPath:

@@ -42,9 +42,10 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
     """The optimal bounds of one controller over the study's run (a Dask task: it builds, or reuses
     in its process, the linearised plant).
 
-    Taken over the run's time window (bΩ at 201 instants to the run's end): the unconstrained
-    harmonic bound of bΩ (control.zone_bound.optimal_zone_change) and, per harmonic, the bound
-    under the controller's own constraints (force limit, leak: optimal_harmonic_change).
+    Taken over the run's time window (bΩ at 201 instants to the run's end): the bound under the
+    controller's own constraints (force limit, the effort weight of its leak or regularisation:
+    optimal_harmonic_change), in all and per harmonic, and the unconstrained harmonic bound of bΩ
+    (control.zone_bound.optimal_zone_change).
     """
     from davi.control.config import controller_config
     from davi.control.metrics import zone_points
@@ -66,7 +67,8 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
     limited = optimal_harmonic_change(lp, channels, zones, rotor, times, ctrl.harmonics, ctrl.fxlms.force_limit,
                                       ctrl.effort_weights)
     return {"error_sensors": channels, "reference": ctrl.reference.name, "harmonics": list(ctrl.harmonics),
-            "optimal_rms_change_pct": bound["rms_change_pct"],
+            "optimal_rms_change_pct": limited["rms_change_pct"],
+            "unconstrained_optimal_rms_change_pct": bound["rms_change_pct"],
             "optimal_max_force_n": dict(zip(ACTUATORS, bound["force_amplitude_n"].max(axis=0).tolist())),
             "optimal_harmonic_rms_change_pct": limited["harmonic_rms_change_pct"]}
 
@@ -79,7 +81,8 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
     (control.metrics.harmonic_zone_rms), null where the load has no such harmonic.
     """
     from davi.control.config import controller_config
-    from davi.control.metrics import actuator_figures, harmonic_zone_rms, rms_change_pct, zone_points, zone_rms
+    from davi.control.metrics import (actuator_figures, harmonic_zone_rms, rms_change_pct, worst_window_change_db,
+                                      zone_points, zone_rms)
     from davi.model.loads import HARMONICS, RotorLoad
     from davi.model.results import SimulationResult
     control = load_control(control_file)
@@ -118,7 +121,9 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
         entry = {"label": cfg.label, "error_sensors": b["error_sensors"], "status": res.meta["status"],
                  "reference": b["reference"], "harmonics": b["harmonics"],
                  "rms_m_s2": rms, "rms_change_pct": rms_change_pct(rms, rms_passive),
+                 "worst_window_change_db": worst_window_change_db(res, passive, zones),
                  "optimal_rms_change_pct": b["optimal_rms_change_pct"],
+                 "unconstrained_optimal_rms_change_pct": b["unconstrained_optimal_rms_change_pct"],
                  "optimal_max_force_n": b["optimal_max_force_n"],
                  "harmonic_rms_change_pct": measured,
                  "optimal_harmonic_rms_change_pct": b["optimal_harmonic_rms_change_pct"],

@@ -13,11 +13,16 @@ def _controllers(study: dict):
 
 def format_tables(study: dict) -> str:
     rms = study["controllers"]["passive"]["rms_m_s2"]
-    lines = ["", "Table 4: RMS acceleration change vs passive [%] (in brackets: the optimal harmonic bound from the linearised plant)",
+    lines = ["", "Table 4: RMS acceleration change vs passive [%] (in brackets: the optimal harmonic bound from the "
+             "linearised plant under the controller's force limit and effort weight / unconstrained); worst 0.5 s "
+             "window vs passive [dB]",
              "  passive RMS [m/s^2]: " + ", ".join(f"{z} {rms[z]:.4f}" for z in ZONES),
-             f"  {'controller':28s}" + "".join(f"{z:>20s}" for z in ZONES)]
+             f"  {'controller':28s}" + "".join(f"{z:>27s}" for z in ZONES) + "".join(f"{z[:6]:>8s}" for z in ZONES)]
     for k, v in _controllers(study):
-        cells = "".join(f"{v['rms_change_pct'][z]:+10.2f} ({v['optimal_rms_change_pct'][z]:+7.2f})" for z in ZONES)
+        cells = "".join(f"{v['rms_change_pct'][z]:+8.1f} ({v['optimal_rms_change_pct'][z]:+6.1f} /"
+                        f"{v['unconstrained_optimal_rms_change_pct'][z]:+6.1f})" for z in ZONES)
+        worst = v.get("worst_window_change_db", {})
+        cells += "".join(f"{worst[z]:+8.1f}" if worst.get(z) is not None else f"{'-':>8s}" for z in ZONES)
         lines.append(f"  {k + ' ' + v['label']:28s}{cells}" + ("" if v["status"] == "completed" else f"  [{v['status']}]"))
     for title, keys in (("Table 5: maximum force [N] | command power R I_max^2 [W]", ("max_force_n", "power_w")),
                         ("Table 6: voltage [V] | current [A] (peaks)", ("voltage_v", "current_a"))):

@@ -14,8 +14,9 @@ FRONT, REAR = (0, 1), (2, 3)     # FR FL | RR RL
 
 def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0) -> dict:
     """Attenuation [dB] per error channel (last ``window`` s vs the ``window`` s before switch-on),
-    convergence time [s] after switch-on (total error level within 1 dB of its final value from
-    then on), and the ratio of front to rear actuator force amplitude at the end."""
+    the times to -20 dB after switch-on (:func:`time_to_drop`: of the bΩ component, ``time_to_20db_s``,
+    and of the raw error level, ``time_to_20db_raw_s``), the weights' settling time, and the ratio
+    of front to rear actuator force amplitude at the end."""
     t, e = res.time, res.error_signals
     if switch_on - window < 0 or t[-1] - window <= switch_on:
         raise ParameterError(f"tone run of {t[-1]:.2f} s too short for switch-on at {switch_on} s and a {window} s window")
@@ -23,18 +24,45 @@ def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0) -
     after = t >= t[-1] - window
     rms_b = np.sqrt(np.mean(e[before] ** 2, axis=0))
     rms_a = np.sqrt(np.mean(e[after] ** 2, axis=0))
-    level = 10 * np.log10(moving_rms(t, np.sum(e ** 2, axis=1), 1.0 / 17.0 * 3) + 1e-300)
-    final = 10 * np.log10(np.mean(np.sum(e[after] ** 2, axis=1)))
-    on = t >= switch_on
-    outside = on & ~(np.abs(level - final) <= 1.0)
-    converged = float(t[np.flatnonzero(outside)[-1]] - switch_on) if outside.any() else 0.0
+    tone_level, raw_level = error_levels(res)
     amp = np.sqrt(2) * np.sqrt(np.mean(res.actuator_force[after] ** 2, axis=0))
     return {"channels": list(res.error_sensor_names),
             "attenuation_db": (20 * np.log10(rms_a / rms_b)).tolist(),
-            "convergence_time_s": converged,
+            "time_to_20db_s": time_to_drop(t, tone_level, switch_on, window),
+            "time_to_20db_raw_s": time_to_drop(t, raw_level, switch_on, window),
             "weights_settling_time_s": weights_settling_time(res, switch_on),
             "force_amplitude_n": dict(zip(res.actuator_names, amp.tolist())),
             "front_to_rear_force_ratio": float(amp[list(FRONT)].mean() / max(amp[list(REAR)].mean(), 1e-300))}
+
+
+def error_levels(res: SimulationResult, periods: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """(bΩ level (T,), raw level (T,)) of the error signals: Σ over the error sensors of |bΩ phasor|²
+    (demodulated over ``periods`` periods of rotor phase centred on each sample), and the mean power
+    Σ e² over the same centred windows, periods of the run's median bΩ."""
+    from davi.control.metrics import demodulate_signals
+    t, e = res.time, res.error_signals
+    tone = np.sum(np.abs(demodulate_signals(res.phase, e, 1, periods)) ** 2, axis=1)
+    f_hz = float(np.median(res.frequency_hz))
+    n = max(int(round(periods / f_hz / (t[1] - t[0]))), 1)
+    power = np.sum(e ** 2, axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(power)])
+    idx = np.arange(len(t))
+    lo, hi = np.clip(idx - n // 2, 0, len(t)), np.clip(idx - n // 2 + n, 0, len(t))
+    return tone, (cum[hi] - cum[lo]) / np.maximum(hi - lo, 1)
+
+
+def time_to_drop(t: np.ndarray, level: np.ndarray, switch_on: float, window: float = 1.0,
+                 drop_db: float = 20.0) -> float | None:
+    """Time after ``switch_on`` [s] from which ``level`` (a power) stays ``drop_db`` below its mean over the
+    ``window`` s before switch-on, to the end of the run; None if it is not below at the end."""
+    ref = np.mean(level[(t >= switch_on - window) & (t < switch_on)])
+    above = (t >= switch_on) & (level > ref * 10.0 ** (-drop_db / 10.0))
+    if not above.any():
+        return 0.0
+    last = np.flatnonzero(above)[-1]
+    if last == len(t) - 1:
+        return None
+    return float(t[last + 1] - switch_on)
 
 
 def weights_settling_time(res: SimulationResult, switch_on: float, fraction: float = 0.1) -> float:
@@ -51,9 +79,13 @@ def format_tone(figs: dict) -> str:
     """Console table of :func:`tone_figures`."""
     lines = [f"  {'error channel':18s}  {'attenuation [dB]':>16s}"]
     lines += [f"  {ch:18s}  {db:+16.2f}" for ch, db in zip(figs["channels"], figs["attenuation_db"])]
+    def when(x):
+        return f"{x:8.2f}" if x is not None else f"{'never':>8s}"
+
     lines += ["", f"  {'convergence after switch-on':44s}  {'time [s]':>8s}",
-              f"  {'error level within 1 dB of its final value':44s}  {figs['convergence_time_s']:8.2f}",
-              f"  {'weights within 10 % of their final value':44s}  {figs['weights_settling_time_s']:8.2f}",
+              f"  {'bΩ component of the errors 20 dB down':44s}  {when(figs['time_to_20db_s'])}",
+              f"  {'raw error level 20 dB down':44s}  {when(figs['time_to_20db_raw_s'])}",
+              f"  {'weights within 10 % of their final value':44s}  {when(figs['weights_settling_time_s'])}",
               "", f"  {'actuator':8s}  {'force amplitude [N]':>19s}"]
     lines += [f"  {k:8s}  {v:19.1f}" for k, v in figs["force_amplitude_n"].items()]
     lines.append(f"  front/rear force ratio {figs['front_to_rear_force_ratio']:.2f}")

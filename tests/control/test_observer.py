@@ -1,0 +1,115 @@
+"""The hub-load observer (control/observer.py) on a synthetic quasi-static tonal plant, and its settings.
+
+Plant: e_k = Re((P F - S Y) e^{j phi_k}), 32 samples per period (the block demodulation is exact), the
+observer given Ŝ = c S with c = gamma e^{j theta}. The module docstring predicts the residual phasor
+to shrink by |1 - g / c| per period (g = 1 / time_constant_periods), so the loop converges for
+g / gamma < 2 cos theta and diverges beyond; at the fixed point S Y = P F whatever c is.
+"""
+import re
+
+import numpy as np
+import pytest
+
+from davi.control.config import controller_algorithm, load_control
+from davi.control.observer import PhasorObserver
+from davi.model.params_base import ParameterError
+from davi.model.paths import data_dir
+
+N = 32                       # samples per period
+
+
+def plant(seed=3, E=3, R=3, n=2):
+    rng = np.random.default_rng(seed)
+    S = rng.normal(size=(E, R)) + 1j * rng.normal(size=(E, R))
+    P = rng.normal(size=(E, n)) + 1j * rng.normal(size=(E, n))
+    F = rng.normal(size=n) + 1j * rng.normal(size=n)
+    return S, P, F
+
+
+def run(c: complex, tau: float, periods: int, seed=3):
+    """Residual phasor norms |P F - S Y| per period of the observer with Ŝ = c S (effort weight 0)."""
+    S, P, F = plant(seed)
+    obs = PhasorObserver((1,), S.shape[1], S.shape[0], P.shape[1], tau, source_reg=0.0, effort_reg=0.0)
+    norms = []
+    paths = lambda: (17.0, [c * S], [P], [c])          # noqa: E731
+    for k in range(periods * N + 1):
+        phase = 2 * np.pi * k / N
+        Y = obs.amplitudes[0]
+        if k % N == 0:
+            norms.append(np.linalg.norm(P @ F - S @ Y))
+        e = (np.exp(1j * phase) * (P @ F - S @ Y)).real
+        obs.step(phase, e, paths)
+    return np.array(norms), obs, (S, P, F)
+
+
+@pytest.mark.parametrize("gamma_db, theta_deg, tau", [(0.0, 0.0, 2.0), (0.0, 50.0, 1.0), (-3.0, 40.0, 1.0),
+                                                      (3.0, -40.0, 1.0), (-3.0, 65.0, 2.0)])
+def test_converges_at_the_predicted_rate_and_to_the_exact_cancellation(gamma_db, theta_deg, tau):
+    c = 10 ** (gamma_db / 20) * np.exp(1j * np.radians(theta_deg))
+    norms, obs, (S, P, F) = run(c, tau, 400)
+    predicted = abs(1 - 1 / (tau * c))
+    assert predicted < 1
+    rates = norms[2:11] / norms[1:10]
+    assert np.allclose(rates, predicted, rtol=1e-6, atol=1e-9), (rates, predicted)
+    assert norms[-1] < 1e-4 * norms[0]
+    assert np.allclose(S @ obs.amplitudes[0], P @ F, rtol=1e-4)         # internal model: no bias from c
+
+
+@pytest.mark.parametrize("gamma_db, theta_deg, tau", [(0.0, 70.0, 1.0), (-3.0, 75.0, 2.0), (0.0, -100.0, 8.0)])
+def test_diverges_beyond_the_predicted_phase_margin(gamma_db, theta_deg, tau):
+    c = 10 ** (gamma_db / 20) * np.exp(1j * np.radians(theta_deg))
+    assert abs(1 - 1 / (tau * c)) > 1                 # g / gamma > 2 cos theta
+    norms, _, _ = run(c, tau, 120)
+    assert norms[-1] > 10 * norms[1]
+
+
+def test_force_limit_and_effort_weight():
+    S, P, F = plant()
+    obs = PhasorObserver((1,), 3, 3, 2, 1.0, source_reg=0.0, effort_reg=0.5, force_limit=1e-3)
+    for k in range(5 * N + 1):
+        phase = 2 * np.pi * k / N
+        obs.step(phase, (np.exp(1j * phase) * (P @ F - S @ obs.amplitudes[0])).real, lambda: (17.0, [S], [P], [1.0]))
+    assert np.all(np.abs(obs.amplitudes) <= 1e-3 * (1 + 1e-12))
+    beta = obs.effort_weight(S)
+    assert beta == pytest.approx(0.5 * np.sum(np.abs(S) ** 2) / 3)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="time_constant_periods must be > 0"):
+        PhasorObserver((1,), 2, 2, 6, 0.0)
+    with pytest.raises(ValueError, match="effort_reg must be finite and >= 0"):
+        PhasorObserver((1,), 2, 2, 6, 1.0, effort_reg=-1.0)
+    with pytest.raises(ValueError, match="harmonics must be distinct"):
+        PhasorObserver((1, 1), 2, 2, 6, 1.0)
+
+
+SHIPPED = data_dir() / "control.toml"
+
+
+def test_algorithm_global_and_per_controller(tmp_path):
+    text = SHIPPED.read_text()
+    control = load_control()
+    assert all(controller_algorithm(control, c) == control.fxlms.algorithm for c in control.controllers)
+    path = tmp_path / "control.toml"
+    other = "fxlms" if control.fxlms.algorithm == "observer" else "observer"
+    path.write_text(text.replace('label = "nose"', f'label = "nose"\nalgorithm = "{other}"'))
+    edited = load_control(path)
+    assert controller_algorithm(edited, "4") == other
+    assert controller_algorithm(edited, "3") == control.fxlms.algorithm
+    assert edited.controllers["4"] == control.controllers["4"]
+
+
+@pytest.mark.parametrize("old, new, pattern", [
+    ('label = "nose"', 'label = "nose"\nalgorithm = "pid"', r"controller_4\.algorithm = 'pid' is not one of observer, fxlms"),
+    ('^algorithm = "', 'algorithm = "lms', r"fxlms\.algorithm = '.*' is not one of"),
+    ("^observer_time_constant_periods = ", "observer_time_constant_periods = -", r"fxlms\.observer_time_constant_periods"),
+    ("^observer_effort_reg = [^ ]*", "observer_effort_reg = 2.0", r"fxlms\.observer_effort_reg = 2\.0 is outside the allowed range"),
+])
+def test_bad_settings_name_file_and_key(tmp_path, old, new, pattern):
+    text = SHIPPED.read_text()
+    assert re.search(old, text, flags=re.M)
+    path = tmp_path / "control.toml"
+    path.write_text(re.sub(old, new, text, count=1, flags=re.M))
+    with pytest.raises(ParameterError, match=pattern) as err:
+        load_control(path)
+    assert str(path) in str(err.value)
