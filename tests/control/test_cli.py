@@ -47,14 +47,20 @@ def test_bad_control_file_exit_code_2(tmp_path, capsys):
 
 def test_tone(tmp_path, capsys):
     out = tmp_path / "tone"
-    assert main(["tone", "--preset", "coarse", "--switch-on", "1", "--duration", "4", "--out", str(out)]) == 0
+    extra = tmp_path / "elsewhere" / "figures.json"
+    assert main(["tone", "--preset", "coarse", "--switch-on", "1", "--duration", "4", "--out", str(out),
+                 "--json", str(extra)]) == 0
     text = capsys.readouterr().out
     assert "controller_1: completed" in text and "attenuation" in text and "convergence" in text
     assert (out / "tone.png").stat().st_size > 10_000
     assert (out / "controller_1.npz").exists()
     figs = json.loads((out / "tone.json").read_text())
-    print(f"tone CLI: attenuation {figs['attenuation_db']} dB, convergence {figs['convergence_time_s']:.2f} s")
-    assert {"attenuation_db", "convergence_time_s", "channels", "force_amplitude_n"} <= set(figs)
+    assert json.loads(extra.read_text()) == figs
+    print(f"tone CLI: attenuation {figs['attenuation_db']} dB, -20 dB after {figs['time_to_20db_s']} s (bΩ), "
+          f"{figs['time_to_20db_raw_s']} s (raw)")
+    assert {"attenuation_db", "time_to_20db_s", "time_to_20db_raw_s", "weights_settling_time_s", "channels",
+            "force_amplitude_n"} <= set(figs)
+    assert "convergence_time_s" not in figs
     assert figs["channels"] == ["pilot_seat:z", "copilot_seat:z"]
     assert len(figs["attenuation_db"]) == 2
     # 3 s of control at the shipped tau = 12 periods: the seats are already quieter (about -10 dB)

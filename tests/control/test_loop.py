@@ -125,9 +125,9 @@ def test_seats_cancelled(seats_run, record_property):
     _, _, res = seats_run
     figs = tone_figures(res, SWITCH_ON)
     record_property("attenuation_db", figs["attenuation_db"])
-    record_property("convergence_time_s", figs["convergence_time_s"])
+    record_property("time_to_20db_s", figs["time_to_20db_s"])
     print(f"controller 1 at 17 Hz: attenuation {np.round(figs['attenuation_db'], 1)} dB, "
-          f"convergence {figs['convergence_time_s']:.2f} s after switch-on, forces {figs['force_amplitude_n']}")
+          f"bΩ -20 dB {figs['time_to_20db_s']} s after switch-on, forces {figs['force_amplitude_n']}")
     assert figs["channels"] == ["pilot_seat:z", "copilot_seat:z"]
     assert max(figs["attenuation_db"]) <= -20.0
     # tone_figures' convergence time (level within 1 dB of the last second's) is the run length here,
@@ -207,7 +207,7 @@ def test_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linea
     measured_db = 10 * np.log10(np.sum(np.abs(e) ** 2) / np.sum(np.abs(d) ** 2))
     print(f"controller {cid}: {measured_db:.2f} dB at bΩ, bound {bound.total_attenuation_db:.2f} dB (beta {beta:.3g}), "
           f"unregularised bound {unregularised.total_attenuation_db:.2f} dB; "
-          f"convergence {tone_figures(res, SWITCH_ON)['convergence_time_s']:.2f} s")
+          f"bΩ -20 dB after {tone_figures(res, SWITCH_ON)['time_to_20db_s']} s")
     assert bound.total_attenuation_db < -3.0                 # a real reduction, not a trivial bound
     assert abs(measured_db - bound.total_attenuation_db) < 1.0
     u = ctrl.fxlms.amplitudes[0]

@@ -1,0 +1,64 @@
+"""worst_window_change_db (control/metrics.py) and the tone times to -20 dB (control/tone.py) on synthetic
+signals whose answers are known in closed form."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from davi.control.metrics import window_change_db, worst_window_change_db
+from davi.control.tone import error_levels, time_to_drop
+from synthetic_results import SENSORS, sweep_result
+
+ZONES = {"cockpit": ["pilot_seat", "copilot_seat"], "global": list(SENSORS)}
+
+
+def scaled(res, factor):
+    return dataclasses.replace(res, sensor_acc=res.sensor_acc * factor)
+
+
+def test_uniform_reduction_is_the_same_in_every_window():
+    passive = sweep_result("passive", 1.0, [], duration=2.0)
+    starts, changes = window_change_db(scaled(passive, 0.5), passive, ZONES)
+    assert np.allclose(starts, [1.0, 1.125, 1.25, 1.375, 1.5])
+    for c in changes.values():
+        assert np.allclose(c, 20 * np.log10(0.5))
+
+
+def test_worst_window_sees_a_short_excess():
+    passive = sweep_result("passive", 1.0, [], duration=2.0)
+    factor = np.where((passive.time >= 1.2) & (passive.time < 1.4), 2.0, 0.5)[:, None, None]
+    worst = worst_window_change_db(scaled(passive, factor), passive, ZONES)
+    expected = 10 * np.log10((0.3 * 0.25 + 0.2 * 4.0) / 0.5)       # the 0.5 s windows holding all of it
+    for z in ZONES:
+        assert worst[z] == pytest.approx(expected, abs=0.05)
+    whole_run = 10 * np.log10(np.mean(factor[:, 0, 0] ** 2))
+    assert whole_run < 0 < worst["global"]                            # the whole-run figure hides it
+
+
+def test_worst_window_needs_the_same_time_stamps():
+    passive = sweep_result("passive", 1.0, [], duration=2.0)
+    other = sweep_result("passive", 1.0, [], duration=2.0, dt=1e-3)
+    with pytest.raises(ValueError, match="share their time stamps"):
+        worst_window_change_db(other, passive, ZONES)
+
+
+def test_time_to_drop():
+    t = np.arange(0.0, 6.0, 0.01)
+    level = np.where(t < 2.0, 1.0, np.exp(-(t - 2.0) * np.log(10) / 0.5))   # -20 dB 1 s after t = 2
+    assert time_to_drop(t, level, 2.0) == pytest.approx(1.0, abs=0.011)
+    level[400] = 1.0                                                  # an excursion back at t = 4 s
+    assert time_to_drop(t, level, 2.0) == pytest.approx(2.01, abs=0.011)
+    assert time_to_drop(t, np.ones_like(t), 2.0) is None              # never down
+
+
+def test_error_levels_of_a_tone_that_is_switched_off():
+    t = np.arange(0.0, 4.0, 5e-4)
+    phase = 2 * np.pi * 17.0 * t
+    e = np.where(t < 2.0, 1.0, 0.0)[:, None] * np.cos(phase[:, None] + np.array([0.3, 1.0])) * [1.0, 0.5]
+    res = sweep_result("c1", 1.0, ["pilot_seat:z", "copilot_seat:z"], duration=4.0)
+    res = dataclasses.replace(res, time=t, phase=phase, frequency_hz=np.full_like(t, 17.0), error_signals=e)
+    tone, raw = error_levels(res)
+    mid = t < 1.5
+    assert np.allclose(tone[mid & (t > 0.5)], 1.0 + 0.25, rtol=1e-3)       # Σ |phasor|²
+    assert np.allclose(raw[mid & (t > 0.5)], 0.5 * (1.0 + 0.25), rtol=2e-2)  # mean Σ e²
+    assert time_to_drop(t, tone, 2.0) == pytest.approx(1.5 / 17.0, abs=0.01)  # half the 3-period window
