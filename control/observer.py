@@ -12,9 +12,19 @@ Per harmonic, over blocks of one period of the reference (phi from phi_b to phi_
 samples; the whole period cancels the other harmonics and the 2 h phi image of the demodulation)::
 
     ê_b   = (2 / N_b) sum_k e_k e^{-j h phi_k}              demodulated error
-    z_b   = ê_b + Ŝ Y_b                                     = P F in the quasi-static steady state
+    z_b   = ê_b + Ŝ Y_b - K C r̄_b                           = P F (the disturbance), see below
     F_b+1 = F_b + g (P^H P + eps I)^-1 P^H (z_b - P F_b)    regularised Gauss-Newton step on |z - P F|^2
-    Y_b+1 = (Ŝ^H Ŝ + beta I)^-1 Ŝ^H P F_b+1                 effort-weighted optimum for D = P F
+    Y_b+1 = L_b+1 F_b+1,  L = (Ŝ^H Ŝ + beta I)^-1 Ŝ^H P     effort-weighted optimum for D = P F
+
+The ringing term (``transient``, :mod:`davi.control.transient`): a step ΔY of the command leaves
+the plant's modes ringing, in the phasor domain r_m' = (λ_m - j h ω) r_m, r_m jumping by
+½ b_m ΔY / (λ_m - j h ω) at the step; r̄_b is its mean over the block
+(r_b (e^{a T} - 1) / (a T), a = λ - j h ω), C the modes' outputs at the error sensors and K = Ŝ / S
+the controller's factor (known delays, path error). Only the observer's own steps
+``ΔY = L_b+1 (F_b+1 - F_b)`` drive it: the command's slow drift as L follows bΩ stays in z, so the
+estimate keeps integral action on the true residual (its fixed point is ê = 0 in the observed
+directions), while the ringing its own updates cause does not feed back -- without it the loop
+is unstable at g = 1/2 to 1/4 on the seats (the 16-18 Hz modes ring for about 0.5 s).
 
 then ``Y`` is projected on the force limit ``sum_h |Y_hr| <= force_limit``
 (:func:`~davi.control.fxlms_harmonics.project_amplitude_sum`).  P and Ŝ are taken at the block's
@@ -33,7 +43,8 @@ error Ŝ = c S (c = gamma e^{j theta}) and full control (Ŝ L = 1 on the range, 
 error in the gain and phase of Ŝ does not bias the converged command (internal model).  Where it
 stops: beyond that phase (the test on a synthetic plant shows both sides), and when the plant's
 own transients are not quasi-static within a period (lightly damped modes near h f ring for
-several periods: a larger time constant trades speed for margin).
+several periods: with the path error the ringing term is off by K's error too, and the loop
+needs a time constant of the order of the modes' decay; measured in benchmarks/bench_limit.py).
 """
 from __future__ import annotations
 
@@ -104,7 +115,7 @@ class PhasorObserver:
             if transient.b.shape[1] != self.n_actuators or transient.c.shape[0] != self.n_sensors:
                 raise ValueError(f"transient model shapes b {transient.b.shape}, c {transient.c.shape} do not "
                                  f"match {self.n_actuators} actuators and {self.n_sensors} sensors")
-            self._env = np.zeros((H, len(transient.lam)), dtype=complex)     # z₊ per harmonic and mode
+            self._ring = np.zeros((H, len(transient.lam)), dtype=complex)    # δ per harmonic and mode
         self.sample_period = sample_period
 
     @property
@@ -126,6 +137,10 @@ class PhasorObserver:
         """beta = effort_reg tr(Ŝ^H Ŝ) / R of one harmonic's Ŝ (E, R)."""
         s_hat = np.asarray(s_hat)
         return self.effort_reg * float(np.vdot(s_hat, s_hat).real) / s_hat.shape[1]
+
+    def _command_map(self, S, P) -> np.ndarray:
+        """(R, n): Y = (Ŝ^H Ŝ + beta I)^-1 Ŝ^H P F."""
+        return np.linalg.solve(S.conj().T @ S + self.effort_weight(S) * np.eye(self.n_actuators), S.conj().T @ P)
 
     def output(self, phase: float) -> np.ndarray:
         """Commands y (R,) [N] at ``phase`` with the current amplitudes."""
@@ -156,24 +171,26 @@ class PhasorObserver:
             bad = int(np.flatnonzero(~np.all(np.isfinite(e_hat), axis=0))[0])
             raise ControllerDiverged(f"error[{bad}] (input non-finite)", math.nan, math.inf)
         tr = self.transient
-        if tr is not None:          # the modes' envelopes over the block, with the command Y held during it
-            T = self._count * self.sample_period
+        if tr is not None:          # the ringing left by the observer's own command steps, mean over the block
             a = tr.lam[None, :] - 1j * TWO_PI * frequency_hz * self._h[:, None]     # (H, m)
-            aT = a * T
-            p1 = np.expm1(aT) / aT
-            drive = 0.5 * (self._Y @ tr.b.T)                                          # (H, m)
-            deviation = p1 * self._env + ((p1 - 1.0) / a + 1.0 / a) * drive           # mean z₊ - steady state
-            self._env = np.exp(aT) * self._env + T * p1 * drive
+            aT = a * (self._count * self.sample_period)
+            decay = np.exp(aT)
+            ringing = self._ring * np.expm1(aT) / aT
+            self._ring *= decay
+        kept = np.empty_like(self._Y)            # the command of the old estimate on the new paths
         for i, (S, P) in enumerate(zip(s_hats, p_hats)):
             z = e_hat[i] + S @ self._Y[i]
             if tr is not None:
-                z -= factors[i] * (tr.c @ deviation[i])
+                z -= factors[i] * (tr.c @ ringing[i])
+            command = self._command_map(S, P)
+            kept[i] = command @ self._F[i]
             self._F[i] += self.gain * regularised_solve(P, z - P @ self._F[i], self.source_reg)
-            d = P @ self._F[i]
-            ShS = S.conj().T @ S
-            self._Y[i] = np.linalg.solve(ShS + self.effort_weight(S) * np.eye(self.n_actuators), S.conj().T @ d)
+            self._Y[i] = command @ self._F[i]
         if self.force_limit is not None:
             self._Y[...] = project_amplitude_sum(self._Y, self.force_limit)
+            kept = project_amplitude_sum(kept, self.force_limit)
+        if tr is not None:          # each mode's envelope jumps by ½ b ΔY / (λ - jω) at the step
+            self._ring += 0.5 * ((self._Y - kept) @ tr.b.T) / a
         big = float(np.abs(self._F).max())
         if not big < self.max_source:
             raise ControllerDiverged("hub-load estimate |F| (N)", big, self.max_source)
