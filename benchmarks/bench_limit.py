@@ -2,7 +2,7 @@
 
     python benchmarks/bench_limit.py [--preset default] [--engine linear|exudyn] [--algorithm observer|fxlms]
                                      [--control FILE] [--set KEY=VALUE ...] [--out DIR] [--json PATH]
-                                     [--skip sweep,tone,robustness]
+                                     [--skip sweep,tone,robustness,cost]
 
 - sweep (the study's load case): passive and controllers 1-4 and 6; per controller the global RMS change
   vs passive [%], the peak of max_force_n [N] and worst_window_change_db per zone (goals: controller 3
@@ -11,6 +11,8 @@
   time_to_20db_raw_s;
 - robustness: the same tone with the path errors (±40 deg, ±3 dB) of [fxlms] path_error_phase_deg /
   path_error_gain_db: attenuation of the last second [dB] and time_to_20db_s (None: never).
+
+- cost: µs per controller update() (the plant's per-step call) of controllers 3 and 6 for both algorithms.
 
 ``--set`` changes [fxlms] keys of the control file (e.g. ``--set observer_time_constant_periods=16``);
 ``--algorithm`` is a shorthand for ``--set algorithm="..."``. CPU time per run is printed (a loaded
@@ -50,6 +52,37 @@ def run(spec_kwargs: dict):
     info = run_one(RunSpec(progress=False, **spec_kwargs))
     cpu = time.process_time() - t0
     return SimulationResult.load(info["path"]), info, cpu
+
+
+def update_cost(preset: str, cfile: str, calls: int = 20000) -> dict:
+    """µs per controller update() (what the plant calls every step) of controllers 3 and 6, both algorithms,
+    17 Hz, random errors: best of 3 repeats."""
+    import timeit
+    from davi.control.config import load_control
+    from davi.control.runs import RunSpec, linear_plant_of, make_controller, scenario_for
+    print("\ncost per update() call [µs] (best of 3 x %d calls)" % calls)
+    spec = RunSpec("c", "3", "", preset=preset, control_file=cfile, engine="linear")
+    scenario = scenario_for(spec)
+    _, lp = linear_plant_of(preset, None, scenario.key())
+    out = {}
+    for algorithm in ("fxlms", "observer"):
+        text = re.sub(r'^algorithm = "\w+"', f'algorithm = "{algorithm}"', Path(cfile).read_text(), flags=re.M)
+        path = Path(cfile).with_name(f"cost_{algorithm}.toml")
+        path.write_text(text)
+        control = load_control(path)
+        for cid in ("3", "6"):
+            ctrl = make_controller(lp, scenario, control, cid)
+            h, f = scenario.solver.step_size, 17.0
+            errs = np.random.default_rng(0).normal(size=(64, len(ctrl.channels))) * 1e-2
+            state = {"k": 0}
+
+            def one():
+                k = state["k"] = state["k"] + 1
+                ctrl.update(k * h, 2 * np.pi * f * k * h, f, errs[k & 63])
+            best = min(timeit.repeat(one, number=calls, repeat=3)) / calls * 1e6
+            out[f"{algorithm} controller {cid}"] = best
+            print(f"  {algorithm:9s} controller {cid} ({len(ctrl.channels):2d} error channels) {best:7.1f}")
+    return out
 
 
 def main(argv=None):
@@ -117,6 +150,8 @@ def main(argv=None):
             return f"{x:.2f}" if x is not None else "never"
         print(f"  {name:16s} {float(np.max(figs['attenuation_db'])):+10.1f} {show(figs['time_to_20db_s']):>12s} "
               f"{show(figs['time_to_20db_raw_s']):>13s}   {cpu:6.1f}")
+    if "cost" not in skip:
+        report["cost_us_per_update"] = update_cost(a.preset, cfile)
     if a.json:
         a.json.write_text(json.dumps(report, indent=1))
         print(f"wrote {a.json}")

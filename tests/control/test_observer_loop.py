@@ -1,0 +1,43 @@
+"""The observer controller in the loop (coarse preset, linear engine): the seats' tone cancelled fast,
+and the seed's FXLMS still selectable beside it."""
+import re
+
+import numpy as np
+import pytest
+
+from davi.control.runs import RunSpec, run_one
+from davi.control.tone import tone_figures
+from davi.model.paths import data_dir
+from davi.model.results import SimulationResult
+
+
+def control_with(tmp_path, **keys):
+    text = (data_dir() / "control.toml").read_text()
+    for k, v in keys.items():
+        text, n = re.subn(rf"^{k} = [^#\n]*", f"{k} = {v}  ", text, flags=re.M)
+        assert n == 1, k
+    path = tmp_path / "control.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def seats_tone(tmp_path, algorithm):
+    cf = control_with(tmp_path, algorithm=f'"{algorithm}"')
+    info = run_one(RunSpec("controller_1", "1", str(tmp_path / f"{algorithm}.npz"), preset="coarse", control_file=cf,
+                           case="tone", tone_hz=17.0, switch_on=1.5, duration=5.0, engine="linear", progress=False))
+    assert info["status"] == "completed"
+    res = SimulationResult.load(info["path"])
+    figs = tone_figures(res, 1.5)
+    print(f"{algorithm}: attenuation {np.round(figs['attenuation_db'], 1)} dB, bΩ -20 dB after "
+          f"{figs['time_to_20db_s']} s, raw {figs['time_to_20db_raw_s']} s")
+    return res, figs
+
+
+def test_seats_tone_observer_beats_fxlms(tmp_path):
+    """Measured (coarse): observer -29.9 dB, bΩ -20 dB after 2.06 s; FXLMS -25.8 dB after 2.30 s."""
+    res, obs = seats_tone(tmp_path, "observer")
+    _, fx = seats_tone(tmp_path, "fxlms")
+    assert res.controller_state.shape[1] == 8               # the commands logged as weights (R, 2)
+    assert max(obs["attenuation_db"]) < -25.0
+    assert fx["time_to_20db_s"] is not None and obs["time_to_20db_s"] is not None
+    assert obs["time_to_20db_s"] < fx["time_to_20db_s"] < 4.0
