@@ -41,6 +41,8 @@ class FxlmsParams:
                           "FXLMS (control/fxlms.py); a controller table's own key algorithm overrides it")
     observer_time_constant_periods: float = positive("periods", "observer: 1 / gain of the hub-load update per "
                                                      "period of bΩ")
+    observer_slow_time_constant_periods: float = positive("periods", "observer: the slowest update (1 / gain) the "
+                                                          "gain is lowered to while the error exceeds the disturbance")
     observer_source_reg: float = quantity("-", 0.0, 1.0, doc="observer: regularisation of the hub-load update, "
                                           "relative to tr(PᴴP) / 6")
     observer_effort_reg: float = quantity("-", 0.0, 1.0, doc="observer: effort weight β relative to tr(ŜᴴŜ) / R")

@@ -33,6 +33,12 @@ directions of F the sensors barely see at this frequency where they were (they a
 frequency moves, the "memory" of the band); ``beta = effort_reg * tr(Ŝ^H Ŝ) / R`` regularises the
 weak directions of Ŝ (the effort weight of the bound, :meth:`PhasorObserver.effort_weights`).
 
+The gain follows the loop's own error: g_b = g until ``PERSISTENCE`` periods in a row have an
+error power |ê_b|² above ``ERROR_RATIO`` x the disturbance estimate's |z_b|² (the control adds
+vibration: a path error beyond the margin below); then g_b halves (down to g_slow = 1 /
+``slow_time_constant_periods``) and the gain it recovers to (by the factor 1 + g_slow per period) is
+lowered by ``CEILING_FACTOR``: the loop settles on a gain it tolerates.
+
 Why it converges (quasi-static plant, one harmonic, true path S, x = P F̂): with Ŝ = S,
 ``z_b = P F`` whatever Y is -- the observation does not depend on the command, the loop is open
 and F̂ converges geometrically, factor ``1 - g`` per period in the observed directions.  With a path
@@ -58,6 +64,9 @@ from davi.control.fxlms_harmonics import project_amplitude_sum
 __all__ = ["PhasorObserver", "regularised_solve"]
 
 TWO_PI = 2.0 * math.pi
+ERROR_RATIO = 1.5        # error / disturbance-estimate power above which the gain is halved (+1.8 dB)
+CEILING_FACTOR = 0.8     # ... and the gain it recovers to lowered by this factor
+PERSISTENCE = 3          # periods in a row above that ratio before the gain is lowered
 
 
 def regularised_solve(A: np.ndarray, b: np.ndarray, reg: float) -> np.ndarray:
@@ -83,7 +92,7 @@ class PhasorObserver:
 
     def __init__(self, harmonics, n_actuators, n_sensors, n_sources, time_constant_periods=2.0,
                  source_reg=1e-3, effort_reg=1e-3, force_limit=None, max_source=1e12, transient=None,
-                 sample_period=None):
+                 sample_period=None, slow_time_constant_periods=None):
         self.harmonics = tuple(_check_positive_int("harmonic", h) for h in harmonics)
         if not self.harmonics or len(set(self.harmonics)) != len(self.harmonics):
             raise ValueError(f"harmonics must be distinct integers >= 1, got {harmonics!r}")
@@ -97,7 +106,9 @@ class PhasorObserver:
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         if force_limit is not None and not (math.isfinite(force_limit) and force_limit > 0):
             raise ValueError(f"force_limit must be positive and finite (N) or None, got {force_limit!r}")
-        self.gain = 1.0 / float(time_constant_periods)
+        self.gain = self.gain_now = self.gain_ceiling = 1.0 / float(time_constant_periods)
+        self._over = 0                           # periods in a row with the error above the disturbance estimate
+        self.slow_gain = self.gain if slow_time_constant_periods is None else min(self.gain, 1.0 / slow_time_constant_periods)
         self.source_reg, self.effort_reg = float(source_reg), float(effort_reg)
         self.force_limit, self.max_source = force_limit, float(max_source)
         H = len(self.harmonics)
@@ -137,6 +148,17 @@ class PhasorObserver:
         """beta = effort_reg tr(Ŝ^H Ŝ) / R of one harmonic's Ŝ (E, R)."""
         s_hat = np.asarray(s_hat)
         return self.effort_reg * float(np.vdot(s_hat, s_hat).real) / s_hat.shape[1]
+
+    def _schedule(self, error_power: float, disturbance_power: float) -> None:
+        """The gain follows the loop's own error: halved (down to g_slow) at a block whose error power
+        exceeds ``ERROR_RATIO`` x the disturbance estimate's (the control adds vibration), else
+        raised by the factor 1 + g_slow per period back to g."""
+        self._over = self._over + 1 if error_power > ERROR_RATIO * disturbance_power else 0
+        if self._over >= PERSISTENCE:
+            self.gain_now = max(self.slow_gain, 0.5 * self.gain_now)
+            self.gain_ceiling = max(self.slow_gain, CEILING_FACTOR * self.gain_ceiling)
+        else:
+            self.gain_now = min(self.gain_ceiling, self.gain_now * (1.0 + self.slow_gain))
 
     def _command_map(self, S, P) -> np.ndarray:
         """(R, n): Y = (Ŝ^H Ŝ + beta I)^-1 Ŝ^H P F."""
@@ -178,13 +200,17 @@ class PhasorObserver:
             ringing = self._ring * np.expm1(aT) / aT
             self._ring *= decay
         kept = np.empty_like(self._Y)            # the command of the old estimate on the new paths
+        zs = []
         for i, (S, P) in enumerate(zip(s_hats, p_hats)):
             z = e_hat[i] + S @ self._Y[i]
             if tr is not None:
                 z -= factors[i] * (tr.c @ ringing[i])
+            zs.append(z)
+        self._schedule(float(np.sum(np.abs(e_hat) ** 2)), float(sum(np.vdot(z, z).real for z in zs)))
+        for i, (S, P, z) in enumerate(zip(s_hats, p_hats, zs)):
             command = self._command_map(S, P)
             kept[i] = command @ self._F[i]
-            self._F[i] += self.gain * regularised_solve(P, z - P @ self._F[i], self.source_reg)
+            self._F[i] += self.gain_now * regularised_solve(P, z - P @ self._F[i], self.source_reg)
             self._Y[i] = command @ self._F[i]
         if self.force_limit is not None:
             self._Y[...] = project_amplitude_sum(self._Y, self.force_limit)

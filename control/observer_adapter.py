@@ -28,7 +28,8 @@ class ObserverController(FxlmsController):
 
     def __init__(self, path: SecondaryPath, primary: SecondaryPath, step_size: float,
                  time_constant_periods: float, source_reg: float, effort_reg: float,
-                 force_limit: float | None = None, switch_on_time: float = 0.0, transient=None, **sampling):
+                 force_limit: float | None = None, switch_on_time: float = 0.0, transient=None,
+                 slow_time_constant_periods: float | None = None, **sampling):
         super().__init__(path, step_size, time_constant_periods, force_limit=force_limit,
                          switch_on_time=switch_on_time, **sampling)
         self.primary = primary
@@ -36,7 +37,8 @@ class ObserverController(FxlmsController):
             primary(primary.freq_hz[0], k)
         self.fxlms = PhasorObserver(self.harmonics, path.table.shape[2], len(self.channels),
                                     primary.table.shape[2], time_constant_periods, source_reg, effort_reg,
-                                    force_limit, transient=transient, sample_period=1.0 / self.sample_rate_hz)
+                                    force_limit, transient=transient, sample_period=1.0 / self.sample_rate_hz,
+                                    slow_time_constant_periods=slow_time_constant_periods)
 
     def effort_weights(self, frequency_hz: float) -> list[float]:
         """β_h of each harmonic at bΩ = ``frequency_hz`` (the observer's effort weight)."""

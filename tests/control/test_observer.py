@@ -26,10 +26,11 @@ def plant(seed=3, E=3, R=3, n=2):
     return S, P, F
 
 
-def run(c: complex, tau: float, periods: int, seed=3):
+def run(c: complex, tau: float, periods: int, seed=3, slow=None):
     """Residual phasor norms |P F - S Y| per period of the observer with Ŝ = c S (effort weight 0)."""
     S, P, F = plant(seed)
-    obs = PhasorObserver((1,), S.shape[1], S.shape[0], P.shape[1], tau, source_reg=0.0, effort_reg=0.0)
+    obs = PhasorObserver((1,), S.shape[1], S.shape[0], P.shape[1], tau, source_reg=0.0, effort_reg=0.0,
+                         slow_time_constant_periods=slow)
     norms = []
     paths = lambda: (17.0, [c * S], [P], [c])          # noqa: E731
     for k in range(periods * N + 1):
@@ -61,6 +62,19 @@ def test_diverges_beyond_the_predicted_phase_margin(gamma_db, theta_deg, tau):
     assert abs(1 - 1 / (tau * c)) > 1                 # g / gamma > 2 cos theta
     norms, _, _ = run(c, tau, 120)
     assert norms[-1] > 10 * norms[1]
+
+
+def test_the_error_schedule_finds_a_gain_the_path_error_tolerates():
+    """Ŝ = 0.5 e^{50j} S at g = 1 diverges (|1 - 1/c| > 1); with g_slow = 1/8 (|1 - 1/(8c)| < 1) the gain is
+    lowered once the error outgrows the disturbance estimate, and the loop converges. Quasi-statically the
+    error / estimate ratio of a diverging loop tends to 1 / |c - 1| (here 1.28, above the threshold sqrt(1.5));
+    a path error with |c - 1| > 0.82 diverges unseen here, in the real plant the modes' ringing shows it."""
+    c = 0.5 * np.exp(1j * np.radians(50.0))
+    assert abs(1 - 1 / c) > 1 > abs(1 - 1 / (8 * c)) and 1 / abs(c - 1) > np.sqrt(1.5)
+    norms, obs, (S, P, F) = run(c, 1.0, 400, slow=8.0)
+    assert obs.gain_now < 1.0
+    assert norms[-1] < 1e-3 * norms[0]
+    assert np.allclose(S @ obs.amplitudes[0], P @ F, rtol=1e-2)
 
 
 def test_force_limit_and_effort_weight():
