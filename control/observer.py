@@ -16,6 +16,13 @@ samples; the whole period cancels the other harmonics and the 2 h phi image of t
     F_b+1 = F_b + g (P^H P + eps I)^-1 P^H (z_b - P F_b)    regularised Gauss-Newton step on |z - P F|^2
     Y_b+1 = L_b+1 F_b+1,  L = (Ŝ^H Ŝ + beta I)^-1 Ŝ^H P     effort-weighted optimum for D = P F
 
+then ``Y`` is projected on the force limit ``sum_h |Y_hr| <= force_limit``
+(:func:`~davi.control.fxlms_harmonics.project_amplitude_sum`).  P and Ŝ are taken at the block's
+estimated bΩ.  ``g`` = 1 / ``time_constant_periods``; ``eps = source_reg * tr(P^H P) / n`` keeps the
+directions of F the sensors barely see at this frequency where they were (they are learned as the
+frequency moves, the "memory" of the band); ``beta = effort_reg * tr(Ŝ^H Ŝ) / R`` regularises the
+weak directions of Ŝ (the effort weight of the bound, :meth:`PhasorObserver.effort_weight`).
+
 The ringing term (``transient``, :mod:`davi.control.transient`): a step ΔY of the command leaves
 the plant's modes ringing, in the phasor domain r_m' = (λ_m - j h ω) r_m, r_m jumping by
 ½ b_m ΔY / (λ_m - j h ω) at the step; r̄_b is its mean over the block
@@ -24,14 +31,7 @@ the controller's factor (known delays, path error). Only the observer's own step
 ``ΔY = L_b+1 (F_b+1 - F_b)`` drive it: the command's slow drift as L follows bΩ stays in z, so the
 estimate keeps integral action on the true residual (its fixed point is ê = 0 in the observed
 directions), while the ringing its own updates cause does not feed back -- without it the loop
-is unstable at g = 1/2 to 1/4 on the seats (the 16-18 Hz modes ring for about 0.5 s).
-
-then ``Y`` is projected on the force limit ``sum_h |Y_hr| <= force_limit``
-(:func:`~davi.control.fxlms_harmonics.project_amplitude_sum`).  P and Ŝ are taken at the block's
-estimated bΩ.  ``g`` = 1 / ``time_constant_periods``; ``eps = source_reg * tr(P^H P) / n`` keeps the
-directions of F the sensors barely see at this frequency where they were (they are learned as the
-frequency moves, the "memory" of the band); ``beta = effort_reg * tr(Ŝ^H Ŝ) / R`` regularises the
-weak directions of Ŝ (the effort weight of the bound, :meth:`PhasorObserver.effort_weights`).
+diverged at g = 1/4 to 1/6 on the seats' 17 Hz tone (the 16-18 Hz modes ring for about 0.5 s).
 
 The gain follows the loop's own error: g_b = g until ``PERSISTENCE`` periods in a row have an
 error power |ê_b|² above ``ERROR_RATIO`` x the disturbance estimate's |z_b|² (the control adds

@@ -11,7 +11,7 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-from davi.control.config import ControlParams, controller_config, load_control
+from davi.control.config import ControlParams, controller_algorithm, controller_config, load_control
 from davi.model.params_base import ParameterError
 
 
@@ -91,7 +91,6 @@ def make_controller(lp, scenario, control: ControlParams, controller_id: str, sw
     from ``path_lp`` (another plant's linearisation, the controller's model of a different aircraft)
     when given."""
     from davi.control.adapter import FxlmsController, path_error_factor
-    from davi.control.config import controller_algorithm
     from davi.control.secondary_path import SecondaryPath, expand_channels
     cfg = controller_config(control, controller_id)
     check_band(scenario, control)
@@ -197,6 +196,7 @@ def run_one(spec: RunSpec) -> dict:
         res.meta["seed"] = spec.seed
         if controller is not None:
             res.meta["controller_label"] = controller_config(control, spec.controller_id).label
+            res.meta["algorithm"] = controller_algorithm(control, spec.controller_id)
             res.meta["reference"] = controller.reference.name
             res.meta["harmonics"] = list(controller.harmonics)
         record_provenance(res.meta, scenario, control)

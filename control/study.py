@@ -66,7 +66,9 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
     ctrl = make_controller(lp, scenario, control, controller_id)
     limited = optimal_harmonic_change(lp, channels, zones, rotor, times, ctrl.harmonics, ctrl.fxlms.force_limit,
                                       ctrl.effort_weights)
+    from davi.control.config import controller_algorithm
     return {"error_sensors": channels, "reference": ctrl.reference.name, "harmonics": list(ctrl.harmonics),
+            "algorithm": controller_algorithm(control, controller_id),
             "optimal_rms_change_pct": limited["rms_change_pct"],
             "unconstrained_optimal_rms_change_pct": bound["rms_change_pct"],
             "optimal_max_force_n": dict(zip(ACTUATORS, bound["force_amplitude_n"].max(axis=0).tolist())),
@@ -119,7 +121,7 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
         measured = {str(h): (rms_change_pct(harmonic_zone_rms(res, zones, h), harm_passive[h]) if h in present
                              else None) for h in HARMONICS}
         entry = {"label": cfg.label, "error_sensors": b["error_sensors"], "status": res.meta["status"],
-                 "reference": b["reference"], "harmonics": b["harmonics"],
+                 "reference": b["reference"], "harmonics": b["harmonics"], "algorithm": b.get("algorithm"),
                  "rms_m_s2": rms, "rms_change_pct": rms_change_pct(rms, rms_passive),
                  "worst_window_change_db": worst_window_change_db(res, passive, zones),
                  "optimal_rms_change_pct": b["optimal_rms_change_pct"],

@@ -27,6 +27,7 @@ def seats_tone(tmp_path, algorithm):
                            case="tone", tone_hz=17.0, switch_on=1.5, duration=5.0, engine="linear", progress=False))
     assert info["status"] == "completed"
     res = SimulationResult.load(info["path"])
+    assert res.meta["algorithm"] == algorithm
     figs = tone_figures(res, 1.5)
     print(f"{algorithm}: attenuation {np.round(figs['attenuation_db'], 1)} dB, bΩ -20 dB after "
           f"{figs['time_to_20db_s']} s, raw {figs['time_to_20db_raw_s']} s")
