@@ -5,6 +5,8 @@ commands:
           Tables 4-6 on the console and in study.json, rms_maps.png, time_histories.png
   tone    a fixed bΩ tone, the controller switched on during the run (the seed's Fig. 10): tone.png
   run     one scenario, saved for the viewer (davi-view --results DIR)
+  robustness  the controllers, with the nominal Ŝ, on perturbed aircraft (data/robustness.toml): distributions
+  placement   E error accelerometers chosen on the force-limited optimal bound, then run in the loop
 
 bΩ is the blade-passing frequency (number of blades b times the rotor speed Ω), 17 Hz nominal.
 Run "davi-simulate COMMAND --help" for the options of each command.
@@ -144,7 +146,7 @@ def build_parser():
     frequency = field_type(RotorLoadParams, "tone_hz", "--frequency")
     switch_on = field_type(FxlmsParams, "switch_on_time", "--switch-on")
     ap = parser("davi-simulate", __doc__)
-    sub = ap.add_subparsers(dest="cmd", required=True, metavar="{study,tone,run}")
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="{study,tone,run,robustness,placement}")
     st = add_subparser(sub, "study", "passive + controllers 1-6 on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)")
     _common(st, "results/study", "the load case's duration [s]: a sweep still runs 15 -> 19 Hz, at the rate "
                                   "that follows (default: data/loads.toml's, 10 s)")
@@ -153,7 +155,8 @@ def build_parser():
                          f"{os.cpu_count()} here)")
     st.add_argument("--scheduler", metavar="ADDRESS", help="run on the existing Dask cluster at ADDRESS "
                     "(e.g. tcp://host:8786; see the README, Engines and Dask clusters) (default: a local cluster)")
-    st.add_argument("--controllers", metavar="LIST", help="comma-separated subset of 1-6 (default: 1,2,3,4,5,6)")
+    st.add_argument("--controllers", metavar="LIST", help="comma-separated controller ids 1-6 or names of "
+                    "[controllers.NAME] tables of the --control file (default: 1,2,3,4,5,6)")
     st.add_argument("--case", choices=["sweep", "tone", "profile"],
                     help="load case (default: the parameter file's; the seed's sweep unless --params says otherwise)")
     to = add_subparser(sub, "tone", "fixed bΩ tone, controller switched on during the run (Fig. 10)")
@@ -175,6 +178,8 @@ def build_parser():
                     help="bΩ of the tone case [Hz] (default: data/loads.toml's, 17)")
     ru.add_argument("--switch-on", metavar="S", type=switch_on,
                     help="controller switch-on time [s] (default: control.toml fxlms.switch_on_time, 0)")
+    from davi.control import cli_scale
+    cli_scale.add_parsers(sub, _common, add_subparser)
     return ap
 
 
@@ -186,6 +191,10 @@ def main(argv=None) -> int:
         if a.cmd == "tone":
             a.duration = a.duration or a.switch_on + 8.0
         _check_inputs(a)
+        if a.cmd in ("robustness", "placement"):
+            from davi.control import cli_scale
+            options = {**_run_options(a), "case": a.case, "load_factor": a.load_factor, "duration": a.duration}
+            return getattr(cli_scale, f"cmd_{a.cmd}")(a, options)
         return {"study": cmd_study, "tone": cmd_tone, "run": cmd_run}[a.cmd](a)
     return run_main("davi-simulate", command, a.debug)
 

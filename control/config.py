@@ -1,6 +1,7 @@
 """Controller configurations of the study (``data/control.toml``), loaded by the typed loader."""
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,7 +10,8 @@ from davi.model.params_base import (ParameterError, flag, from_table, integer, i
 
 LOAD_HARMONICS = (1, 2)     # harmonics of bΩ the hub load model has (davi.model.loads.HARMONICS)
 
-CONTROLLER_IDS = ("1", "2", "3", "4", "5", "6")
+CONTROLLER_IDS = ("1", "2", "3", "4", "5", "6")     # the seed's study: tables [controller_1] .. [controller_6]
+NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 
 ALGORITHMS = ("observer", "fxlms")
 
@@ -85,35 +87,82 @@ class ControlParams:
     tachometer: TachometerParams
     controllers: dict     # id -> ControllerConfig
     algorithms: dict = None   # id -> the controller table's own ``algorithm`` (absent: [fxlms] algorithm)
+    sensors: dict = dataclasses.field(default_factory=dict)   # id -> {placed sensor: (x, y, z) [m]}
 
 
 def load_control(path: str | Path | None = None) -> ControlParams:
-    """Read ``data/control.toml`` (or ``path``); errors name the file, key and allowed range."""
+    """Read ``data/control.toml`` (or ``path``); errors name the file, key and allowed range.
+
+    Controllers: ``[controller_1]`` .. ``[controller_6]`` (the seed's study, ids "1"-"6") and any
+    number of named ones, ``[controllers.NAME]`` (letters, digits, ``_``, ``-``), with the same keys
+    and an optional ``[controllers.NAME.sensors]`` table of placed accelerometers, name = [x, y, z]
+    [m] (snapped to the nearest fuselage surface node of the reduced body, no re-mesh; see
+    control/placement_sensors.py). ``davi-simulate placement`` writes such a file.
+    """
     from davi.model.paths import data_dir
     path = Path(path) if path is not None else data_dir() / "control.toml"
     table = read_toml(path)
-    allowed = {"zones", "fxlms", "tachometer"} | {f"controller_{i}" for i in CONTROLLER_IDS}
-    unknown = sorted(set(table) - allowed)
+    required = {"zones", "fxlms", "tachometer"} | {f"controller_{i}" for i in CONTROLLER_IDS}
+    unknown = sorted(set(table) - required - {"controllers"})
     if unknown:
-        raise ParameterError(f"{path}: unknown table [{unknown[0]}] (allowed: {', '.join(sorted(allowed))})")
-    for key in allowed:
+        raise ParameterError(f"{path}: unknown table [{unknown[0]}] (allowed: {', '.join(sorted(required))}, "
+                             "controllers.NAME)")
+    for key in required:
         if key not in table:
             raise ParameterError(f"{path}: table [{key}] is missing")
     overrides = pop_algorithm_overrides(table, path)
+    controllers = {i: from_table(ControllerConfig, table[f"controller_{i}"], path, f"controller_{i}.")
+                   for i in CONTROLLER_IDS}
+    named = table.get("controllers", {})
+    if not isinstance(named, dict):
+        raise ParameterError(f"{path}: controllers must be a table of [controllers.NAME] tables")
+    sensors = {}
+    for name, entry in named.items():
+        if isinstance(entry, dict):
+            entry = dict(entry)
+            overrides |= {name: v for v in pop_algorithm_overrides({f"controllers.{name}": entry}, path).values()}
+        controllers[_checked_name(path, name)], sensors[name] = _named_controller(path, name, entry)
     return ControlParams(
         algorithms=overrides,
         zones=from_table(ZoneParams, table["zones"], path, "zones."),
         fxlms=from_table(FxlmsParams, table["fxlms"], path, "fxlms."),
         tachometer=from_table(TachometerParams, table["tachometer"], path, "tachometer."),
-        controllers={i: from_table(ControllerConfig, table[f"controller_{i}"], path, f"controller_{i}.")
-                     for i in CONTROLLER_IDS})
+        controllers=controllers, sensors={k: v for k, v in sensors.items() if v})
+
+
+def _checked_name(path, name: str) -> str:
+    if name in CONTROLLER_IDS or name == "passive" or not name or set(name) - NAME_CHARS:
+        raise ParameterError(f"{path}: [controllers.{name}]: a controller name is letters, digits, '_' or '-', "
+                             f"not 'passive' nor one of the seed's ids {', '.join(CONTROLLER_IDS)}")
+    return name
+
+
+def _named_controller(path, name: str, entry) -> tuple[ControllerConfig, dict]:
+    """``[controllers.NAME]`` with its optional ``sensors`` table (name -> [x, y, z] m)."""
+    prefix = f"controllers.{name}."
+    if not isinstance(entry, dict):
+        raise ParameterError(f"{path}: {prefix.rstrip('.')} must be a table")
+    entry = dict(entry)
+    sensors = entry.pop("sensors", {})
+    if not isinstance(sensors, dict):
+        raise ParameterError(f"{path}: {prefix}sensors must be a table: name = [x, y, z] (m)")
+    placed = {}
+    for sensor, xyz in sensors.items():
+        ok = (isinstance(xyz, list) and len(xyz) == 3 and all(isinstance(v, (int, float)) for v in xyz)
+              and all(abs(v) <= 100.0 for v in xyz))
+        if not ok or set(sensor) - NAME_CHARS:
+            raise ParameterError(f"{path}: {prefix}sensors.{sensor} must be [x, y, z] in m, each within "
+                                 "[-100, 100] (a name of letters, digits, '_' or '-')")
+        placed[sensor] = tuple(float(v) for v in xyz)
+    return from_table(ControllerConfig, entry, path, prefix), placed
 
 
 def controller_config(params: ControlParams, controller_id) -> ControllerConfig:
-    """The configuration of controller ``controller_id`` (1-6) with a clear error otherwise."""
+    """The configuration of controller ``controller_id`` ("1"-"6" or a name) with a clear error otherwise."""
     key = str(controller_id)
     if key not in params.controllers:
-        raise ParameterError(f"unknown controller {controller_id!r}: choose one of {', '.join(CONTROLLER_IDS)}")
+        raise ParameterError(f"unknown controller {controller_id!r}: choose one of {', '.join(params.controllers)} "
+                             "(named controllers are [controllers.NAME] tables of the --control file)")
     return params.controllers[key]
 
 
@@ -137,3 +186,8 @@ def controller_algorithm(params: ControlParams, controller_id) -> str:
         if name in own:
             return own[name]
     return params.fxlms.algorithm
+
+
+def controller_sensors(params: ControlParams, controller_id) -> dict:
+    """The placed accelerometers of a controller (name -> (x, y, z) [m]); empty for the seed's ones."""
+    return dict(params.sensors.get(str(controller_id), {}))

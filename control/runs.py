@@ -11,7 +11,8 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-from davi.control.config import ControlParams, controller_algorithm, controller_config, load_control
+from davi.control.config import (ControlParams, controller_algorithm, controller_config, controller_sensors,
+                                 load_control)
 from davi.model.params_base import ParameterError
 
 
@@ -146,6 +147,25 @@ def _linear_engine(preset: str, params: str | None, plant_key: str, step_size: f
     return LinearEngine(lp, step_size, LinearEngine.rotations(plant))
 
 
+def placed_plant(spec: RunSpec, control: ControlParams, plant, lp, engine):
+    """The run's plant, linearisation and linear engine with its controller's placed sensors
+    (control/placement_sensors.py); unchanged without any."""
+    sensors = controller_sensors(control, spec.controller_id) if spec.controller_id is not None else {}
+    if not sensors:
+        return plant, lp, engine
+    from davi.control.placement_sensors import with_sensors
+    from davi.model.engine_linear import LinearEngine
+    plant, lp, _ = with_sensors(plant, lp, sensors)
+    return plant, lp, LinearEngine(lp, engine.h, engine.rotation_index)
+
+
+def check_placed_engine(control: ControlParams, controller_id, engine: str) -> None:
+    """Placed sensors exist in the linearised plant only."""
+    if controller_id is not None and controller_sensors(control, controller_id) and engine != "linear":
+        raise ParameterError(f"controller {controller_id} has placed sensors ([controllers.{controller_id}.sensors]): "
+                             "they run on --engine linear only")
+
+
 def plant_for(spec: RunSpec, scenario):
     """(plant with the run's scenario, linearised plant, linear engine or None) for ``spec``.
 
@@ -175,12 +195,15 @@ def run_one(spec: RunSpec) -> dict:
     control = load_control(spec.control_file)
     if spec.controller_id is not None:          # bad input fails before the plant is built
         controller_config(control, spec.controller_id)
+        check_placed_engine(control, spec.controller_id, spec.engine)
         check_band(scenario, control)
         check_sampling(scenario, control)
         if spec.path_params is not None:
             from davi.model.params import load_scenario
             load_scenario(spec.preset, spec.path_params)
     plant, lp, engine = plant_for(spec, scenario)
+    if engine is not None:
+        plant, lp, engine = placed_plant(spec, control, plant, lp, engine)
     controller = None
     if spec.controller_id is not None:
         controller = make_controller(lp, scenario, control, spec.controller_id, spec.switch_on, spec.mu_scale,

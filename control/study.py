@@ -53,10 +53,14 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
     from davi.control.secondary_path import expand_channels
     from davi.control.zone_bound import optimal_harmonic_change, optimal_zone_change
     from davi.model.loads import RotorLoad
+    from davi.control.config import controller_sensors
+    from davi.control.placement_sensors import with_sensors
     scenario = study_scenario(preset, params, control_file, duration, run_options)
-    _, lp = linear_plant_of(preset, params, scenario.key())
+    plant, lp = linear_plant_of(preset, params, scenario.key())
     control = load_control(control_file)
-    zones = zone_points(control.zones, list(lp.sensor_names))
+    nominal_names = list(lp.sensor_names)
+    _, lp, _ = with_sensors(plant, lp, controller_sensors(control, controller_id))
+    zones = zone_points(control.zones, nominal_names)
     rotor = RotorLoad(scenario.rotor_load)
     t_end = (run_options or {}).get("stop_at") or scenario.rotor_load.duration
     times = np.linspace(0.0, float(t_end), 201)
@@ -112,7 +116,7 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
     for info in infos:
         if info["label"] == "passive":
             continue
-        cid = info["label"].split("_")[1]
+        cid = info["label"].removeprefix("controller_")
         if info["label"] not in results or cid not in bounds:
             study["controllers"][cid] = _bare(info)
             continue
@@ -180,8 +184,10 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     from davi.model.step_logic import check_engine
     check_engine(engine)
     control = load_control(control_file)
+    from davi.control.runs import check_placed_engine
     for cid in controllers:                  # bad input fails before anything runs
         controller_config(control, cid)
+        check_placed_engine(control, cid, engine)
     from davi.control.runs import check_band, check_sampling
     scenario = study_scenario(preset, params, control_file, duration, run_options)
     if controllers:

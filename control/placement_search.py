@@ -1,0 +1,98 @@
+"""Error-sensor placement: the set of E accelerometer channels that minimises the global RMS of the
+force-limited optimal harmonic bound over the load case (numpy only, on precomputed responses).
+
+At each of the run's time samples t_i (bΩ_i) the plant gives the disturbance d_c(t_i) and the
+secondary path g_c(t_i) (1 x 4) of every candidate channel c, and the same for the global
+accelerometers (every named point, three axes): D_g, G_g. For a set S the controller's optimum is
+
+    u_i = argmin |d_S + G_S u|²   subject to |u_r| <= force_limit   (r = FR FL RR RL),
+
+the minimum-norm one where E < 4 (the limit of (G_Sᴴ G_S + ε I)⁻¹ as ε -> 0, here ε = 1e-10 of
+the trace), and the set's figure is the global change 100 (sqrt(Σ_i |D_g + G_g u_i|² / Σ_i |D_g|²) - 1).
+Only A = G_gᴴ G_g, b = G_gᴴ D_g and |D_g|² per time enter that sum, so a candidate costs a 4 x 4
+solve per time sample. The search is greedy (add the best channel E times) with exchange
+refinement (replace one member by the best outsider while that improves), counting every set
+evaluated.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+RELATIVE_EPSILON = 1e-10
+CHUNK = 256          # candidates evaluated together (memory: T x CHUNK x E x 4 complex)
+
+
+@dataclass
+class PlacementProblem:
+    d_c: np.ndarray          # (T, C) complex disturbance of each candidate channel
+    g_c: np.ndarray          # (T, C, R) complex secondary path of each candidate
+    a_g: np.ndarray          # (T, R, R) G_gᴴ G_g of the global accelerometers
+    b_g: np.ndarray          # (T, R) G_gᴴ D_g
+    c_g: np.ndarray          # (T,) |D_g|²
+    force_limit: float | None
+    evaluations: int = 0
+
+    @property
+    def candidates(self) -> int:
+        return self.d_c.shape[1]
+
+    def change_pct(self, sets: np.ndarray) -> np.ndarray:
+        """Global change [%] of the bound for each row of ``sets`` (K, E) of candidate indices."""
+        sets = np.atleast_2d(np.asarray(sets, dtype=int))
+        self.evaluations += len(sets)
+        return np.concatenate([self._chunk(sets[i:i + CHUNK]) for i in range(0, len(sets), CHUNK)])
+
+    def optimum(self, members) -> np.ndarray:
+        """(T, R) optimal amplitudes of one set."""
+        return self._amplitudes(np.atleast_2d(np.asarray(members, dtype=int)))[:, 0]
+
+    def _amplitudes(self, sets: np.ndarray) -> np.ndarray:
+        g = self.g_c[:, sets]                                   # (T, K, E, R)
+        d = self.d_c[:, sets]                                   # (T, K, E)
+        gh = np.conj(np.swapaxes(g, -1, -2))
+        a = gh @ g
+        eps = RELATIVE_EPSILON * np.trace(a, axis1=-2, axis2=-1).real[..., None, None] * np.eye(a.shape[-1])
+        u = -np.linalg.solve(a + eps, (gh @ d[..., None]))[..., 0]     # (T, K, R)
+        if self.force_limit is not None:
+            bad = np.abs(u).max(axis=-1) > self.force_limit
+            if bad.any():
+                from davi.control.harmonic_optimum import constrained_harmonic_control
+                u[bad] = constrained_harmonic_control(g[bad][:, None], d[bad][:, None], self.force_limit)[:, 0]
+        return u
+
+    def _chunk(self, sets: np.ndarray) -> np.ndarray:
+        u = self._amplitudes(sets)
+        quad = np.einsum("tkr,trs,tks->tk", u.conj(), self.a_g, u).real
+        cross = 2.0 * np.einsum("tkr,tr->tk", u.conj(), self.b_g).real
+        ms = (self.c_g[:, None] + cross + quad).sum(axis=0)
+        return 100.0 * (np.sqrt(np.maximum(ms, 0.0) / self.c_g.sum()) - 1.0)
+
+
+def greedy_exchange(problem: PlacementProblem, count: int, max_passes: int = 4) -> tuple[list[int], float, dict]:
+    """(chosen candidate indices, their change [%], search log) of the greedy + exchange search."""
+    C = problem.candidates
+    chosen: list[int] = []
+    history = []
+    for _ in range(count):
+        rest = np.setdiff1d(np.arange(C), chosen)
+        sets = np.column_stack([np.tile(chosen, (len(rest), 1)), rest]) if chosen else rest[:, None]
+        values = problem.change_pct(sets)
+        chosen.append(int(rest[np.argmin(values)]))
+        history.append(float(values.min()))
+    best = float(history[-1])
+    exchanges = 0
+    for _ in range(max_passes):
+        improved = False
+        for pos in range(count):
+            rest = np.setdiff1d(np.arange(C), chosen)
+            sets = np.tile(chosen, (len(rest), 1))
+            sets[:, pos] = rest
+            values = problem.change_pct(sets)
+            if values.min() < best - 1e-9:
+                chosen[pos], best, improved = int(rest[np.argmin(values)]), float(values.min()), True
+                exchanges += 1
+        if not improved:
+            break
+    return chosen, best, {"greedy_change_pct": history, "exchanges": exchanges, "evaluations": problem.evaluations}
