@@ -32,6 +32,9 @@ def add_parsers(sub, common, add_subparser) -> None:
     ro.add_argument("--controllers", metavar="LIST", default="1,3",
                     help="comma-separated controller ids or names (default: 1,3)")
     ro.add_argument("--ranges", metavar="FILE", help="perturbation ranges (default: data/robustness.toml)")
+    ro.add_argument("--check-projection", metavar="K", type=value_type(integer(0, 100), "--check-projection"),
+                    default=0, help="compare the fuselage projection of the first K samples with a fresh "
+                    "Craig-Bampton reduction of each (about a minute each on the default preset) (default: 0)")
     pl = add_subparser(sub, "placement", "choose E error accelerometers minimising the force-limited optimal bound, "
                        "then run them in the loop")
     _scale_options(pl, common, "results/placement")
@@ -67,7 +70,8 @@ def cmd_robustness(a, run_options: dict) -> int:
         raise ParameterError(f"--samples {a.samples}: must be >= 1")
     ids = tuple(x.strip() for x in a.controllers.split(",") if x.strip())
     res = run_robustness(Path(a.out), a.preset, a.params, a.control, a.samples, a.seed, ids, a.ranges,
-                         a.scheduler, a.jobs, run_options, engine=a.engine, log=lambda m: print(m, flush=True))
+                         a.scheduler, a.jobs, run_options, engine=a.engine, check_projection=a.check_projection,
+                         log=lambda m: print(m, flush=True))
     _json_copy(a.json, res)
     print(f"wrote {Path(a.out) / 'robustness.json'}", file=sys.stderr)
     return 0
