@@ -150,9 +150,8 @@ def _compute(p: fz.FuselageParams, log) -> tuple[object, dict]:
             boundaryNodesWeights=[weights[n] for n in fz.PADS], timerTreshold=10 ** 12)
     pos = fem.GetNodePositionsAsArray()
     surface = np.asarray(fem.GetSurfaceTriangles(), dtype=np.int64)
-    points, dist = fz.snap_points(pos, mask, np.unique(surface), fz.point_targets(p))
     pad_idx, pad_dist = fz.pad_points(pos, interfaces)
-    meta = {"interfaces": interfaces, "weights": weights, "points": points | pad_idx, "snap": dist | pad_dist,
+    meta = {"interfaces": interfaces, "weights": weights, "points": pad_idx, "snap": pad_dist,
             "surface": surface, "zone_mask": mask, "volumes": volumes}
     log(f"fuselage: reduced to {fem.modeBasis['matrix'].shape[1]} modes ({time.perf_counter() - t0:.1f} s)")
     return fem, meta
@@ -205,8 +204,11 @@ def _from_arrays(a: dict) -> tuple[object, dict]:
     return fem, meta
 
 
-def reduce_fuselage(p: fz.FuselageParams, cache_dir: Path | None = None, log=print) -> ReducedFuselage:
-    """Reduced fuselage for ``p``, from the cache (model/cache.py) when present."""
+def reduce_fuselage(p: fz.FuselageParams, cache_dir: Path | None = None, log=print,
+                    points_file: Path | None = None) -> ReducedFuselage:
+    """Reduced fuselage for ``p``, from the cache (model/cache.py) when present. The named points
+    (data/sensors.toml, or ``points_file``) snap to the surface nodes after the cache: they are not
+    part of its key, and moving one needs no new mesh or reduction."""
     arrays = cache.get_or_compute("fuselage", _inputs(p), cache.source_files(SOURCES),
                                   lambda: _to_arrays(*_compute(p, log)), log=log, folder=cache_dir)
     fem, meta = _from_arrays(arrays)
@@ -214,9 +216,11 @@ def reduce_fuselage(p: fz.FuselageParams, cache_dir: Path | None = None, log=pri
         fem.modeBasis = {"matrix": _interface_basis(p, fem, cache_dir, log), "type": fem.modeBasis["type"]}
     pos = fem.GetNodePositionsAsArray()
     mass, com, inertia = mass_properties(fem.GetMassMatrix(), pos)
+    named, dist = fz.snap_points(pos, meta["zone_mask"], np.unique(meta["surface"]), fz.point_targets(points_file))
+    pads = {k: int(v) for k, v in meta["points"].items() if k in fz.PADS}
     return ReducedFuselage(
         fem=fem, params=p, node_positions=pos, interfaces=meta["interfaces"], interface_weights=meta["weights"],
-        points={k: int(v) for k, v in meta["points"].items()}, snap_distance=meta["snap"],
+        points=named | pads, snap_distance=dist | {k: v for k, v in meta["snap"].items() if k in fz.PADS},
         surface_faces=meta["surface"], zone_mask=meta["zone_mask"], mass=mass, center_of_mass=com,
         inertia=inertia, cache_key=cache_key(p))
 

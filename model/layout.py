@@ -5,8 +5,8 @@ Aircraft frame: x aft (nose tip at x = 0), y right, z up, cabin floor underside 
 - ``UNIT_NAMES``: the four SARIB units, FR FL RR RL (front/rear, right/left); unit ``u`` stands on
   pad ``fitting_<u>``.
 - ``PADS``: the six RBE2 pads on the roof (four fittings, two engine mounts), name -> (x, y, side).
-- ``point_targets(p)``: the named accelerometer points (seats, feet, deck, frame 6, nose, tail
-  rotor), name -> (target position, mesh zones the node must belong to).
+- ``point_targets()``: the named accelerometer points of data/sensors.toml (seats, feet, deck,
+  frame 6, nose, tail rotor), name -> (target position, mesh zones the node must belong to).
 - ``point_zone(name)``: the zone a named point (or pad) belongs to: cockpit, cabin, nose, tail,
   fitting, engine (mode descriptions, the viewer's colours). The study's report zones are the
   lists of data/control.toml ``[zones]`` (user-editable; the shipped ones are this table's
@@ -54,21 +54,27 @@ def point_zone(name: str) -> str:
     return _POINT_ZONES.get(name, "other")
 
 
-def point_targets(p) -> dict[str, tuple[tuple[float, float, float], tuple[str, ...]]]:
-    """Sensor name -> (target position [m], zones the node must belong to); the pads are separate."""
-    floor = p.floor_thickness  # the top of the floor, where seats and feet rest
-    ring_y = CABIN_HALF_WIDTH - p.skin_thickness - p.frame_depth / 2
-    out = {
-        "pilot_seat": ((1.4, 0.45, floor), ("cockpit",)), "copilot_seat": ((1.4, -0.45, floor), ("cockpit",)),
-        "pilot_feet": ((0.6, 0.45, floor), ("cockpit",)), "copilot_feet": ((0.6, -0.45, floor), ("cockpit",)),
-        "frame6_right": ((X_GEARBOX, ring_y, 1.0), ("frame6",)),
-        "frame6_left": ((X_GEARBOX, -ring_y, 1.0), ("frame6",)),
-        "nose_right": ((0.0, 0.3, 0.5), ("cockpit",)), "nose_left": ((0.0, -0.3, 0.5), ("cockpit",)),
-        "tail_rotor": ((0.5 * sum(FIN[0]), FIN[1], 2.2), ("tail",)),
-    }
-    for i, x in enumerate((2.6, 3.9, 5.2, 6.5)):
-        out[f"deck_{2 * i + 1}"] = ((x, 0.8, floor), ("cabin", "frame6"))
-        out[f"deck_{2 * i + 2}"] = ((x, -0.8, floor), ("cabin", "frame6"))
+def point_targets(path=None) -> dict[str, tuple[tuple[float, float, float], tuple[str, ...]]]:
+    """Sensor name -> (target position [m], zones the node must belong to) from ``[points]`` of
+    data/sensors.toml (or ``path``); the pads are separate. Read when the reduced fuselage is
+    loaded, so the file is not part of any mesh or reduction cache key."""
+    from .params_base import ParameterError, read_toml
+    from .paths import data_dir
+    path = data_dir() / "sensors.toml" if path is None else path
+    table = read_toml(path).get("points")
+    if not isinstance(table, dict) or not table:
+        raise ParameterError(f"{path}: table [points] is missing or empty")
+    out = {}
+    for name, entry in table.items():
+        pos = entry.get("position") if isinstance(entry, dict) else None
+        zones = entry.get("zones") if isinstance(entry, dict) else None
+        if (not isinstance(pos, list) or len(pos) != 3 or not all(isinstance(v, (int, float)) for v in pos)
+                or not all(abs(v) <= 100.0 for v in pos)):
+            raise ParameterError(f"{path}: points.{name}.position must be [x, y, z] in m, each within [-100, 100]")
+        if not isinstance(zones, list) or not zones or set(zones) - set(ZONES) or set(entry) - {"position", "zones"}:
+            raise ParameterError(f"{path}: points.{name} needs zones = a non-empty list of {', '.join(ZONES)} "
+                                 "(keys: position, zones)")
+        if name in PADS:
+            raise ParameterError(f"{path}: points.{name}: the pads' names are taken (their top-face centres)")
+        out[name] = (tuple(float(v) for v in pos), tuple(zones))
     return out
-
-

@@ -124,5 +124,7 @@ def ensure_scene(scenario, log=print) -> Path:
         log(f"building the {scenario.preset} plant for the scene")
         plant = build(scenario, log=log)
         return scene_arrays(plant, linearize(plant))
-    inputs = {"format": FORMAT, "preset": scenario.preset, "plant": plant_table(scenario)}
+    from .layout import point_targets
+    inputs = {"format": FORMAT, "preset": scenario.preset, "plant": plant_table(scenario),
+              "points": {k: [list(v[0]), list(v[1])] for k, v in point_targets().items()}}   # snapped after the mesh cache
     return cache.ensure_file("scene", inputs, cache.source_files("davi.model.scene"), compute, log=log)
