@@ -41,6 +41,8 @@ def add_parsers(sub, common, add_subparser) -> None:
     pl.add_argument("--count", metavar="E", type=int, default=4, help="accelerometers to choose (default: 4)")
     pl.add_argument("--candidates", choices=["named", "mesh"], default="named",
                     help="named: the named fuselage points; mesh: every fuselage surface node (default: named)")
+    pl.add_argument("--no-loop-figures", action="store_true",
+                    help="leave out the loop study's rms_maps.png and time_histories.png (default: written)")
     pl.add_argument("--axes", choices=["z", "xyz"], default="z",
                     help="z: vertical accelerometers; xyz: any of the three axes (default: z)")
 
@@ -58,7 +60,8 @@ def cmd_placement(a, run_options: dict) -> int:
     if a.count < 1:
         raise ParameterError(f"--count {a.count}: must be >= 1")
     res = run_placement(Path(a.out), a.preset, a.params, a.control, a.count, a.candidates, a.axes,
-                        a.scheduler, a.jobs, run_options, log=lambda m: print(m, flush=True))
+                        a.scheduler, a.jobs, run_options, log=lambda m: print(m, flush=True),
+                        figures=not a.no_loop_figures)
     _json_copy(a.json, res)
     return 0 if res["loop_status"] == "completed" else 1
 

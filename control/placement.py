@@ -107,8 +107,9 @@ def check_count(count: int, n_candidates: int, kind: str) -> None:
 
 
 def run_placement(out: Path, preset="default", params=None, control_file=None, count=4, kind="named", axes="z",
-                  scheduler=None, jobs=None, run_options=None, log=print) -> dict:
-    """Search, save the controller, run it in the loop; writes placement.json/png; returns the JSON dict."""
+                  scheduler=None, jobs=None, run_options=None, log=print, figures=True) -> dict:
+    """Search, save the controller, run it in the loop; writes placement.json/png (and the loop study's
+    figures unless ``figures`` is False); returns the JSON dict."""
     from davi.control.config import load_control
     from davi.control.placement_search import greedy_exchange
     from davi.control.runs import linear_plant_of
@@ -141,7 +142,7 @@ def run_placement(out: Path, preset="default", params=None, control_file=None, c
     log(f"placement: bound {bound:+.1f} % global with {channels} ({search['evaluations']} evaluations, "
         f"{search_s:.1f} s); seed sets {seeds}; saved [controllers.{name}] in {control_out}")
     study = run_study(out / "loop", preset, params, str(control_out), jobs, controllers=(name,), duration=duration, log=log,
-                      engine="linear", scheduler=scheduler, run_options=run_options)
+                      engine="linear", scheduler=scheduler, run_options=run_options, figures=figures)
     entry = study["controllers"].get(name, {})
     snapped = _snapped(plant, lp, sensors)
     result = {"preset": preset, "candidates": kind, "axes": axes, "count": count, "candidate_count": len(desc),

@@ -169,11 +169,12 @@ def gather_bounds(client, futures: dict, interrupted: bool, log=print) -> tuple[
 
 
 def run_study(out: Path, preset="default", params=None, control_file=None, jobs=None, controllers=CONTROLLER_IDS,
-              duration=None, log=print, engine="exudyn", scheduler=None, store="compact", run_options=None) -> dict:
+              duration=None, log=print, engine="exudyn", scheduler=None, store="compact", run_options=None,
+              figures=True) -> dict:
     """Run everything, write results, study.json and figures into ``out``; returns the study dict.
 
     ``jobs``: workers of the local cluster (default: the cores); ``scheduler``: the address of an
-    existing Dask cluster instead. On Ctrl-C the finished runs are kept, study.json marks the
+    existing Dask cluster instead; ``figures``: False leaves out rms_maps.png and time_histories.png. On Ctrl-C the finished runs are kept, study.json marks the
     missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
     """
     import json
@@ -227,5 +228,6 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     shown = complete_entries(study)
     if "rms_m_s2" in shown["controllers"].get("passive", {}):
         log(study_report.format_tables(shown))
-        study_report.figures(out, shown, preset, params, log)
+        if figures:
+            study_report.figures(out, shown, preset, params, log)
     return study
