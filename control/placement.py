@@ -150,7 +150,8 @@ def run_placement(out: Path, preset="default", params=None, control_file=None, c
               "bound_global_change_pct": bound, "seed_sets_bound_global_change_pct": seeds,
               "loop_global_change_pct": entry.get("rms_change_pct", {}).get("global"),
               "loop_status": entry.get("status"), "controller": name, "control_file": str(control_out),
-              "evaluations": search["evaluations"], "exchanges": search["exchanges"],
+              "evaluations": search["evaluations"], "exact_evaluations": search["exact_evaluations"],
+              "exchanges": search["exchanges"],
               "greedy_change_pct": search["greedy_change_pct"], "search_wall_time_s": search_s,
               "load_case": study.get("load_case"), "wall_time_s": time.perf_counter() - t0}
     (out / "placement.json").write_text(json.dumps(result, indent=1))

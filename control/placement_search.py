@@ -11,8 +11,11 @@ the minimum-norm one where E < 4 (the limit of (G_Sᴴ G_S + ε I)⁻¹ as ε ->
 the trace), and the set's figure is the global change 100 (sqrt(Σ_i |D_g + G_g u_i|² / Σ_i |D_g|²) - 1).
 Only A = G_gᴴ G_g, b = G_gᴴ D_g and |D_g|² per time enter that sum, so a candidate costs a 4 x 4
 solve per time sample. The search is greedy (add the best channel E times) with exchange
-refinement (replace one member by the best outsider while that improves), counting every set
-evaluated.
+refinement (replace one member by the best outsider while that improves). Each step screens every
+candidate with a feasible stand-in for the constrained optimum (the unconstrained one scaled down
+to the force limit where it exceeds it: its figure bounds the exact one from above), then solves
+the ``SHORTLIST`` best exactly (projected gradient) and keeps the best exact one; the figures
+reported are exact. ``evaluations`` counts the sets screened and ``exact_evaluations`` those solved.
 """
 from __future__ import annotations
 
@@ -22,6 +25,7 @@ import numpy as np
 
 RELATIVE_EPSILON = 1e-10
 CHUNK = 256          # candidates evaluated together (memory: T x CHUNK x E x 4 complex)
+SHORTLIST = 12       # screened sets solved exactly per search step
 
 
 @dataclass
@@ -33,22 +37,35 @@ class PlacementProblem:
     c_g: np.ndarray          # (T,) |D_g|²
     force_limit: float | None
     evaluations: int = 0
+    exact_evaluations: int = 0
 
     @property
     def candidates(self) -> int:
         return self.d_c.shape[1]
 
-    def change_pct(self, sets: np.ndarray) -> np.ndarray:
-        """Global change [%] of the bound for each row of ``sets`` (K, E) of candidate indices."""
+    def change_pct(self, sets: np.ndarray, exact: bool = True) -> np.ndarray:
+        """Global change [%] of the bound for each row of ``sets`` (K, E) of candidate indices
+        (``exact`` False: the screening stand-in, an upper bound of it)."""
         sets = np.atleast_2d(np.asarray(sets, dtype=int))
-        self.evaluations += len(sets)
-        return np.concatenate([self._chunk(sets[i:i + CHUNK]) for i in range(0, len(sets), CHUNK)])
+        if exact:
+            self.exact_evaluations += len(sets)
+        else:
+            self.evaluations += len(sets)
+        return np.concatenate([self._chunk(sets[i:i + CHUNK], exact) for i in range(0, len(sets), CHUNK)])
+
+    def best(self, sets: np.ndarray) -> tuple[int, float]:
+        """(row, exact figure) of the best of ``sets``: screened, then the shortlist solved exactly."""
+        screen = self.change_pct(sets, exact=False)
+        short = np.argsort(screen)[:SHORTLIST]
+        exact = self.change_pct(sets[short])
+        k = int(np.argmin(exact))
+        return int(short[k]), float(exact[k])
 
     def optimum(self, members) -> np.ndarray:
         """(T, R) optimal amplitudes of one set."""
         return self._amplitudes(np.atleast_2d(np.asarray(members, dtype=int)))[:, 0]
 
-    def _amplitudes(self, sets: np.ndarray) -> np.ndarray:
+    def _amplitudes(self, sets: np.ndarray, exact: bool = True) -> np.ndarray:
         g = self.g_c[:, sets]                                   # (T, K, E, R)
         d = self.d_c[:, sets]                                   # (T, K, E)
         gh = np.conj(np.swapaxes(g, -1, -2))
@@ -56,14 +73,17 @@ class PlacementProblem:
         eps = RELATIVE_EPSILON * np.trace(a, axis1=-2, axis2=-1).real[..., None, None] * np.eye(a.shape[-1])
         u = -np.linalg.solve(a + eps, (gh @ d[..., None]))[..., 0]     # (T, K, R)
         if self.force_limit is not None:
-            bad = np.abs(u).max(axis=-1) > self.force_limit
+            peak = np.abs(u).max(axis=-1)
+            bad = peak > self.force_limit
+            if bad.any() and not exact:
+                return u * np.minimum(1.0, self.force_limit / np.maximum(peak, 1e-300))[..., None]
             if bad.any():
                 from davi.control.harmonic_optimum import constrained_harmonic_control
                 u[bad] = constrained_harmonic_control(g[bad][:, None], d[bad][:, None], self.force_limit)[:, 0]
         return u
 
-    def _chunk(self, sets: np.ndarray) -> np.ndarray:
-        u = self._amplitudes(sets)
+    def _chunk(self, sets: np.ndarray, exact: bool) -> np.ndarray:
+        u = self._amplitudes(sets, exact)
         quad = np.einsum("tkr,trs,tks->tk", u.conj(), self.a_g, u).real
         cross = 2.0 * np.einsum("tkr,tr->tk", u.conj(), self.b_g).real
         ms = (self.c_g[:, None] + cross + quad).sum(axis=0)
@@ -71,16 +91,16 @@ class PlacementProblem:
 
 
 def greedy_exchange(problem: PlacementProblem, count: int, max_passes: int = 4) -> tuple[list[int], float, dict]:
-    """(chosen candidate indices, their change [%], search log) of the greedy + exchange search."""
+    """(chosen candidate indices, their exact change [%], search log) of the greedy + exchange search."""
     C = problem.candidates
     chosen: list[int] = []
     history = []
     for _ in range(count):
         rest = np.setdiff1d(np.arange(C), chosen)
         sets = np.column_stack([np.tile(chosen, (len(rest), 1)), rest]) if chosen else rest[:, None]
-        values = problem.change_pct(sets)
-        chosen.append(int(rest[np.argmin(values)]))
-        history.append(float(values.min()))
+        k, value = problem.best(sets)
+        chosen.append(int(rest[k]))
+        history.append(value)
     best = float(history[-1])
     exchanges = 0
     for _ in range(max_passes):
@@ -89,10 +109,11 @@ def greedy_exchange(problem: PlacementProblem, count: int, max_passes: int = 4) 
             rest = np.setdiff1d(np.arange(C), chosen)
             sets = np.tile(chosen, (len(rest), 1))
             sets[:, pos] = rest
-            values = problem.change_pct(sets)
-            if values.min() < best - 1e-9:
-                chosen[pos], best, improved = int(rest[np.argmin(values)]), float(values.min()), True
+            k, value = problem.best(sets)
+            if value < best - 1e-6:
+                chosen[pos], best, improved = int(rest[k]), value, True
                 exchanges += 1
         if not improved:
             break
-    return chosen, best, {"greedy_change_pct": history, "exchanges": exchanges, "evaluations": problem.evaluations}
+    return chosen, best, {"greedy_change_pct": history, "exchanges": exchanges, "evaluations": problem.evaluations,
+                          "exact_evaluations": problem.exact_evaluations}

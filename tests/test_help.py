@@ -51,4 +51,4 @@ def test_preset_choices_are_the_same_everywhere():
                 seen.append(name)
                 assert tuple(action.choices) == tuple(PRESETS) and action.default == "default", name
                 assert "(default: default)" in action.help, name
-    assert len(seen) == 7   # modes, scene, equilibrium, study, tone, run, davi-view
+    assert len(seen) == 9   # modes, scene, equilibrium, study, tone, run, robustness, placement, davi-view

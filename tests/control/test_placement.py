@@ -41,7 +41,7 @@ def test_figure_equals_the_constrained_optimum_applied_to_the_global_sensors():
 
 def test_greedy_exchange_ends_in_a_swap_optimum_near_the_brute_force_one():
     # a set's figure depends on the batch it is solved in by ~1e-6 % (the constrained rows' FISTA stops
-    # when the whole batch has converged): comparisons allow 1e-5 %
+    # when the whole batch has converged): comparisons allow 1e-5 %. The exchange stops at 1e-6 % gains.
     prob, _, _ = _synthetic()
     chosen, value, log = greedy_exchange(prob, 3)
     assert value <= log["greedy_change_pct"][-1] + 1e-12
@@ -51,8 +51,11 @@ def test_greedy_exchange_ends_in_a_swap_optimum_near_the_brute_force_one():
         for c in set(range(prob.candidates)) - set(chosen):
             trial = list(chosen)
             trial[pos] = c
-            assert prob.change_pct([trial])[0] >= value - 1e-5
-    assert log["evaluations"] > 0
+            assert prob.change_pct([trial])[0] >= value - 2e-5
+    assert log["evaluations"] > 0 and log["exact_evaluations"] > 0
+    # the screening stand-in is feasible, so it never beats the exact constrained optimum
+    sets = np.array(list(itertools.combinations(range(prob.candidates), 2)))
+    assert np.all(prob.change_pct(sets, exact=False) >= prob.change_pct(sets) - 1e-5)
 
 
 def _control_with(tmp_path, extra: str):
