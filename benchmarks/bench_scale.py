@@ -8,7 +8,9 @@
 runs and figures included) and print the command's wall time with its JSON figures (placement:
 the search's screened and exact evaluations and its own wall time). ``sensitivities`` compares the
 suspension's sensitivities (model/perturb.py) with a full rebuild and linearisation of the plant
-for a fitting and a strut stiffness 30 % up on every unit: the modes in 3-30 Hz. The machine may
+(equilibrium included) for a fitting stiffness, a strut stiffness and a bob mass 30 % up on every
+unit: the modes in 3-30 Hz. The rebuild keeps the nominal leaf tuning k_θ (the build would retune
+it to the changed strut and bob: a scatter is a change at fixed tuning). The machine may
 be shared: compare CPU-light ratios, repeat and report the spread.
 """
 from __future__ import annotations
@@ -73,7 +75,9 @@ def bench_sensitivities(a) -> dict:
         return f[(f > 3.0) & (f < 30.0)]
     out = {"sensitivities_cpu_s": cpu}
     ones = {"bob_mass": 1.0, "leaf": 1.0, "strut": 1.0, "fitting": 1.0}
-    for key, field in (("fitting", "fitting_stiffness"), ("strut", "strut_stiffness")):
+    from davi.model import tuning
+    tuning.flight_tuned_leaf_stiffness = lambda scenario, k=plant.k_theta: k      # fixed tuning (see above)
+    for key, field in (("fitting", "fitting_stiffness"), ("strut", "strut_stiffness"), ("bob_mass", "bob_mass")):
         value = getattr(s.sarib, field)
         value = tuple(1.3 * v for v in value) if isinstance(value, tuple) else 1.3 * value
         t0 = time.process_time()

@@ -61,8 +61,9 @@ class ViewerApp:
     """
 
     def __init__(self, scene, results=(), problems=(), host="127.0.0.1", port=8080,
-                 plain=False, fps=30.0):
+                 plain=False, fps=30.0, studies=None):
         self.scene, self.results, self.problems = scene, list(results), list(problems)
+        self.studies = dict(studies or {})      # placement / robustness summaries (viewer/studies.py)
         self.fps = fps
         self.lock = threading.RLock()
         self.state = ViewState(mode=first_elastic_mode(scene))
@@ -80,6 +81,10 @@ class ViewerApp:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._configure_rendering(plain)
         self.nodes = add_scene_nodes(self.server, scene, self.stack, shadows=not plain)
+        if "placement" in self.studies:
+            from .studies import add_placed_sensors
+            self.placed = add_placed_sensors(self.server, self.studies["placement"], scene,
+                                             float(self.nodes.label_offset[2]) / 1.5)
         self.panels = build_panels(self.server, self)
 
     @property

@@ -145,6 +145,9 @@ def _main(args) -> int:
         print(f"davi-view: cannot show the scene: {exc}", file=sys.stderr)
         return 2
     results, problems = load_results_dir(args.results, scene)
+    from .studies import load_studies
+    studies, study_problems = load_studies(args.results)
+    problems = list(problems) + study_problems
     for problem in problems:
         print(f"davi-view: problem: {problem}", file=sys.stderr)
     print(f"davi-view: scene {scene_path} ({scene.n} coordinates, "
@@ -153,7 +156,7 @@ def _main(args) -> int:
     from .app import ViewerApp   # viser import only once the inputs are known to be fine
 
     plain = args.plain or os.environ.get(PLAIN_ENV, "") not in ("", "0")
-    app = ViewerApp(scene, results, problems, host=args.host, port=args.port, plain=plain)
+    app = ViewerApp(scene, results, problems, host=args.host, port=args.port, plain=plain, studies=studies)
     if args.port and app.port != args.port:      # taken between the check and the start
         app.stop()
         raise ViewerInputError(f"--port {args.port} on {args.host} was taken meanwhile; choose another or use --port 0")

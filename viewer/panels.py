@@ -134,6 +134,8 @@ def build_panels(server, app) -> Panels:
         gui.add_image(plots.transfer_function_image(
             scene.tf_freq_hz, scene.tf_transmissibility, scene.tf_accelerance,
             scene.antiresonance_hz), label="transmissibility, accelerance")
+    from .studies import studies_panel
+    studies_panel(gui, getattr(app, "studies", {}))
     note = None
     if app.results:
         parts.update(_runs_panel(gui, app))
