@@ -20,6 +20,8 @@ import numpy as np
 
 from davi.model.params_base import ParameterError
 
+NOMINAL = -1     # the sample index of the unperturbed aircraft (the reference of the spread)
+
 
 @functools.lru_cache(maxsize=2)
 def _context(preset, params, control_file, ranges_file, options_json):
@@ -48,7 +50,7 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
     from davi.model.simulate import SimulationError, simulate
     c = _context(preset, params, control_file, ranges_file, options_json)
     t0 = time.perf_counter()
-    draw = perturb.draw(c["ranges"], seed, sample)
+    draw = perturb.draw(c["ranges"], seed, sample) if sample >= 0 else perturb.nominal_draw()
     lp = perturb.perturbed_plant(c["lp"], c["sens"], c["zm"], draw)
     engine = LinearEngine(lp, c["scenario"].solver.step_size, LinearEngine.rotations(c["plant"]))
     zones = {"global": zone_points(c["control"].zones, list(c["lp"].sensor_names))["global"]}
@@ -124,6 +126,7 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
     results, failed = [], []
     with dask_client(scheduler, jobs or os.cpu_count() or 1) as client:
         futures = [client.submit(run_sample, *args, seed, i, tuple(controllers), pure=False) for i in range(samples)]
+        nominal = client.submit(run_sample, *args, seed, NOMINAL, tuple(controllers), pure=False)
         from distributed import as_completed
         for k, fut in enumerate(as_completed(futures), 1):
             try:
@@ -134,9 +137,15 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
                 log(f"sample {i} (seed {seed}) failed: {type(exc).__name__}: {exc}")
             if k % max(1, samples // 10) == 0 or k == samples:
                 log(f"[{k}/{samples}] samples after {time.perf_counter() - t0:.1f} s")
+        try:
+            nominal = nominal.result()
+        except Exception as exc:
+            nominal = {"message": f"{type(exc).__name__}: {exc}"}
+            log(f"the nominal aircraft's runs failed: {nominal['message']}")
     results.sort(key=lambda s: s["sample"])
     report = {"samples": len(results), "requested_samples": samples, "seed": seed, "preset": preset,
               "engine": "linear", "controllers": summary(results, controllers), "failed_samples": failed,
+              "nominal": {k: v for k, v in nominal.items() if k != "draw"},
               "ranges_file": str(ranges_file or "data/robustness.toml"),
               "wall_time_s": time.perf_counter() - t0, "per_sample": results}
     if check_projection:

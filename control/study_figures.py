@@ -32,7 +32,7 @@ def run_title(label: str, entry: dict | None) -> str:
         return "passive suspension"
     sensors = entry["error_sensors"]
     listed = ", ".join(sensors) if len(sensors) <= 4 else f"{len(sensors)} channels, every accelerometer z"
-    return f"controller {label.split('_')[1]} ({entry['label']}: {listed})"
+    return f"controller {label.removeprefix('controller_')} ({entry['label']}: {listed})"
 
 
 def _error_points(entry: dict | None, names: list[str], positions: np.ndarray):

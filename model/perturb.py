@@ -104,6 +104,11 @@ def draw(ranges: Ranges, seed: int, sample: int) -> dict:
     return {"zones": {z: list(v) for z, v in zones.items()}, "units": units}
 
 
+def nominal_draw() -> dict:
+    """The draw of the unperturbed aircraft."""
+    return {"zones": {}, "units": {u: {k: 1.0 for k in ("bob_mass", *SPRINGS)} for u in UNIT_NAMES}}
+
+
 @dataclass(frozen=True)
 class Sensitivities:
     """What a draw changes in the linearised plant (see the module docstring)."""

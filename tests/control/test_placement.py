@@ -127,7 +127,29 @@ def test_robustness_command_and_its_bad_input(tmp_path, coarse_linear):
     assert e["diverged_fraction"] == 0.0 and set(e["global_change_pct"]) == {"p5", "p50", "p95"}
     assert set(e["max_force_n"]) == {"p50", "p95"} and e["max_force_n"]["p95"] > 0
     assert (out / "robustness.png").stat().st_size > 0
+    # the unperturbed aircraft, through the same perturbation path, is the nominal linear run
+    from davi.control.metrics import rms_change_pct, zone_points, zone_rms
+    from davi.control.runs import RunSpec, run_one
+    runs = {}
+    for label, cid in (("passive", None), ("controller_3", "3")):
+        info = run_one(RunSpec(label, cid, str(tmp_path / f"{label}.npz"), "coarse", engine="linear", stop_at=1.0,
+                               progress=False))
+        from davi.model.results import SimulationResult
+        runs[label] = SimulationResult.load(info["path"])
+    zones = {"global": zone_points(load_control().zones, runs["passive"].sensor_names)["global"]}
+    change = rms_change_pct(zone_rms(runs["controller_3"], zones), zone_rms(runs["passive"], zones))["global"]
+    assert res["nominal"]["controllers"]["3"]["global_change_pct"] == pytest.approx(change, abs=1e-6)
     for args, message in ((["--samples", "0"], "--samples 0: must be >= 1"),
                           (["--controllers", "3,placed_9"], "unknown controller 'placed_9'")):
         r = _cli("robustness", "--preset", "coarse", "--out", str(out), *args, cwd=tmp_path)
         assert r.returncode == 2 and message in r.stderr, r.stderr
+
+
+def test_placed_sensors_need_the_linear_engine(tmp_path):
+    from davi.control.study import run_study
+    path = _control_with(tmp_path, '\n[controllers.pz]\nlabel = "x"\nchannels = ["s1:z"]\nmu_scale = 1.0\n'
+                                   '[controllers.pz.sensors]\ns1 = [1.0, 0.2, 0.12]\n')
+    with pytest.raises(ParameterError, match="run on --engine linear only"):
+        run_study(tmp_path / "st", "coarse", control_file=str(path), controllers=("pz",), engine="exudyn",
+                  log=lambda m: None)
+    assert not (tmp_path / "st").exists()          # nothing ran

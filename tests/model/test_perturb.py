@@ -69,7 +69,7 @@ def test_suspension_sensitivities_agree_with_a_rebuild(coarse_scenario, coarse_l
     assert shift.max() > 3e-3
     assert error.max() < 1e-3        # the equilibrium's shift, left out, is what remains
     # the nominal draw gives the nominal plant
-    same = pt.perturbed_plant(coarse_linear, sens, zm, {"zones": {}, "units": {u: ones for u in ("FR", "FL", "RR", "RL")}})
+    same = pt.perturbed_plant(coarse_linear, sens, zm, pt.nominal_draw())
     assert np.array_equal(same.K, coarse_linear.K) and np.array_equal(same.M, coarse_linear.M)
 
 
