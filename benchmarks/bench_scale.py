@@ -3,6 +3,7 @@
     python benchmarks/bench_scale.py robustness [--preset default] [--samples 200] [--jobs 2] [--check-projection 2]
     python benchmarks/bench_scale.py placement [--preset default] [--candidates mesh] [--params data/cases/cruise.toml]
     python benchmarks/bench_scale.py sensitivities [--preset default]
+    python benchmarks/bench_scale.py sample [--preset default]
 
 ``robustness`` and ``placement`` run ``davi-simulate`` as a subprocess (cluster start, plant build,
 runs and figures included) and print the command's wall time with its JSON figures (placement:
@@ -10,7 +11,11 @@ the search's screened and exact evaluations and its own wall time). ``sensitivit
 suspension's sensitivities (model/perturb.py) with a full rebuild and linearisation of the plant
 (equilibrium included) for a fitting stiffness, a strut stiffness and a bob mass 30 % up on every
 unit: the modes in 3-30 Hz. The rebuild keeps the nominal leaf tuning k_θ (the build would retune
-it to the changed strut and bob: a scatter is a change at fixed tuning). The machine may
+it to the changed strut and bob: a scatter is a change at fixed tuning). ``sample`` does the same for
+a whole aircraft: cabin payload -1000 kg, cabin and boom stiffness -10 % / +10 %, every unit's bob
++3 %, leaf -5 %, strut +20 %, fitting -30 %: the perturbed linearised plant against a full rebuild
+(fresh reduction, FFRF interface, equilibrium, linearisation), modes in 3-30 Hz and the
+accelerance of every named point to the hub's vertical force and to the actuators at 15-19 Hz. The machine may
 be shared: compare CPU-light ratios, repeat and report the spread.
 """
 from __future__ import annotations
@@ -94,9 +99,58 @@ def bench_sensitivities(a) -> dict:
     return out
 
 
+def bench_sample(a) -> dict:
+    import numpy as np
+    import scipy.linalg as sla
+    from davi.control.runs import linear_plant_of
+    from davi.control.placement import responses
+    from davi.model import perturb, perturb_zones, tuning
+    from davi.model.build import build
+    from davi.model.linear import linearize
+    from davi.model.params import load_scenario
+    s = load_scenario(a.preset)
+    plant, lp = linear_plant_of(a.preset, None, s.key())
+    sens, zm = perturb.sensitivities(plant), perturb_zones.zone_matrices(plant.reduced)
+    zones = {"cabin": (-1000.0, 0.9), "boom": (0.0, 1.1)}
+    unit = {"bob_mass": 1.03, "leaf": 0.95, "strut": 1.2, "fitting": 0.7}
+    draw = {"zones": {z: list(v) for z, v in zones.items()}, "units": {u: dict(unit) for u in sens.bob}}
+    t0 = time.process_time()
+    lp1 = perturb.perturbed_plant(lp, sens, zm, draw)
+    cpu_p = time.process_time() - t0
+    # the rebuild: the same aircraft from its parameters; the leaf spring is the nominal tuning x 0.95
+    tuning.flight_tuned_leaf_stiffness = lambda scenario, k=plant.k_theta: 0.95 * k
+    sr = s.sarib
+    s2 = dataclasses.replace(s, fuselage=perturb_zones.perturbed_params(s.fuselage, zones), sarib=dataclasses.replace(
+        sr, bob_mass=1.03 * sr.bob_mass, strut_stiffness=1.2 * sr.strut_stiffness,
+        fitting_stiffness=tuple(0.7 * v for v in sr.fitting_stiffness),
+        leaf_translation_stiffness=tuple(0.95 * v for v in sr.leaf_translation_stiffness),
+        leaf_rotation_stiffness=0.95 * sr.leaf_rotation_stiffness))
+    t0, w0 = time.process_time(), time.perf_counter()
+    lp2 = linearize(build(s2, log=print))
+    cpu_r, wall_r = time.process_time() - t0, time.perf_counter() - w0
+
+    def hz(m):
+        f = np.sort(np.sqrt(np.abs(sla.eigh(m.K, m.M, eigvals_only=True))) / (2 * np.pi))
+        return f[(f > 3.0) & (f < 30.0)]
+    f0, f1, f2 = hz(lp), hz(lp1), hz(lp2)
+    freq = np.linspace(15.0, 19.0, 41)
+    hub = np.zeros(6)
+    hub[2] = 1.0
+    acc = {}
+    for name, m in (("nominal", lp), ("perturbed", lp1), ("rebuilt", lp2)):
+        d, g = responses(m, freq, hub, m.C_acc)
+        acc[name] = np.concatenate([d[..., None], g], axis=2)
+    rel = lambda x, y: float(np.linalg.norm(x - y) / np.linalg.norm(y))
+    return {"perturb_cpu_s": cpu_p, "rebuild_cpu_s": cpu_r, "rebuild_wall_s": wall_r,
+            "modes_max_shift_pct": float(100 * np.max(np.abs(f2 - f0) / f2)),
+            "modes_max_error_pct": float(100 * np.max(np.abs(f1 - f2) / f2)),
+            "accelerance_change_rel": rel(acc["nominal"], acc["rebuilt"]),
+            "accelerance_error_rel": rel(acc["perturbed"], acc["rebuilt"])}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["robustness", "placement", "sensitivities"])
+    ap.add_argument("what", choices=["robustness", "placement", "sensitivities", "sample"])
     ap.add_argument("--preset", default="default")
     ap.add_argument("--samples", type=int, default=200)
     ap.add_argument("--controllers", default="1,3")
@@ -107,7 +161,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="results/bench_scale")
     a = ap.parse_args()
-    res = {"robustness": bench_robustness, "placement": bench_placement, "sensitivities": bench_sensitivities}[a.what](a)
+    res = {"robustness": bench_robustness, "placement": bench_placement, "sensitivities": bench_sensitivities,
+           "sample": bench_sample}[a.what](a)
     print(json.dumps(res, indent=1))
 
 

@@ -11,7 +11,9 @@ def placement_figure(path: Path, red, result: dict) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     pos = red.node_positions[np.unique(red.surface_faces)]
-    fig, (side, top, bars) = plt.subplots(1, 3, figsize=(15, 4.2), gridspec_kw={"width_ratios": [2, 2, 1.2]})
+    fig = plt.figure(figsize=(13, 6))
+    grid = fig.add_gridspec(2, 2, width_ratios=[2.4, 1])
+    side, top, bars = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[1, 0]), fig.add_subplot(grid[:, 1])
     for ax, (i, j, label) in ((side, (0, 2, "z [m]")), (top, (0, 1, "y [m]"))):
         ax.scatter(pos[:, i], pos[:, j], s=0.3, c="0.8", rasterized=True)
         for s in result["sensors"]:
@@ -20,13 +22,17 @@ def placement_figure(path: Path, red, result: dict) -> Path:
             ax.annotate(s["channel"], (xyz[i], xyz[j]), fontsize=7, xytext=(3, 3), textcoords="offset points")
         ax.set_xlabel("x [m] (aft)"), ax.set_ylabel(label), ax.set_aspect("equal")
     side.set_title(f"{len(result['sensors'])} sensors, {result['candidates']} candidates ({result['axes']})")
-    labels = [f"set {k}" for k in result["seed_sets_bound_global_change_pct"]] + ["placed"]
+    labels = [f"seed set {k}" for k in result["seed_sets_bound_global_change_pct"]] + ["placed"]
     values = list(result["seed_sets_bound_global_change_pct"].values()) + [result["bound_global_change_pct"]]
-    bars.barh(labels, values, color=["0.6"] * (len(labels) - 1) + ["tab:red"])
+    colors = ["0.6"] * (len(labels) - 1) + ["tab:red"]
     if result.get("loop_global_change_pct") is not None:
-        bars.plot(result["loop_global_change_pct"], len(labels) - 1, "k|", ms=18, mew=2, label="placed, in the loop")
-        bars.legend(fontsize=7, loc="lower left")
-    bars.set_xlabel("global RMS change, force-limited bound [%]")
+        labels.append("placed, in the loop")
+        values.append(result["loop_global_change_pct"])
+        colors.append("tab:orange")
+    bars.barh(labels, values, color=colors)
+    for k, v in enumerate(values):
+        bars.annotate(f"{v:.1f} %", (v, k), xytext=(3, 0), textcoords="offset points", va="center", fontsize=8)
+    bars.set_xlabel("global RMS change [%]\nforce-limited bound; loop: measured")
     bars.axvline(0, color="k", lw=0.5)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
