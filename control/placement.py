@@ -24,11 +24,13 @@ SEED_SETS = ("1", "2", "3", "4")
 
 
 def load_samples(scenario, stop_at=None, samples: int = TIME_SAMPLES):
-    """(times, bΩ [Hz], the hub load phasor of bΩ (6,)) of the load case."""
+    """(distinct bΩ [Hz] at ``samples`` instants of the load case, how many instants share each, the hub
+    load phasor of bΩ (6,))."""
     from davi.model.loads import RotorLoad
     rotor = RotorLoad(scenario.rotor_load)
     t = np.linspace(0.0, float(stop_at or scenario.rotor_load.duration), samples)
-    return t, np.array([rotor.frequency_hz(x) for x in t]), rotor.harmonic_phasor(1)
+    f, counts = np.unique(np.round([rotor.frequency_hz(x) for x in t], 9), return_counts=True)
+    return f, counts.astype(float), rotor.harmonic_phasor(1)
 
 
 def responses(lp, freq_hz, hub_phasor, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -57,16 +59,16 @@ def candidates(plant, lp, kind: str, axes: str) -> tuple[list[dict], np.ndarray]
     return desc, rows
 
 
-def build_problem(lp, freq_hz, hub_phasor, rows: np.ndarray, force_limit):
+def build_problem(lp, freq_hz, hub_phasor, rows: np.ndarray, force_limit, weights=None):
     from davi.control.placement_search import PlacementProblem
     d_c, g_c = responses(lp, freq_hz, hub_phasor, rows)
     d_g, g_g = responses(lp, freq_hz, hub_phasor, lp.C_acc)
     gh = np.conj(np.swapaxes(g_g, 1, 2))
     return PlacementProblem(d_c, g_c, gh @ g_g, np.einsum("trk,tk->tr", gh, d_g), np.sum(np.abs(d_g) ** 2, axis=1),
-                            force_limit)
+                            force_limit, weights)
 
 
-def seed_set_changes(lp, control, freq_hz, hub_phasor) -> dict:
+def seed_set_changes(lp, control, freq_hz, hub_phasor, weights=None) -> dict:
     """The seed's sets 1-4 on the placement's figure."""
     from davi.control.config import controller_config
     from davi.control.secondary_path import expand_channels
@@ -78,7 +80,7 @@ def seed_set_changes(lp, control, freq_hz, hub_phasor) -> dict:
         for ch in chans:
             _, name, axis = parse_channel(ch, lp.sensor_names)
             rows.append(lp.C_acc[3 * lp.sensor_names.index(name) + axis])
-        prob = build_problem(lp, freq_hz, hub_phasor, np.array(rows), control.fxlms.force_limit)
+        prob = build_problem(lp, freq_hz, hub_phasor, np.array(rows), control.fxlms.force_limit, weights)
         out[cid] = float(prob.change_pct([list(range(len(rows)))])[0])
     return out
 
@@ -120,23 +122,24 @@ def run_placement(out: Path, preset="default", params=None, control_file=None, c
     duration = run_options.pop("duration", None)
     control = load_control(control_file)
     scenario = study_scenario(preset, params, control_file, duration, run_options)
+    name = f"placed_{count}"
+    src = Path(control_file) if control_file else data_dir() / "control.toml"
+    text = src.read_text()
+    if name in control.controllers:            # before the search: nothing computed is lost
+        raise ParameterError(f"{src}: already has [controllers.{name}]; pass a control file without it")
     plant, lp = linear_plant_of(preset, params, scenario.key())
-    t, f, hub = load_samples(scenario, (run_options or {}).get("stop_at"))
+    f, weights, hub = load_samples(scenario, run_options.get("stop_at"))
     desc, rows = candidates(plant, lp, kind, axes)
     check_count(count, len(desc), kind)
-    log(f"placement: {len(desc)} {kind} candidates ({axes}), {count} sensors, {len(t)} instants of the load case")
-    problem = build_problem(lp, f, hub, rows, control.fxlms.force_limit)
+    log(f"placement: {len(desc)} {kind} candidates ({axes}), {count} sensors, {TIME_SAMPLES} instants of the load "
+        f"case ({len(f)} distinct bΩ)")
+    problem = build_problem(lp, f, hub, rows, control.fxlms.force_limit, weights)
     chosen_idx, bound, search = greedy_exchange(problem, count)
     search_s = time.perf_counter() - t0
     chosen = [desc[i] for i in chosen_idx]
-    seeds = seed_set_changes(lp, control, f, hub)
-    name = f"placed_{count}"
+    seeds = seed_set_changes(lp, control, f, hub, weights)
     table, channels, sensors = controller_table(name, chosen, count)
     out.mkdir(parents=True, exist_ok=True)
-    src = Path(control_file) if control_file else data_dir() / "control.toml"
-    text = src.read_text()
-    if f"[controllers.{name}]" in text:
-        raise ParameterError(f"{src}: already has [controllers.{name}]; pass a control file without it")
     control_out = out / "control.toml"
     control_out.write_text(text.rstrip("\n") + "\n\n# written by davi-simulate placement\n" + table)
     log(f"placement: bound {bound:+.1f} % global with {channels} ({search['evaluations']} evaluations, "

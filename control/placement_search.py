@@ -8,7 +8,8 @@ accelerometers (every named point, three axes): D_g, G_g. For a set S the contro
     u_i = argmin |d_S + G_S u|²   subject to |u_r| <= force_limit   (r = FR FL RR RL),
 
 the minimum-norm one where E < 4 (the limit of (G_Sᴴ G_S + ε I)⁻¹ as ε -> 0, here ε = 1e-10 of
-the trace), and the set's figure is the global change 100 (sqrt(Σ_i |D_g + G_g u_i|² / Σ_i |D_g|²) - 1).
+the trace), and the set's figure is the global change 100 (sqrt(Σ_i w_i |D_g + G_g u_i|² / Σ_i w_i |D_g|²) - 1)
+(w_i: how many of the run's samples share that bΩ; a constant-speed case is one problem).
 Only A = G_gᴴ G_g, b = G_gᴴ D_g and |D_g|² per time enter that sum, so a candidate costs a 4 x 4
 solve per time sample. The search is greedy (add the best channel E times) with exchange
 refinement (replace one member by the best outsider while that improves). Each step screens every
@@ -36,6 +37,7 @@ class PlacementProblem:
     b_g: np.ndarray          # (T, R) G_gᴴ D_g
     c_g: np.ndarray          # (T,) |D_g|²
     force_limit: float | None
+    weights: np.ndarray | None = None     # (T,) weight of each time sample (None: equal)
     evaluations: int = 0
     exact_evaluations: int = 0
 
@@ -86,8 +88,9 @@ class PlacementProblem:
         u = self._amplitudes(sets, exact)
         quad = np.einsum("tkr,trs,tks->tk", u.conj(), self.a_g, u).real
         cross = 2.0 * np.einsum("tkr,tr->tk", u.conj(), self.b_g).real
-        ms = (self.c_g[:, None] + cross + quad).sum(axis=0)
-        return 100.0 * (np.sqrt(np.maximum(ms, 0.0) / self.c_g.sum()) - 1.0)
+        w = np.ones(len(self.c_g)) if self.weights is None else self.weights
+        ms = w @ (self.c_g[:, None] + cross + quad)
+        return 100.0 * (np.sqrt(np.maximum(ms, 0.0) / (w @ self.c_g)) - 1.0)
 
 
 def greedy_exchange(problem: PlacementProblem, count: int, max_passes: int = 4) -> tuple[list[int], float, dict]:

@@ -109,6 +109,9 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
         raise ParameterError(f"robustness --engine {engine}: the perturbed aircraft exist as linearised plants; "
                              "use --engine linear (the default)")
     options = dict(run_options or {})
+    if options.get("path_params"):
+        raise ParameterError("robustness --path-params: every run uses the nominal aircraft's Ŝ (of --params); "
+                             "leave --path-params out")
     control = load_control(control_file)
     for cid in controllers:                                 # bad input fails before anything runs
         controller_config(control, cid)

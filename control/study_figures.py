@@ -22,6 +22,10 @@ def load_case_text(study: dict) -> str:
     lc = study["load_case"]
     parts = [f"{name} {a / 1000:g} kN" if i < 3 else f"{name} {a / 1000:g} kN m"
              for i, (name, a) in enumerate(zip(LOAD_NAMES, lc["hub_amplitudes"])) if a]
+    if "sweep_hz" not in lc:          # tone or speed profile
+        lo, hi = lc["bomega_range_hz"]
+        span = f"{lo:g} Hz" if lo == hi else f"{lo:g}-{hi:g} Hz ({lc['case']})"
+        return f"hub {', '.join(parts) or 'no load'} at bΩ = {span} for {lc['duration_s']:g} s"
     lo, hi = lc["sweep_hz"]
     return f"hub {', '.join(parts) or 'no load'} at bΩ, swept {lo:g} -> {hi:g} Hz in {lc['duration_s']:g} s"
 

@@ -153,3 +153,13 @@ def test_placed_sensors_need_the_linear_engine(tmp_path):
         run_study(tmp_path / "st", "coarse", control_file=str(path), controllers=("pz",), engine="exudyn",
                   log=lambda m: None)
     assert not (tmp_path / "st").exists()          # nothing ran
+
+
+def test_instants_sharing_a_frequency_count_by_weight():
+    prob, _, _ = _synthetic(T=4)
+    rep = [0, 0, 0, 1, 2, 3]                          # instant 0 three times
+    dup = PlacementProblem(prob.d_c[rep], prob.g_c[rep], prob.a_g[rep], prob.b_g[rep], prob.c_g[rep], prob.force_limit)
+    weighted = PlacementProblem(prob.d_c, prob.g_c, prob.a_g, prob.b_g, prob.c_g, prob.force_limit,
+                                weights=np.array([3.0, 1.0, 1.0, 1.0]))
+    sets = [[0, 2], [1, 3, 5]]
+    assert np.allclose(dup.change_pct(sets), weighted.change_pct(sets), rtol=0, atol=1e-5)
