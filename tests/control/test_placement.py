@@ -161,5 +161,5 @@ def test_instants_sharing_a_frequency_count_by_weight():
     dup = PlacementProblem(prob.d_c[rep], prob.g_c[rep], prob.a_g[rep], prob.b_g[rep], prob.c_g[rep], prob.force_limit)
     weighted = PlacementProblem(prob.d_c, prob.g_c, prob.a_g, prob.b_g, prob.c_g, prob.force_limit,
                                 weights=np.array([3.0, 1.0, 1.0, 1.0]))
-    sets = [[0, 2], [1, 3, 5]]
-    assert np.allclose(dup.change_pct(sets), weighted.change_pct(sets), rtol=0, atol=1e-5)
+    for sets in ([[0, 2], [4, 6]], [[1, 3, 5]]):
+        assert np.allclose(dup.change_pct(sets), weighted.change_pct(sets), rtol=0, atol=1e-5)
