@@ -9,9 +9,12 @@ linearised plant of a draw without a new Exudyn build, equilibrium or reduction.
   damping (seed eqs. 4-6) is recomputed from the perturbed reduced matrices.
 - SARIB units, one draw per unit: a bob mass change δm at the bob point adds δm J_bᵀ J_b to M
   (J_b: the bob's displacement rows); a spring scaled by (1 + r) adds r ΔK_s, r ΔD_s, where ΔK_s,
-  ΔD_s are the spring's own contribution to the linearised K and D at the equilibrium (the
-  linearisation with that spring's stiffness and damping doubled, minus the nominal one: K and D
-  are linear in them at a fixed state). Leaf spring, strut and fitting of each unit.
+  ΔD_s are the spring's own contribution to the linearised K and D at the equilibrium: the
+  linearisation with that spring's stiffness and damping doubled, minus the nominal one, K and D
+  being linear in them at a fixed state. The doubled spring keeps its static force (its offset
+  moves so that K (u - offset) is unchanged at the equilibrium): the preload is set by statics, so
+  a stiffer spring carries the same load, and its geometric stiffness stays. Leaf spring, strut
+  and fitting of each unit.
 - Left out (second order): the shift of the static equilibrium with the changed masses and
   springs, and the change of gravity's and the thrust's stiffness with the mass.
 """
@@ -141,18 +144,26 @@ def sensitivities(plant) -> Sensitivities:
         bob[u.name] = j.T @ j
     _, k0, d0 = linearized_system(mbs, exu)
     springs = {}
+    out = exu.OutputVariableType
     for u in plant.units:
         for name in SPRINGS:
             obj = getattr(u, name)
             k6 = np.asarray(mbs.GetObjectParameter(obj, "stiffness"))
             d6 = np.asarray(mbs.GetObjectParameter(obj, "damping"))
+            off = np.asarray(mbs.GetObjectParameter(obj, "offset"))
+            force = np.r_[mbs.GetObjectOutput(obj, out.ForceLocal, configuration=cur),
+                          mbs.GetObjectOutput(obj, out.TorqueLocal, configuration=cur)]
+            strain = np.r_[mbs.GetObjectOutput(obj, out.DisplacementLocal, configuration=cur),
+                           mbs.GetObjectOutput(obj, out.Rotation, configuration=cur)]
             mbs.SetObjectParameter(obj, "stiffness", 2.0 * k6)
             mbs.SetObjectParameter(obj, "damping", 2.0 * d6)
+            mbs.SetObjectParameter(obj, "offset", strain - np.linalg.pinv(2.0 * k6) @ force)   # same static force
             try:
                 _, k1, d1 = linearized_system(mbs, exu)
             finally:
                 mbs.SetObjectParameter(obj, "stiffness", k6)
                 mbs.SetObjectParameter(obj, "damping", d6)
+                mbs.SetObjectParameter(obj, "offset", off)
             springs[(u.name, name)] = (k1 - k0, d1 - d0)
     return Sensitivities(idx, s, plant.scenario.fuselage.damping_ratio, bob, springs, plant.scenario.sarib.bob_mass)
 

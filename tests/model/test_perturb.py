@@ -54,21 +54,32 @@ def _elastic_hz(lp, f_max=30.0):
     return f[(f > 3.0) & (f < f_max)]
 
 
-def test_suspension_sensitivities_agree_with_a_rebuild(coarse_scenario, coarse_linear, sens, zm):
+@pytest.mark.parametrize("spring, field", [("fitting", "fitting_stiffness"), ("strut", "strut_stiffness")])
+def test_suspension_sensitivities_agree_with_a_rebuild(coarse_scenario, coarse_plant, coarse_linear, sens, zm,
+                                                       monkeypatch, spring, field):
+    """30 % stiffer springs on every unit: the sensitivities (at the same static forces) against a full
+    rebuild (new equilibrium and linearisation) at the same leaf tuning (a scatter is a change at fixed tuning)."""
+    from davi.model import tuning
     from davi.model.build import build
     from davi.model.linear import linearize
-    ones = {"bob_mass": 1.0, "leaf": 1.0, "strut": 1.0, "fitting": 1.0}
-    draw = {"zones": {}, "units": {u: {**ones, "fitting": 1.3} for u in ("FR", "FL", "RR", "RL")}}
+    draw = pt.nominal_draw()
+    for u in draw["units"].values():
+        u[spring] = 1.3
     perturbed = _elastic_hz(pt.perturbed_plant(coarse_linear, sens, zm, draw))
     s = coarse_scenario
-    rebuilt = _elastic_hz(linearize(build(dataclasses.replace(s, sarib=dataclasses.replace(
-        s.sarib, fitting_stiffness=tuple(1.3 * x for x in s.sarib.fitting_stiffness))), log=lambda m: None)))
+    value = getattr(s.sarib, field)
+    value = tuple(1.3 * v for v in value) if isinstance(value, tuple) else 1.3 * value
+    monkeypatch.setattr(tuning, "flight_tuned_leaf_stiffness", lambda scenario: coarse_plant.k_theta)
+    rebuilt = _elastic_hz(linearize(build(dataclasses.replace(s, sarib=dataclasses.replace(s.sarib, **{field: value})),
+                                          log=lambda m: None)))
     nominal = _elastic_hz(coarse_linear)
     shift = np.abs(rebuilt - nominal) / rebuilt
     error = np.abs(perturbed - rebuilt) / rebuilt
-    assert shift.max() > 3e-3
-    assert error.max() < 1e-3        # the equilibrium's shift, left out, is what remains
-    # the nominal draw gives the nominal plant
+    assert shift.max() > 5e-4
+    assert error.max() < 0.5 * shift.max() and error.max() < 3e-4     # measured: fitting 0.5 % vs 0.007 %, strut 0.07 % vs 0.02 %
+
+
+def test_the_nominal_draw_is_the_nominal_plant(coarse_linear, sens, zm):
     same = pt.perturbed_plant(coarse_linear, sens, zm, pt.nominal_draw())
     assert np.array_equal(same.K, coarse_linear.K) and np.array_equal(same.M, coarse_linear.M)
 
