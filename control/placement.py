@@ -133,9 +133,10 @@ def run_placement(out: Path, preset="default", params=None, control_file=None, c
     check_count(count, len(desc), kind)
     log(f"placement: {len(desc)} {kind} candidates ({axes}), {count} sensors, {TIME_SAMPLES} instants of the load "
         f"case ({len(f)} distinct bΩ)")
+    t_search = time.perf_counter()
     problem = build_problem(lp, f, hub, rows, control.fxlms.force_limit, weights)
     chosen_idx, bound, search = greedy_exchange(problem, count)
-    search_s = time.perf_counter() - t0
+    search_s = time.perf_counter() - t_search
     chosen = [desc[i] for i in chosen_idx]
     seeds = seed_set_changes(lp, control, f, hub, weights)
     table, channels, sensors = controller_table(name, chosen, count)
@@ -144,19 +145,22 @@ def run_placement(out: Path, preset="default", params=None, control_file=None, c
     control_out.write_text(text.rstrip("\n") + "\n\n# written by davi-simulate placement\n" + table)
     log(f"placement: bound {bound:+.1f} % global with {channels} ({search['evaluations']} evaluations, "
         f"{search_s:.1f} s); seed sets {seeds}; saved [controllers.{name}] in {control_out}")
-    study = run_study(out / "loop", preset, params, str(control_out), jobs, controllers=(name,), duration=duration, log=log,
-                      engine="linear", scheduler=scheduler, run_options=run_options, figures=figures)
-    entry = study["controllers"].get(name, {})
     snapped = _snapped(plant, lp, sensors)
     result = {"preset": preset, "candidates": kind, "axes": axes, "count": count, "candidate_count": len(desc),
               "sensors": [_sensor_entry(c, ch, snapped) for c, ch in zip(chosen, channels)],
               "bound_global_change_pct": bound, "seed_sets_bound_global_change_pct": seeds,
-              "loop_global_change_pct": entry.get("rms_change_pct", {}).get("global"),
-              "loop_status": entry.get("status"), "controller": name, "control_file": str(control_out),
+              "loop_global_change_pct": None, "loop_status": "not run", "controller": name,
+              "control_file": str(control_out),
               "evaluations": search["evaluations"], "exact_evaluations": search["exact_evaluations"],
               "exchanges": search["exchanges"],
               "greedy_change_pct": search["greedy_change_pct"], "search_wall_time_s": search_s,
-              "load_case": study.get("load_case"), "wall_time_s": time.perf_counter() - t0}
+              "wall_time_s": time.perf_counter() - t0}
+    (out / "placement.json").write_text(json.dumps(result, indent=1))       # the search is kept if the loop fails
+    study = run_study(out / "loop", preset, params, str(control_out), jobs, controllers=(name,), duration=duration,
+                      log=log, engine="linear", scheduler=scheduler, run_options=run_options, figures=figures)
+    entry = study["controllers"].get(name, {})
+    result.update(loop_global_change_pct=entry.get("rms_change_pct", {}).get("global"), loop_status=entry.get("status"),
+                  load_case=study.get("load_case"), wall_time_s=time.perf_counter() - t0)
     (out / "placement.json").write_text(json.dumps(result, indent=1))
     from davi.control.placement_figure import placement_figure
     log(f"wrote {out / 'placement.json'}, {placement_figure(out / 'placement.png', plant.reduced, result)}")
