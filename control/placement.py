@@ -103,6 +103,25 @@ def controller_table(name: str, chosen: list[dict], count: int) -> tuple[str, li
     return "\n".join(lines) + "\n", channels, sensors
 
 
+def named_start(plant, lp, mesh_desc: list[dict], freq_hz, hub_phasor, force_limit, weights, count: int, axes: str):
+    """The best set over the named points, as mesh candidate indices (a start of the mesh search's
+    exchange, so the mesh result is never worse than the named one)."""
+    from davi.control.placement_search import greedy_exchange
+    desc, rows = candidates(plant, lp, "named", axes)
+    if count > len(desc):
+        return ()
+    chosen, _, _ = greedy_exchange(build_problem(lp, freq_hz, hub_phasor, rows, force_limit, weights), count)
+    index = {(c["node"], c["axis"]): i for i, c in enumerate(mesh_desc)}
+    start = []
+    for i in chosen:
+        name, axis = desc[i]["channel"].split(":")
+        key = (plant.reduced.points[name], axis)
+        if key not in index:
+            return ()
+        start.append(index[key])
+    return (start,)
+
+
 def check_count(count: int, n_candidates: int, kind: str) -> None:
     if not 1 <= count <= n_candidates:
         raise ParameterError(f"--count {count}: must be in [1, {n_candidates}], the number of {kind} candidates")
@@ -134,8 +153,9 @@ def run_placement(out: Path, preset="default", params=None, control_file=None, c
     log(f"placement: {len(desc)} {kind} candidates ({axes}), {count} sensors, {TIME_SAMPLES} instants of the load "
         f"case ({len(f)} distinct bΩ)")
     t_search = time.perf_counter()
+    starts = named_start(plant, lp, desc, f, hub, control.fxlms.force_limit, weights, count, axes) if kind == "mesh" else ()
     problem = build_problem(lp, f, hub, rows, control.fxlms.force_limit, weights)
-    chosen_idx, bound, search = greedy_exchange(problem, count)
+    chosen_idx, bound, search = greedy_exchange(problem, count, starts=starts)
     search_s = time.perf_counter() - t_search
     chosen = [desc[i] for i in chosen_idx]
     seeds = seed_set_changes(lp, control, f, hub, weights)
@@ -152,7 +172,7 @@ def run_placement(out: Path, preset="default", params=None, control_file=None, c
               "loop_global_change_pct": None, "loop_status": "not run", "controller": name,
               "control_file": str(control_out),
               "evaluations": search["evaluations"], "exact_evaluations": search["exact_evaluations"],
-              "exchanges": search["exchanges"],
+              "exchanges": search["exchanges"], "exchange_from": search["exchange_from"],
               "greedy_change_pct": search["greedy_change_pct"], "search_wall_time_s": search_s,
               "wall_time_s": time.perf_counter() - t0}
     (out / "placement.json").write_text(json.dumps(result, indent=1))       # the search is kept if the loop fails

@@ -26,7 +26,7 @@ import numpy as np
 
 RELATIVE_EPSILON = 1e-10
 CHUNK = 256          # candidates evaluated together (memory: T x CHUNK x E x 4 complex)
-SHORTLIST = 12       # screened sets solved exactly per search step
+SHORTLIST = 24       # screened sets solved exactly per search step
 
 
 @dataclass
@@ -93,8 +93,10 @@ class PlacementProblem:
         return 100.0 * (np.sqrt(np.maximum(ms, 0.0) / (w @ self.c_g)) - 1.0)
 
 
-def greedy_exchange(problem: PlacementProblem, count: int, max_passes: int = 4) -> tuple[list[int], float, dict]:
-    """(chosen candidate indices, their exact change [%], search log) of the greedy + exchange search."""
+def greedy_exchange(problem: PlacementProblem, count: int, max_passes: int = 4, starts=()) -> tuple[list[int], float, dict]:
+    """(chosen candidate indices, their exact change [%], search log) of the greedy + exchange search;
+    the exchange starts from the best of the greedy set and the sets ``starts`` (e.g. the best set of
+    a smaller candidate list: the named points among the mesh nodes)."""
     C = problem.candidates
     chosen: list[int] = []
     history = []
@@ -105,6 +107,11 @@ def greedy_exchange(problem: PlacementProblem, count: int, max_passes: int = 4) 
         chosen.append(int(rest[k]))
         history.append(value)
     best = float(history[-1])
+    started = "greedy"
+    for i, start in enumerate(starts):
+        value = float(problem.change_pct([list(start)])[0])
+        if value < best - 1e-6:
+            chosen, best, started = [int(c) for c in start], value, f"start {i}"
     exchanges = 0
     for _ in range(max_passes):
         improved = False
@@ -118,5 +125,6 @@ def greedy_exchange(problem: PlacementProblem, count: int, max_passes: int = 4) 
                 exchanges += 1
         if not improved:
             break
-    return chosen, best, {"greedy_change_pct": history, "exchanges": exchanges, "evaluations": problem.evaluations,
+    return chosen, best, {"greedy_change_pct": history, "exchange_from": started, "exchanges": exchanges,
+                          "evaluations": problem.evaluations,
                           "exact_evaluations": problem.exact_evaluations}
