@@ -30,8 +30,11 @@ def snap(red, xyz) -> tuple[int, float]:
 
 def acceleration_rows(plant, nodes) -> np.ndarray:
     """(3 k, n) acceleration rows (x, y, z per node) of fuselage mesh nodes about the plant's
-    equilibrium (the linearisation leaves the plant's Current configuration there)."""
+    equilibrium (set as the Current configuration first: after a run it is that run's last state)."""
     from davi.model.linear import CoordinateMap
+    if plant.equilibrium is not None:
+        from davi.model.equilibrium import at_rest
+        at_rest(plant.mbs, plant.exu, plant.equilibrium.q0, ("Current",))
     return CoordinateMap(plant).fuselage_rows(np.asarray(nodes, dtype=int))
 
 

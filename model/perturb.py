@@ -124,10 +124,14 @@ class Sensitivities:
 
 
 def sensitivities(plant) -> Sensitivities:
-    """The sensitivities of ``plant`` (built and at its equilibrium, e.g. after ``linearize``)."""
+    """The sensitivities of ``plant`` about its equilibrium (set first: after a run the plant's state is
+    that run's last one)."""
+    from .equilibrium import at_rest
     from .linear import rigid_point_rows, rotation_rate_map
     from .static_solve import linearized_system
     mbs, exu = plant.mbs, plant.exu
+    if plant.equilibrium is not None:
+        at_rest(mbs, exu, plant.equilibrium.q0)
     cur = exu.ConfigurationType.Current
     frame = mbs.GetNodeODE2Index(plant.fuselage.node_rigid)
     modal = mbs.GetNodeODE2Index(plant.fuselage.node_modal)

@@ -82,7 +82,10 @@ def test_named_controllers_load_and_bad_names_fail(tmp_path):
 
 def test_a_placed_sensor_on_a_named_point_has_its_rows(coarse_plant, coarse_linear):
     from davi.control.placement_sensors import with_sensors
+    from davi.model.equilibrium import at_rest
     red = coarse_plant.reduced
+    q = np.asarray(coarse_plant.equilibrium.q0) + 1e-3     # as after a run: Current is not the equilibrium
+    at_rest(coarse_plant.mbs, coarse_plant.exu, q, ("Current",))
     xyz = red.node_positions[red.points["deck_3"]] + np.array([0.0, 0.0, 1e-4])
     _, lp, snapped = with_sensors(coarse_plant, coarse_linear, {"probe": tuple(xyz)})
     assert snapped["probe"]["node"] == red.points["deck_3"] and snapped["probe"]["distance_m"] < 1e-3
