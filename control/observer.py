@@ -35,7 +35,10 @@ diverged at g = 1/4 to 1/6 on the seats' 17 Hz tone (the 16-18 Hz modes ring for
 
 The gain follows the loop's own error: g_b = g until ``PERSISTENCE`` periods in a row have an
 error power |ê_b|² above ``ERROR_RATIO`` x the disturbance estimate's |z_b|² (the control adds
-vibration: a path error beyond the margin below); then g_b halves (down to g_slow = 1 /
+vibration: a path error beyond the margin below) -- |z_b|² taken no lower than ``NOTCH_FLOOR`` x its
+running mean over 1 / g_slow periods, since where the passive level dips (the 17 Hz notch of the
+sweep, ~30 dB down) the residual of the tracking alone exceeds it and a cut there only slows the
+tracking out of the notch; then g_b halves (down to g_slow = 1 /
 ``slow_time_constant_periods``) and the gain it recovers to (by the factor 1 + g_slow per period) is
 lowered by ``CEILING_FACTOR``: the loop settles on a gain it tolerates.
 
@@ -66,6 +69,7 @@ __all__ = ["PhasorObserver", "regularised_solve"]
 TWO_PI = 2.0 * math.pi
 ERROR_RATIO = 1.5        # error / disturbance-estimate power above which the gain is halved (+1.8 dB)
 CEILING_FACTOR = 0.8     # ... and the gain it recovers to lowered by this factor
+NOTCH_FLOOR = 0.1       # the disturbance power compared with is at least this x its running mean (-10 dB)
 PERSISTENCE = 3          # periods in a row above that ratio before the gain is lowered
 
 
@@ -108,6 +112,7 @@ class PhasorObserver:
             raise ValueError(f"force_limit must be positive and finite (N) or None, got {force_limit!r}")
         self.gain = self.gain_now = self.gain_ceiling = 1.0 / float(time_constant_periods)
         self._over = 0                           # periods in a row with the error above the disturbance estimate
+        self._mean_z_power = None                # running mean of |z|² (time constant 1 / g_slow periods)
         self.slow_gain = self.gain if slow_time_constant_periods is None else min(self.gain, 1.0 / slow_time_constant_periods)
         self.source_reg, self.effort_reg = float(source_reg), float(effort_reg)
         self.force_limit, self.max_source = force_limit, float(max_source)
@@ -151,9 +156,14 @@ class PhasorObserver:
 
     def _schedule(self, error_power: float, disturbance_power: float) -> None:
         """The gain follows the loop's own error: halved (down to g_slow) at a block whose error power
-        exceeds ``ERROR_RATIO`` x the disturbance estimate's (the control adds vibration), else
+        exceeds ``ERROR_RATIO`` x the disturbance estimate's, or ``NOTCH_FLOOR`` x its running mean
+        when that is larger (the control adds vibration), else
         raised by the factor 1 + g_slow per period back to g."""
-        self._over = self._over + 1 if error_power > ERROR_RATIO * disturbance_power else 0
+        m = self._mean_z_power
+        m = disturbance_power if m is None else m + self.slow_gain * (disturbance_power - m)
+        self._mean_z_power = m
+        reference = max(disturbance_power, NOTCH_FLOOR * m)     # no false alarm where the passive level dips
+        self._over = self._over + 1 if error_power > ERROR_RATIO * reference else 0
         if self._over >= PERSISTENCE:
             self.gain_now = max(self.slow_gain, 0.5 * self.gain_now)
             self.gain_ceiling = max(self.slow_gain, CEILING_FACTOR * self.gain_ceiling)

@@ -77,6 +77,19 @@ def test_the_error_schedule_finds_a_gain_the_path_error_tolerates():
     assert np.allclose(S @ obs.amplitudes[0], P @ F, rtol=1e-2)
 
 
+@pytest.mark.parametrize("dip_error, cut", [(0.05, False), (0.5, True)])
+def test_the_schedule_ignores_a_dip_of_the_disturbance_but_not_an_error_above_its_usual_level(dip_error, cut):
+    """A notch of the passive level (disturbance power 1 -> 0.01 for 10 periods): a tracking residual of 0.05
+    there (5x the dip, below 1.5 x 0.1 x the running mean ~ 0.15) keeps the gain; an error of 0.5 cuts it."""
+    obs = PhasorObserver((1,), 2, 2, 2, 4.0, slow_time_constant_periods=24.0)
+    for _ in range(30):
+        obs._schedule(0.01, 1.0)
+    for _ in range(10):
+        obs._schedule(dip_error, 0.01)
+    assert (obs.gain_now < obs.gain) == cut
+    assert (obs.gain_ceiling < obs.gain) == cut
+
+
 def test_force_limit_and_effort_weight():
     S, P, F = plant()
     obs = PhasorObserver((1,), 3, 3, 2, 1.0, source_reg=0.0, effort_reg=0.5, force_limit=1e-3)
