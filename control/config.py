@@ -45,6 +45,10 @@ class FxlmsParams:
                                                      "period of bΩ")
     observer_slow_time_constant_periods: float = positive("periods", "observer: the slowest update (1 / gain) the "
                                                           "gain is lowered to while the error exceeds the disturbance")
+    observer_start_gain: float = quantity("-", 0.0, 1.0, doc="observer: gain floor of the hub-load update of a "
+                                          "controller started with the run (from rest); 0 or <= 1 / time constant: none")
+    observer_start_periods: float = positive("periods", "observer: e-folding of that floor's relaxation to "
+                                             "1 / observer_time_constant_periods", hi=1e4)
     observer_source_reg: float = quantity("-", 0.0, 1.0, doc="observer: regularisation of the hub-load update, "
                                           "relative to tr(PᴴP) / 6")
     observer_effort_reg: float = quantity("-", 0.0, 1.0, doc="observer: effort weight β relative to tr(ŜᴴŜ) / R")

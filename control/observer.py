@@ -40,7 +40,11 @@ running mean over 1 / g_slow periods, since where the passive level dips (the 17
 sweep, ~30 dB down) the residual of the tracking alone exceeds it and a cut there only slows the
 tracking out of the notch; then g_b halves (down to g_slow = 1 /
 ``slow_time_constant_periods``) and the gain it recovers to (by the factor 1 + g_slow per period) is
-lowered by ``CEILING_FACTOR``: the loop settles on a gain it tolerates.
+lowered by ``CEILING_FACTOR``: the loop settles on a gain it tolerates.  Start-up from rest (a
+controller started with the run, ``start_gain`` given): the load fades in and the plant rings up
+while the estimate lags, so the gain is kept above ``g + (g_0 - g) e^(-b / n_0)`` (``start_gain``
+g_0, ``start_periods`` n_0, b the completed blocks) until the first gain cut ends it for good; a
+later switch-on onto a steady disturbance keeps g (the adapter passes no start gain).
 
 Why it converges (quasi-static plant, one harmonic, true path S, x = P F̂): with Ŝ = S,
 ``z_b = P F`` whatever Y is -- the observation does not depend on the command, the loop is open
@@ -96,7 +100,7 @@ class PhasorObserver:
 
     def __init__(self, harmonics, n_actuators, n_sensors, n_sources, time_constant_periods=2.0,
                  source_reg=1e-3, effort_reg=1e-3, force_limit=None, max_source=1e12, transient=None,
-                 sample_period=None, slow_time_constant_periods=None):
+                 sample_period=None, slow_time_constant_periods=None, start_gain=None, start_periods=1.0):
         self.harmonics = tuple(_check_positive_int("harmonic", h) for h in harmonics)
         if not self.harmonics or len(set(self.harmonics)) != len(self.harmonics):
             raise ValueError(f"harmonics must be distinct integers >= 1, got {harmonics!r}")
@@ -115,6 +119,12 @@ class PhasorObserver:
         self._mean_z_power = None                # running mean of |z|² (time constant 1 / g_slow periods)
         self.slow_gain = self.gain if slow_time_constant_periods is None else min(self.gain, 1.0 / slow_time_constant_periods)
         self.source_reg, self.effort_reg = float(source_reg), float(effort_reg)
+        if start_gain is not None and not (math.isfinite(start_gain) and 0 < start_gain <= 1):
+            raise ValueError(f"start_gain must be in (0, 1] or None, got {start_gain!r}")
+        if not (math.isfinite(start_periods) and start_periods > 0):
+            raise ValueError(f"start_periods must be finite and > 0 (periods), got {start_periods!r}")
+        self.start_gain, self.start_periods = start_gain, float(start_periods)
+        self._starting = start_gain is not None and start_gain > self.gain   # the start-up floor is on
         self.force_limit, self.max_source = force_limit, float(max_source)
         H = len(self.harmonics)
         self._Y = np.zeros((H, self.n_actuators), dtype=complex)
@@ -165,10 +175,19 @@ class PhasorObserver:
         reference = max(disturbance_power, NOTCH_FLOOR * m)     # no false alarm where the passive level dips
         self._over = self._over + 1 if error_power > ERROR_RATIO * reference else 0
         if self._over >= PERSISTENCE:
+            self._starting = False               # a gain cut ends the start-up floor for good
             self.gain_now = max(self.slow_gain, 0.5 * self.gain_now)
             self.gain_ceiling = max(self.slow_gain, CEILING_FACTOR * self.gain_ceiling)
         else:
             self.gain_now = min(self.gain_ceiling, self.gain_now * (1.0 + self.slow_gain))
+
+    @property
+    def gain_used(self) -> float:
+        """The update's gain at this block: g_b of the schedule, not below the start-up floor
+        g + (g_0 - g) e^(-b / n_0) (b completed blocks) while that is on (module docstring)."""
+        if not self._starting:
+            return self.gain_now
+        return max(self.gain_now, self.gain + (self.start_gain - self.gain) * math.exp(-self.blocks / self.start_periods))
 
     def _command_map(self, S, P) -> np.ndarray:
         """(R, n): Y = (Ŝ^H Ŝ + beta I)^-1 Ŝ^H P F."""
@@ -220,7 +239,7 @@ class PhasorObserver:
         for i, (S, P, z) in enumerate(zip(s_hats, p_hats, zs)):
             command = self._command_map(S, P)
             kept[i] = command @ self._F[i]
-            self._F[i] += self.gain_now * regularised_solve(P, z - P @ self._F[i], self.source_reg)
+            self._F[i] += self.gain_used * regularised_solve(P, z - P @ self._F[i], self.source_reg)
             self._Y[i] = command @ self._F[i]
         if self.force_limit is not None:
             self._Y[...] = project_amplitude_sum(self._Y, self.force_limit)

@@ -24,12 +24,15 @@ def primary_path(lp, channels, band_hz, points: int, harmonics, step_size: float
 
 
 class ObserverController(FxlmsController):
-    """Sampled hub-load observer: ``path`` as for FxlmsController, ``primary`` from :func:`primary_path`."""
+    """Sampled hub-load observer: ``path`` as for FxlmsController, ``primary`` from :func:`primary_path`;
+    ``start_gain`` / ``start_periods``: the observer's start-up floor, used only when the controller
+    starts with the run (``switch_on_time`` 0: the plant at rest, the load fading in)."""
 
     def __init__(self, path: SecondaryPath, primary: SecondaryPath, step_size: float,
                  time_constant_periods: float, source_reg: float, effort_reg: float,
                  force_limit: float | None = None, switch_on_time: float = 0.0, transient=None,
-                 slow_time_constant_periods: float | None = None, **sampling):
+                 slow_time_constant_periods: float | None = None, start_gain: float | None = None,
+                 start_periods: float = 1.0, **sampling):
         super().__init__(path, step_size, time_constant_periods, force_limit=force_limit,
                          switch_on_time=switch_on_time, **sampling)
         self.primary = primary
@@ -38,7 +41,9 @@ class ObserverController(FxlmsController):
         self.fxlms = PhasorObserver(self.harmonics, path.table.shape[2], len(self.channels),
                                     primary.table.shape[2], time_constant_periods, source_reg, effort_reg,
                                     force_limit, transient=transient, sample_period=1.0 / self.sample_rate_hz,
-                                    slow_time_constant_periods=slow_time_constant_periods)
+                                    slow_time_constant_periods=slow_time_constant_periods,
+                                    start_gain=start_gain if start_gain and switch_on_time <= 0.0 else None,
+                                    start_periods=start_periods)
 
     def effort_weights(self, frequency_hz: float) -> list[float]:
         """β_h of each harmonic at bΩ = ``frequency_hz`` (the observer's effort weight)."""

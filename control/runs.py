@@ -111,7 +111,8 @@ def make_controller(lp, scenario, control: ControlParams, controller_id: str, sw
         return ObserverController(path, primary, scenario.solver.step_size, f.observer_time_constant_periods,
                                   f.observer_source_reg, f.observer_effort_reg, force_limit=f.force_limit,
                                   switch_on_time=switch_on, transient=transient,
-                                  slow_time_constant_periods=f.observer_slow_time_constant_periods, **sampling)
+                                  slow_time_constant_periods=f.observer_slow_time_constant_periods,
+                                  start_gain=f.observer_start_gain, start_periods=f.observer_start_periods, **sampling)
     return FxlmsController(path, scenario.solver.step_size, f.time_constant_periods, leak=f.leak,
                            force_limit=f.force_limit, switch_on_time=switch_on,
                            normalized=f.normalized, mu_scale=cfg.mu_scale if mu_scale is None else mu_scale,

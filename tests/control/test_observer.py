@@ -90,6 +90,20 @@ def test_the_schedule_ignores_a_dip_of_the_disturbance_but_not_an_error_above_it
     assert (obs.gain_ceiling < obs.gain) == cut
 
 
+def test_start_floor_relaxes_to_the_tracking_gain_and_ends_at_a_gain_cut():
+    obs = PhasorObserver((1,), 2, 2, 2, 4.0, slow_time_constant_periods=24.0, start_gain=0.6, start_periods=15.0)
+    for b in (0, 15, 60):
+        obs.blocks = b
+        assert obs.gain_used == pytest.approx(0.25 + 0.35 * np.exp(-b / 15.0))
+    obs.blocks = 5
+    for _ in range(3):
+        obs._schedule(10.0, 1.0)          # the error outgrows the disturbance: cut, and the floor is off for good
+    assert obs.gain_used == obs.gain_now < 0.25
+    assert PhasorObserver((1,), 2, 2, 2, 4.0, start_gain=0.2).gain_used == 0.25     # a floor below g: none
+    with pytest.raises(ValueError, match="start_gain must be in"):
+        PhasorObserver((1,), 2, 2, 2, 4.0, start_gain=1.5)
+
+
 def test_force_limit_and_effort_weight():
     S, P, F = plant()
     obs = PhasorObserver((1,), 3, 3, 2, 1.0, source_reg=0.0, effort_reg=0.5, force_limit=1e-3)
@@ -131,6 +145,7 @@ def test_algorithm_global_and_per_controller(tmp_path):
     ('^algorithm = "', 'algorithm = "lms', r"fxlms\.algorithm = '.*' is not one of"),
     ("^observer_time_constant_periods = ", "observer_time_constant_periods = -", r"fxlms\.observer_time_constant_periods"),
     ("^observer_effort_reg = [^ ]*", "observer_effort_reg = 2.0", r"fxlms\.observer_effort_reg = 2\.0 is outside the allowed range"),
+    ("^observer_start_gain = [^ ]*", "observer_start_gain = 1.5", r"fxlms\.observer_start_gain = 1\.5 is outside the allowed range"),
 ])
 def test_bad_settings_name_file_and_key(tmp_path, old, new, pattern):
     text = SHIPPED.read_text()
