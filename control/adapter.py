@@ -92,7 +92,8 @@ class FxlmsController:
         self.zero = np.zeros(self.fxlms.n_actuators)
         self._queue = deque([self.zero] * self.delay)
         self._held = self.zero
-        self.log_t, self.log_w = [], []
+        self._at = (None, None, None)      # (bΩ estimate, its mu, its Ŝ list): the tachometer's estimate
+        self.log_t, self.log_w = [], []    # holds between pulses, so consecutive samples share them
 
     def s_hats(self, frequency_hz: float) -> list[np.ndarray]:
         """The controller's Ŝ of each harmonic at bΩ = ``frequency_hz``."""
@@ -115,7 +116,7 @@ class FxlmsController:
 
     def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
         estimate = self.reference(t, phase, frequency_hz)       # the sensor sees every step
-        if int(round(t / self.h)) % self.m:
+        if self.m > 1 and int(round(t / self.h)) % self.m:
             return self._held                                    # zero-order hold between samples
         if t < self.switch_on_time or estimate is None:
             y = self.zero
@@ -131,8 +132,12 @@ class FxlmsController:
 
     def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
         """One controller sample with the estimated phase and bΩ: the commands (R,) [N]."""
-        self.fxlms.mu = self.mu_for(f_hat)
-        return self.fxlms.step(phase_hat, self.s_hats(f_hat), signals)
+        f_last, mu, s_hats = self._at
+        if f_hat != f_last or self.fxlms.mu != mu:
+            mu, s_hats = self.mu_for(f_hat), self.s_hats(f_hat)
+            self.fxlms.mu = mu
+            self._at = (f_hat, self.fxlms.mu, s_hats)
+        return self.fxlms.step(phase_hat, s_hats, signals)
 
     def state_history(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (K,), weights (K, 2 R H): harmonic 1's w_FR0, w_FR1, w_FL0, ..., then harmonic 2's)

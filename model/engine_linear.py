@@ -61,8 +61,12 @@ class LinearEngine:
 
     @classmethod
     def for_plant(cls, plant, lp: LinearPlant | None = None) -> "LinearEngine":
-        """The engine of an Exudyn plant, linearised by ``model.linear.linearize`` unless ``lp`` is given."""
+        """The engine of an Exudyn plant, linearised by ``model.linear.linearize`` unless ``lp`` is given,
+        or of a :class:`~davi.model.linear_model.LinearModel`."""
         from .linear import linearize
+        from .linear_model import LinearModel
+        if isinstance(plant, LinearModel):
+            return plant.engine()
         return cls(lp if lp is not None else linearize(plant), plant.scenario.solver.step_size,
                    cls.rotations(plant))
 
@@ -97,28 +101,30 @@ class LinearEngine:
         # gives the channels; z_k stays complex for the modal update
         m2 = 2 * self.sys.m
         yc = np.hstack([self.sys.interleaved(rows.Yz), yu])
-        g1 = np.stack([self.act.Gz1.real, self.act.Gz1.imag], axis=1).reshape(-1, self.act.Gz1.shape[1])
+        # the actuators' modal input, interleaved like z; column-major: the fastest product with f (4,)
+        g1 = np.asfortranarray(np.stack([self.act.Gz1.real, self.act.Gz1.imag], axis=1).reshape(-1, self.act.Gz1.shape[1]))
         # actuator forces are internal (equal and opposite at the bob): they move no rigid-body mode
         rigid = np.abs(gr1).max(initial=0.0) > 1e-6 * np.abs(g1).max(initial=1e-300)
         V = np.zeros((len(t), m2 + U.shape[1]))
         Z, U = V[:, :m2].view(complex), V[:, m2:]
         X = np.zeros((len(t), 2 * self.sys.r))
-        control, times = logic.control, t.tolist()
+        logic.schedule(t)
+        control, dot, mul = logic.control_at, np.dot, np.multiply
         for k in range(n_steps):
-            signals = e_hub[k] + yc @ V[k]
+            signals = e_hub[k] + dot(yc, V[k])
             if rigid:
                 signals += yr @ X[k]
-            f = control(times[k + 1], signals)
+            f = control(k + 1, signals)
             if f is None:
                 return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
-            z = Z[k + 1]
-            np.multiply(ez, Z[k], out=z)
-            z += (g1 @ f).view(complex)
+            mul(ez, Z[k], out=Z[k + 1])
+            zr = V[k + 1, :m2]
+            zr += dot(g1, f)              # the same z_{k+1}, updated through its real view
             U[k + 1] = f
             if rigid:
                 X[k + 1] = phi_r @ X[k] + gr1 @ f
         signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
-        logic.last_signals(times[n_steps], signals)
+        logic.last_signals(float(t[n_steps]), signals)
         return U, (Z, X), n_steps
 
     def run(self, logic: StepLogic, duration: float) -> dict:

@@ -100,6 +100,20 @@ class StepLogic:
     def control(self, t: float, signals: np.ndarray) -> np.ndarray | None:
         """Forces (4,) for the step ending at t from ``signals`` read at t - h; None: no forces (passive),
         or stop the run when :attr:`stop` says why (SIGINT/SIGTERM included)."""
+        return self._control(t, self.load.phase_rad(t), self.load.frequency_hz(t), signals)
+
+    def schedule(self, t: np.ndarray) -> None:
+        """Tabulate the rotor phase and bΩ on a time grid known in advance (the linear engine's), for
+        :meth:`control_at`; the same numbers as :meth:`control` evaluates step by step."""
+        self._grid = (np.asarray(t, dtype=float).tolist(), np.asarray(self.load.phase_rad(t), dtype=float).tolist(),
+                      np.asarray(self.load.frequency_hz(t), dtype=float).tolist())
+
+    def control_at(self, k: int, signals: np.ndarray) -> np.ndarray | None:
+        """:meth:`control` for the step ending at the k-th time of :meth:`schedule`'s grid."""
+        t, phase, freq = self._grid
+        return self._control(t[k], phase[k], freq[k], signals)
+
+    def _control(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray | None:
         if interrupt.requested() is not None:         # stop before this step
             self.stop.append(f"interrupted at t = {t - self.h:.4f} s")
             return None
@@ -114,7 +128,7 @@ class StepLogic:
                 self.stop.append(f"error signals out of bounds ({peak:.3g}) at t = {t - self.h:.4f} s")
                 return None
         try:
-            forces = self.controller.update(t, self.load.phase_rad(t), self.load.frequency_hz(t), signals)
+            forces = self.controller.update(t, phase, frequency_hz, signals)
             if type(forces) is not np.ndarray or forces.dtype != np.float64:
                 forces = np.asarray(forces, dtype=float)
             if forces.shape != (self.n_act,) or not math.isfinite(forces @ forces):
