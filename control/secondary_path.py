@@ -50,7 +50,7 @@ def channel_response(lp: LinearPlant, channels, freq_hz, inputs: np.ndarray) -> 
     w = 2 * np.pi * freq_hz
     rows, kinds = channel_rows(lp, channels)
     factors = [lp.strut_stiffness + 1j * w * lp.strut_damping if k == "strut" else -(w ** 2) + 0j for k in kinds]
-    return np.array(factors).T[:, :, None] * np.einsum("en,fnk->fek", rows, q)
+    return np.array(factors).T[:, :, None] * (rows @ q)          # (F, E, k); a BLAS product, not einsum
 
 
 def channel_rows(lp: LinearPlant, channels) -> tuple[np.ndarray, list[str]]:
