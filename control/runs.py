@@ -7,7 +7,6 @@ nothing depends on the process or the machine that ran it.
 from __future__ import annotations
 
 import dataclasses
-import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -129,23 +128,35 @@ def path_plant(spec: RunSpec, log=lambda m: None):
     return linearize(build(load_scenario(spec.preset, spec.path_params), log=log))
 
 
-@functools.lru_cache(maxsize=2)
-def linear_plant_of(preset: str, params: str | None, plant_key: str):
-    """(plant, its linearisation), built once per process and plant parameters (``plant_key``:
-    ``Scenario.key()``; the load case and solver are replaced per run)."""
-    from davi.model.build import build
-    from davi.model.linear import linearize
-    from davi.model.params import load_scenario
-    plant = build(load_scenario(preset, params), log=lambda m: None)
-    return plant, linearize(plant)
+_LINEAR_MODELS: dict = {}     # this process's linear models and engines, by plant tables (a worker runs many tasks)
 
 
-@functools.lru_cache(maxsize=2)
-def _linear_engine(preset: str, params: str | None, plant_key: str, step_size: float):
-    """The linear engine of that plant at that step, built once per process."""
-    from davi.model.engine_linear import LinearEngine
-    plant, lp = linear_plant_of(preset, params, plant_key)
-    return LinearEngine(lp, step_size, LinearEngine.rotations(plant))
+def _linear_entry(scenario) -> tuple:
+    """(LinearModel of ``scenario``'s plant, its engines {step size: LinearEngine}) of this process."""
+    import json
+    from davi.model.linear_model import cached_linear_model, plant_inputs
+    key = json.dumps(plant_inputs(scenario), sort_keys=True, default=str)
+    if key not in _LINEAR_MODELS:
+        if len(_LINEAR_MODELS) >= 2:
+            _LINEAR_MODELS.pop(next(iter(_LINEAR_MODELS)))
+        _LINEAR_MODELS[key] = (cached_linear_model(scenario), {})
+    return _LINEAR_MODELS[key]
+
+
+def linear_model_of(scenario):
+    """(:class:`~davi.model.linear_model.LinearModel` of ``scenario``'s plant with that scenario, its
+    linearised plant): from the cache (built, linearised and stored on a miss), once per process."""
+    model = _linear_entry(scenario)[0]
+    return model.with_scenario(scenario), model.lp
+
+
+def _linear_engine(scenario):
+    """The linear engine of that plant at the scenario's step, built once per process."""
+    model, engines = _linear_entry(scenario)
+    h = scenario.solver.step_size
+    if h not in engines:
+        engines[h] = model.engine(h)
+    return engines[h]
 
 
 def placed_plant(spec: RunSpec, control: ControlParams, plant, lp, engine):
@@ -171,11 +182,11 @@ def plant_for(spec: RunSpec, scenario):
     """(plant with the run's scenario, linearised plant, linear engine or None) for ``spec``.
 
     The Exudyn engine gets a freshly built plant (its state is the integrator's); the linear
-    engine reuses the one built for the same plant parameters and step in this process."""
+    engine gets the plant's :class:`~davi.model.linear_model.LinearModel` (cached, no Exudyn
+    model) and reuses its engine for the same plant parameters and step in this process."""
     if spec.engine == "linear":
-        plant, lp = linear_plant_of(spec.preset, spec.params, scenario.key())
-        engine = _linear_engine(spec.preset, spec.params, scenario.key(), scenario.solver.step_size)
-        return dataclasses.replace(plant, scenario=scenario), lp, engine
+        model, lp = linear_model_of(scenario)
+        return model, lp, _linear_engine(scenario)
     from davi.model.build import build
     from davi.model.linear import linearize
     plant = build(scenario, log=lambda m: None)
@@ -186,7 +197,10 @@ def run_one(spec: RunSpec) -> dict:
     """Build, (linearise,) simulate and save one run; returns {label, path, status, wall_time_s, ...}.
 
     A run that stops early saves its partial result and reports why; it does not raise.
+    ``cpu_time_s``: the task's CPU time in its process, building included.
     """
+    import time
+    cpu0 = time.process_time()
     from davi.model import interrupt
     from davi.model.provenance import record_provenance
     from davi.model.simulate import SimulationError, simulate
@@ -227,6 +241,7 @@ def run_one(spec: RunSpec) -> dict:
         path = res.save(spec.out, store=spec.store)
     info = {"label": spec.label, "path": str(Path(path)), "status": res.meta["status"],
             "wall_time_s": res.meta["wall_time_s"], "engine": spec.engine,
+            "cpu_time_s": time.process_time() - cpu0,
             "warnings": list(res.meta.get("warnings", []))}
     if message:
         info["message"] = message

@@ -94,15 +94,33 @@ def _exudyn_outputs(plant: Plant) -> dict:
             "actuator_velocity": vel, "q": q, "qdd_second_moment": second_moment(qdd)}
 
 
-def run_meta(plant: Plant, label: str, duration: float, engine: str, wall_time_s: float) -> dict:
-    """The metadata every result carries, whichever engine made it."""
-    sc = plant.scenario
-    meta = {"label": label, "preset": sc.preset, "mesh_hash": plant.reduced.cache_key, "engine": engine,
-            "n_coordinates": plant.mbs.systemData.ODE2Size(),
+def plant_facts(plant: Plant) -> dict:
+    """The plant's part of the metadata every result carries."""
+    return {"mesh_hash": plant.reduced.cache_key, "n_coordinates": plant.mbs.systemData.ODE2Size(),
             "n_fuselage_vertices": int(len(np.unique(plant.reduced.surface_faces))),
+            "static_strut_force_n": _static_strut_forces(plant).tolist()}
+
+
+def _plant_view(plant) -> tuple[list, list, np.ndarray | None, dict]:
+    """(sensor names, unit names, equilibrium coordinates or None, plant facts) of a Plant or of a
+    :class:`~davi.model.linear_model.LinearModel` (the linear engine without Exudyn)."""
+    from .linear_model import LinearModel
+    if isinstance(plant, LinearModel):
+        return plant.sensors, list(plant.unit_names), plant.q0, plant.facts
+    eq = plant.equilibrium
+    return (list(plant.fuselage.sensors), [u.name for u in plant.units], None if eq is None else eq.q0,
+            plant_facts(plant))
+
+
+def run_meta(plant, label: str, duration: float, engine: str, wall_time_s: float) -> dict:
+    """The metadata every result carries, whichever engine made it (``plant``: a Plant or a LinearModel)."""
+    sc = plant.scenario
+    facts = _plant_view(plant)[3]
+    meta = {"label": label, "preset": sc.preset, "mesh_hash": facts["mesh_hash"], "engine": engine,
+            "n_coordinates": facts["n_coordinates"], "n_fuselage_vertices": facts["n_fuselage_vertices"],
             "wall_time_s": wall_time_s, "duration_s": duration, "step_size_s": sc.solver.step_size,
             "load_case": sc.rotor_load.case, "status": "completed", "load_factor": float(sc.flight.load_factor),
-            "static_strut_force_n": _static_strut_forces(plant).tolist()}
+            "static_strut_force_n": facts["static_strut_force_n"]}
     return record_provenance(meta, sc)          # code_version, parameters_hash, plant_hash
 
 
@@ -153,7 +171,7 @@ def _simulate_exudyn(plant: Plant, logic: StepLogic, duration: float, label: str
     return {**out, "meta": meta}
 
 
-def simulate(plant: Plant, controller: Controller | None = None, duration: float | None = None,
+def simulate(plant, controller: Controller | None = None, duration: float | None = None,
              label: str = "passive", progress: bool | str | None = None, engine: str = "exudyn",
              linear_model=None):
     """Run the plant until ``duration`` [s] (default: the load case's duration; at most that: stopping
@@ -162,6 +180,8 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
     ``engine``: "exudyn" (the multibody model) or "linear" (the plant linearised by
     ``model.linear.linearize`` and stepped exactly, see model/engine_linear.py; ``linear_model``
     may pass its :class:`~davi.model.engine_linear.LinearEngine` to reuse between runs).
+    ``plant``: a Plant, or for the linear engine a :class:`~davi.model.linear_model.LinearModel`
+    (no Exudyn model needed).
     ``progress``: True (bar on a terminal), "lines" (a line per 10 %, for parallel jobs), False,
     or None (``solver.progress``).
 
@@ -174,23 +194,26 @@ def simulate(plant: Plant, controller: Controller | None = None, duration: float
     if not 0.0 < duration <= sc.rotor_load.duration:
         raise ValueError(f"{label}: the run must stop within the load case: stop at {duration:g} s, "
                          f"allowed (0, {sc.rotor_load.duration:g}] s (rotor_load.duration)")
+    sensors, unit_names, q0, _ = _plant_view(plant)
     channels = list(controller.channels) if controller is not None else []
     for ch in channels:                       # unknown channels fail before the run
-        parse_channel(ch, plant.fuselage.sensors)
+        parse_channel(ch, sensors)
     bar = Progress(label, duration, sc.solver.progress if progress is None else progress)
-    logic = StepLogic(RotorLoad(sc.rotor_load), controller, len(plant.units), sc.solver.step_size, bar)
+    logic = StepLogic(RotorLoad(sc.rotor_load), controller, len(unit_names), sc.solver.step_size, bar)
     if engine == "exudyn":
+        if not isinstance(plant, Plant):
+            raise TypeError("the Exudyn engine needs the Plant of model.build, not a linear model")
         out = _simulate_exudyn(plant, logic, duration, label)
     else:
         from .engine_linear import LinearEngine
         model = linear_model if linear_model is not None else LinearEngine.for_plant(plant)
         with interrupt.deferred():
             out = model.run(logic, duration)
-        if plant.equilibrium is not None:      # the linear engine steps the motion about the equilibrium
-            out["q"] = out["q"] + np.asarray(plant.equilibrium.q0, dtype=out["q"].dtype)
+        if q0 is not None:                     # the linear engine steps the motion about the equilibrium
+            out["q"] = out["q"] + np.asarray(q0, dtype=out["q"].dtype)
         out["meta"] = {**run_meta(plant, label, duration, "linear", out.pop("wall_time_s")), **out["meta"]}
     res = assemble_result(logic, sc.actuator, out["time"], out["sensor_names"], out["sensor_acc"],
                           out["strut_force"], out["actuator_velocity"], out["q"], out["qdd_second_moment"],
-                          [u.name for u in plant.units], out["meta"])
+                          unit_names, out["meta"])
     bar.update(float(res.time[-1]) if len(res.time) else 0.0, force=True)   # the time reached
     return finish(res, logic, label, duration)
