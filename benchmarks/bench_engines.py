@@ -4,7 +4,10 @@
     python benchmarks/bench_engines.py realtime [--preset default] [--controller 6] [--duration 10]
 
 ``study`` runs ``davi-simulate study`` as a subprocess per engine (and per --jobs value, e.g.
-``--jobs 1,2``) and times the whole command: cluster start, plant build, runs, bounds and figures.
+``--jobs 1,2``) and times the whole command, wall and CPU time (the command and every process it
+started: workers included), with the study's own breakdown (study.json ``timing_s``: cluster
+start, plant, runs, bounds, tables, figures; the tasks' CPU time). ``--repeats`` runs each
+configuration that many times, interleaved, and keeps the fastest.
 ``realtime`` times one controlled run on the linear engine: the stepping alone (plant and engine
 built beforehand) and ``davi-simulate run`` end to end. The machine may be shared: repeat and
 report the spread.
@@ -14,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -26,23 +30,39 @@ def _cli() -> str:
     return str(Path(sys.executable).with_name("davi-simulate"))
 
 
-def bench_study(preset: str, engines: list[str], jobs: list[int], out: Path) -> dict:
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def time_study(preset: str, engine: str, jobs: int, folder: Path) -> dict:
+    """One ``davi-simulate study`` command: wall and CPU time [s], its breakdown and its figures."""
+    cpu0, start = _children_cpu(), time.perf_counter()
+    proc = subprocess.run([_cli(), "study", "--preset", preset, "--engine", engine, "--jobs", str(jobs),
+                           "--out", str(folder)], capture_output=True, text=True)
+    wall, cpu = time.perf_counter() - start, _children_cpu() - cpu0
+    if proc.returncode != 0:
+        raise SystemExit(f"{engine} study failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
+    study = json.loads((folder / "study.json").read_text())
+    return {"engine": engine, "jobs": jobs, "command_wall_s": wall, "command_cpu_s": cpu,
+            "timing_s": study.get("timing_s", {}),
+            "run_wall_s": {k: v["wall_time_s"] for k, v in study["controllers"].items()},
+            "rms_change_pct": {k: v["rms_change_pct"] for k, v in study["controllers"].items() if k != "passive"}}
+
+
+def bench_study(preset: str, engines: list[str], jobs: list[int], out: Path, repeats: int = 1) -> dict:
     rows = {}
-    for engine in engines:
-        for n in jobs:
-            folder = out / f"{engine}-{n}"
-            start = time.perf_counter()
-            proc = subprocess.run([_cli(), "study", "--preset", preset, "--engine", engine, "--jobs", str(n),
-                                   "--out", str(folder)], capture_output=True, text=True)
-            wall = time.perf_counter() - start
-            if proc.returncode != 0:
-                raise SystemExit(f"{engine} study failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
-            study = json.loads((folder / "study.json").read_text())
-            rows[f"{engine}-{n}"] = {"engine": engine, "jobs": n, "command_wall_s": wall,
-                                     "run_wall_s": {k: v["wall_time_s"] for k, v in study["controllers"].items()},
-                                     "rms_change_pct": {k: v["rms_change_pct"] for k, v in study["controllers"].items()
-                                                        if k != "passive"}}
-            print(f"{engine:7s} jobs {n}: {wall:7.1f} s for the whole command", flush=True)
+    for rep in range(repeats):
+        for engine in engines:
+            for n in jobs:
+                key = f"{engine}-{n}"
+                row = time_study(preset, engine, n, out / key)
+                print(f"{engine:7s} jobs {n}: {row['command_wall_s']:7.1f} s wall, {row['command_cpu_s']:7.1f} s CPU "
+                      "for the whole command", flush=True)
+                for clock, values in row["timing_s"].items():
+                    print(f"    {clock:4s}: " + ", ".join(f"{k} {v:.2f}" for k, v in values.items()), flush=True)
+                if key not in rows or row["command_wall_s"] < rows[key]["command_wall_s"]:
+                    rows[key] = row
     return rows
 
 
@@ -54,13 +74,18 @@ def print_study(rows: dict) -> None:
     for cid in first:
         cells = "".join("   " + " / ".join(f"{rows[k]['rms_change_pct'][cid][z]:+6.1f}" for z in ZONES) for k in keys)
         print(f"{cid:>10s}{cells}")
-    print("\nwall time of the whole command [s]: " + ", ".join(f"{k} {rows[k]['command_wall_s']:.1f}" for k in keys))
+    print("\nthe whole command [s]: " + ", ".join(
+        f"{k} {rows[k]['command_wall_s']:.1f} wall / {rows[k]['command_cpu_s']:.1f} CPU" for k in keys))
     lin = [k for k in keys if rows[k]["engine"] == "linear"]
     exu = [k for k in keys if rows[k]["engine"] == "exudyn"]
     if lin and exu:
-        fastest = min(rows[k]["command_wall_s"] for k in lin)
-        print(f"speed-up of the linear engine on the whole study: "
-              f"{min(rows[k]['command_wall_s'] for k in exu) / fastest:.1f} x")
+        for what in ("wall", "cpu"):
+            col = f"command_{what}_s"
+            ratios = ", ".join(f"{rows[f'exudyn-{n}'][col] / rows[f'linear-{n}'][col]:.1f} x with {n} worker(s)"
+                               for n in sorted({rows[k]['jobs'] for k in keys})
+                               if f"exudyn-{n}" in rows and f"linear-{n}" in rows)
+            best = min(rows[k][col] for k in exu) / min(rows[k][col] for k in lin)
+            print(f"speed-up of the linear engine on the whole study, {what} time: {ratios}; best vs best {best:.1f} x")
         diff = max(abs(rows[a]["rms_change_pct"][c][z] - rows[b]["rms_change_pct"][c][z])
                    for a in lin for b in exu for c in rows[a]["rms_change_pct"] for z in ZONES)
         print(f"largest difference of a figure between the engines: {diff:.2f} points")
@@ -109,6 +134,7 @@ def main(argv=None) -> int:
     st.add_argument("--preset", default="default")
     st.add_argument("--engines", default="linear,exudyn")
     st.add_argument("--jobs", default=str(os.cpu_count() or 1), help="comma-separated worker counts")
+    st.add_argument("--repeats", type=int, default=1, help="runs of each configuration (the fastest is kept)")
     rt = sub.add_parser("realtime")
     rt.add_argument("--preset", default="default")
     rt.add_argument("--controller", default="6")
@@ -121,7 +147,7 @@ def main(argv=None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     if a.cmd == "study":
-        rows = bench_study(a.preset, a.engines.split(","), [int(x) for x in a.jobs.split(",")], out)
+        rows = bench_study(a.preset, a.engines.split(","), [int(x) for x in a.jobs.split(",")], out, a.repeats)
         print_study(rows)
         result = {"study": rows}
     else:

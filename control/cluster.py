@@ -10,15 +10,20 @@ from __future__ import annotations
 import contextlib
 import logging
 import signal
+import threading
 import time
 
 CONNECT_TIMEOUT_S = 5.0
 
 
 @contextlib.contextmanager
-def dask_client(scheduler: str | None = None, workers: int = 1):
+def dask_client(scheduler: str | None = None, workers: int = 1, closing: list | None = None):
     """A ``distributed.Client``: on the cluster at ``scheduler``, or on a new LocalCluster of
-    ``workers`` single-threaded worker processes that is closed on exit."""
+    ``workers`` single-threaded worker processes that is closed on exit.
+
+    ``closing``: a list that gets the thread closing the local cluster, which then runs in the
+    background (stopping the worker processes takes about a second: the caller writes its tables
+    and figures meanwhile and joins the thread at the end); None: closed before the exit returns."""
     from distributed import Client, LocalCluster
     from davi.model.params_base import ParameterError
     if scheduler:
@@ -42,8 +47,17 @@ def dask_client(scheduler: str | None = None, workers: int = 1):
                                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
     finally:
         signal.signal(signal.SIGINT, previous)
-    with cluster, Client(cluster) as client:
-        yield client
+    if closing is None:
+        with cluster, Client(cluster) as client:
+            yield client
+        return
+    try:
+        with Client(cluster) as client:
+            yield client
+    finally:
+        closer = threading.Thread(target=cluster.close, name="davi-close-cluster")
+        closer.start()
+        closing.append(closer)
 
 
 def _failed(spec, exc: BaseException) -> dict:
@@ -51,8 +65,11 @@ def _failed(spec, exc: BaseException) -> dict:
             "parameters": spec.parameters(), "wall_time_s": 0.0}
 
 
-def run_tasks(client, specs: list, log=print) -> tuple[list[dict], bool]:
+def run_tasks(client, specs: list, log=print, meanwhile=None) -> tuple[list[dict], bool]:
     """Run ``specs`` as tasks on ``client``; (one summary per spec in the order given, interrupted by Ctrl-C?).
+
+    ``meanwhile``: a function called once the tasks are submitted (this process's own work while the
+    workers compute, e.g. the figures' preparation); an exception in it is logged, not raised.
 
     A summary without ``path`` is a run without a result: ``status`` says "failed: ..." (with the
     run's ``parameters``) or "cancelled"."""
@@ -64,6 +81,11 @@ def run_tasks(client, specs: list, log=print) -> tuple[list[dict], bool]:
     futures = {client.submit(run_one, s, key=f"davi-run-{s.label}-{time.time_ns():x}", pure=False): s
                for s in specs}
     try:
+        if meanwhile is not None:
+            try:
+                meanwhile()
+            except Exception as exc:           # noqa: BLE001 - the runs matter more; the step is retried later
+                log(f"while the runs are computed: {type(exc).__name__}: {exc}")
         for fut in as_completed(list(futures)):
             spec = futures[fut]
             try:

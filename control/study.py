@@ -46,20 +46,28 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
     controller's own constraints (force limit, the effort weight of its leak or regularisation:
     optimal_harmonic_change), in all and per harmonic, and the unconstrained harmonic bound of bΩ
     (control.zone_bound.optimal_zone_change).
+    ``cpu_time_s``: the task's CPU time in its process.
     """
+    cpu0 = time.process_time()
     from davi.control.config import controller_config
     from davi.control.metrics import zone_points
-    from davi.control.runs import linear_plant_of, make_controller
+    from davi.control.runs import linear_model_of, make_controller
     from davi.control.secondary_path import expand_channels
     from davi.control.zone_bound import optimal_harmonic_change, optimal_zone_change
     from davi.model.loads import RotorLoad
     from davi.control.config import controller_sensors
     from davi.control.placement_sensors import with_sensors
     scenario = study_scenario(preset, params, control_file, duration, run_options)
-    plant, lp = linear_plant_of(preset, params, scenario.key())
     control = load_control(control_file)
+    sensors = controller_sensors(control, controller_id)
+    if sensors:                              # placed sensors: their rows come from the built plant
+        from davi.control.runs import linear_plant_of
+        plant, lp = linear_plant_of(preset, params, scenario.key())
+    else:
+        _, lp = linear_model_of(scenario)
     nominal_names = list(lp.sensor_names)
-    _, lp, _ = with_sensors(plant, lp, controller_sensors(control, controller_id))
+    if sensors:
+        _, lp, _ = with_sensors(plant, lp, sensors)
     zones = zone_points(control.zones, nominal_names)
     rotor = RotorLoad(scenario.rotor_load)
     t_end = (run_options or {}).get("stop_at") or scenario.rotor_load.duration
@@ -76,23 +84,26 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
             "optimal_rms_change_pct": limited["rms_change_pct"],
             "unconstrained_optimal_rms_change_pct": bound["rms_change_pct"],
             "optimal_max_force_n": dict(zip(ACTUATORS, bound["force_amplitude_n"].max(axis=0).tolist())),
-            "optimal_harmonic_rms_change_pct": limited["harmonic_rms_change_pct"]}
+            "optimal_harmonic_rms_change_pct": limited["harmonic_rms_change_pct"],
+            "cpu_time_s": time.process_time() - cpu0}
 
 
-def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=None, log=print) -> dict:
+def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=None, log=print,
+           results: dict | None = None) -> dict:
     """study.json content from the saved results and the controllers' optimal ``bounds`` ({id: entry
     of :func:`bound_entry`}).
 
     Per harmonic, the measured change is that of the demodulated components
-    (control.metrics.harmonic_zone_rms), null where the load has no such harmonic.
+    (control.metrics.harmonic_zone_rms), null where the load has no such harmonic. ``results``:
+    the runs' results by label, as :func:`load_results` reads them (read here when not given).
     """
     from davi.control.config import controller_config
     from davi.control.metrics import (actuator_figures, harmonic_zone_rms, rms_change_pct, worst_window_change_db,
                                       zone_points, zone_rms)
     from davi.model.loads import HARMONICS, RotorLoad
-    from davi.model.results import SimulationResult
     control = load_control(control_file)
-    results = {i["label"]: SimulationResult.load(i["path"]) for i in infos if i.get("path")}
+    if results is None:
+        results = load_results(infos)
     if "passive" not in results:
         return {"preset": scenario.preset, "controllers": {i["label"].removeprefix("controller_"): _bare(i)
                                                            for i in infos}}
@@ -139,6 +150,12 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
     return study
 
 
+def load_results(infos: list[dict]) -> dict:
+    """{label: SimulationResult} of the runs that have a result file."""
+    from davi.model.results import SimulationResult
+    return {i["label"]: SimulationResult.load(i["path"]) for i in infos if i.get("path")}
+
+
 def _bare(info: dict) -> dict:
     """study.json entry of a run without a result (failed or never run)."""
     return {k: v for k, v in info.items() if k in ("status", "message", "parameters", "wall_time_s")}
@@ -177,7 +194,6 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     existing Dask cluster instead; ``figures``: False leaves out rms_maps.png and time_histories.png. On Ctrl-C the finished runs are kept, study.json marks the
     missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
     """
-    import json
     from davi.control import study_report
     from davi.control.cluster import dask_client, run_tasks
     from davi.control.config import controller_config
@@ -198,36 +214,104 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     specs = study_specs(out, preset, params, control_file, controllers, duration, progress=False, engine=engine,
                         store=store, run_options=run_options)
     t0 = time.perf_counter()
+    clock = PhaseClock()
     where = f"the Dask cluster at {scheduler}" if scheduler else f"a local Dask cluster of {jobs} worker(s)"
     log(f"study: {len(specs)} runs on {where}, engine {engine}, results in {out}")
-    with dask_client(scheduler, jobs) as client:       # a scheduler that does not answer fails here, first
+    closing: list = []                       # the local cluster closes while the tables and figures are made
+    try:
+        with dask_client(scheduler, jobs, closing) as client:       # a scheduler that does not answer fails here, first
+            clock.mark("cluster_start")
+            fill_cache(scenario, engine)
+            clock.mark("plant")
+            bounds = {cid: client.submit(bound_entry, preset, params, control_file, duration, run_options, cid,
+                                        pure=False)
+                      for cid in controllers}
+            infos, interrupted = run_tasks(client, specs, log=log,
+                                           meanwhile=(lambda: study_report.prepare_figures(preset, params)) if figures else None)
+            clock.mark("runs")
+            bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
+            clock.mark("bounds")
+        clock.mark("cluster_close")
+        results = load_results(infos)              # once, for the tables and the figures
+        study = tables(out, infos, scenario, bounds, control_file, log, results)
+        clock.mark("tables")
+        study["engine"] = engine
+        record_provenance(study, scenario, control)          # code_version, parameters_hash, plant_hash
+        study["wall_time_s"] = time.perf_counter() - t0
+        clock.tasks_cpu = {"run_tasks": sum(i.get("cpu_time_s", 0.0) for i in infos),
+                           "bound_tasks": sum(b.get("cpu_time_s", 0.0) for b in bounds.values())}
+        study["timing_s"] = clock.summary()
+        missing = [i["label"] for i in infos if not i.get("path")]
+        if missing:
+            study["missing_runs"] = missing
+        study["interrupted"] = interrupted
+        write_study(out, study)
+        if interrupted:
+            log(f"study interrupted: {len(missing)} run(s) missing ({', '.join(missing)}), finished ones kept; "
+                f"wrote {out / 'study.json'}")
+            from davi.model import interrupt
+            interrupt.raise_if_requested()       # the signal's own exit code (130 SIGINT, 143 SIGTERM)
+            raise KeyboardInterrupt
+        shown = complete_entries(study)
+        if "rms_m_s2" in shown["controllers"].get("passive", {}):
+            log(study_report.format_tables(shown))
+            if figures:
+                study_report.figures(out, shown, preset, params, log, results)
+                clock.mark("figures")
+                study["timing_s"] = clock.summary()
+                write_study(out, study)        # again, with the figures' time
+        log(format_timing(study["timing_s"]))
+        return study
+    finally:
+        for thread in closing:
+            thread.join()
+
+
+def fill_cache(scenario, engine: str) -> None:
+    """Build what the tasks load, once, before they start (a hit costs little): the plant (Exudyn
+    engine) or its linear model (linear engine: the tasks then need no Exudyn model)."""
+    log = lambda m: print(m, file=sys.stderr, flush=True)   # noqa: E731
+    if engine == "linear":
+        from davi.model.linear_model import cached_linear_model
+        cached_linear_model(scenario, log=log)
+    else:
         from davi.model.build import build
-        build(scenario, log=lambda m: print(m, file=sys.stderr, flush=True))   # fills the cache before the tasks
-        bounds = {cid: client.submit(bound_entry, preset, params, control_file, duration, run_options, cid,
-                                    pure=False)
-                  for cid in controllers}
-        infos, interrupted = run_tasks(client, specs, log=log)
-        bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
-    study = tables(out, infos, scenario, bounds, control_file, log)
-    study["engine"] = engine
-    record_provenance(study, scenario, control)          # code_version, parameters_hash, plant_hash
-    study["wall_time_s"] = time.perf_counter() - t0
-    missing = [i["label"] for i in infos if not i.get("path")]
-    if missing:
-        study["missing_runs"] = missing
-    study["interrupted"] = interrupted
+        build(scenario, log=log)
+
+
+class PhaseClock:
+    """Wall and CPU time [s] of the study's phases, each from the end of the one before (:meth:`mark`).
+
+    :meth:`summary`: {"wall": {phase: s, ..., "total": s}, "cpu": {phase: s of this process (the
+    local scheduler's threads included), ..., "total": s, "run_tasks": s, "bound_tasks": s}}, the
+    tasks' CPU time as measured in the workers (``tasks_cpu``)."""
+
+    def __init__(self):
+        self.start, self.cpu0 = time.perf_counter(), time.process_time()
+        self.last, self.last_cpu = self.start, self.cpu0
+        self.wall: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
+        self.tasks_cpu: dict[str, float] = {}
+
+    def mark(self, name: str) -> None:
+        now, cpu = time.perf_counter(), time.process_time()
+        self.wall[name], self.cpu[name] = now - self.last, cpu - self.last_cpu
+        self.last, self.last_cpu = now, cpu
+
+    def summary(self) -> dict:
+        return {"wall": {**self.wall, "total": time.perf_counter() - self.start},
+                "cpu": {**self.cpu, "total": time.process_time() - self.cpu0, **self.tasks_cpu}}
+
+
+def format_timing(timing: dict) -> str:
+    """One line per clock of :meth:`PhaseClock.summary`."""
+    return "\n".join(f"study timing, {clock} [s]: " + ", ".join(f"{k} {v:.2f}" for k, v in values.items())
+                     for clock, values in timing.items())
+
+
+def write_study(out: Path, study: dict) -> None:
+    """``out/study.json``, written atomically."""
+    import json
     tmp = out / f".study.json.{os.getpid()}.tmp"
     tmp.write_text(json.dumps(study, indent=1))
     os.replace(tmp, out / "study.json")
-    if interrupted:
-        log(f"study interrupted: {len(missing)} run(s) missing ({', '.join(missing)}), finished ones kept; "
-            f"wrote {out / 'study.json'}")
-        from davi.model import interrupt
-        interrupt.raise_if_requested()       # the signal's own exit code (130 SIGINT, 143 SIGTERM)
-        raise KeyboardInterrupt
-    shown = complete_entries(study)
-    if "rms_m_s2" in shown["controllers"].get("passive", {}):
-        log(study_report.format_tables(shown))
-        if figures:
-            study_report.figures(out, shown, preset, params, log)
-    return study

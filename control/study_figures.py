@@ -54,18 +54,71 @@ def _error_points(entry: dict | None, names: list[str], positions: np.ndarray):
 SKIN_GAP_M = 0.6     # vertical gap between the two skins drawn in one panel [m]
 
 
-def _skins(ax, verts, faces, values, views, norm, cmap, acc, strut):
+class SkinGeometry:
+    """The drawing of the fuselage skins that does not depend on a run: per pair of views stacked in a
+    panel (e.g. top skin above bottom skin) the faces turned to the eye (far to near), their polygons
+    as matplotlib paths, their shifts and the panel's extent. Made once per scene and shared by every
+    panel of a figure (:func:`scene_skins`)."""
+
+    def __init__(self, verts: np.ndarray, faces: np.ndarray):
+        self.verts, self.faces = verts, faces
+        self.panels: dict[tuple, list] = {}
+
+    def panel(self, views: tuple) -> list[dict]:
+        """[{view, order, paths, shift, xy} per view] of a panel stacking ``views``."""
+        if views not in self.panels:
+            from matplotlib.collections import PolyCollection
+            verts, faces, offset, out = self.verts, self.faces, 0.0, []
+            for view in views:
+                xy = project(verts, view)
+                shift = np.array([0.0, offset - xy[:, 1].max()])
+                order, _ = facing_faces(verts, faces, view)
+                paths = PolyCollection(project(verts[faces[order]], view) + shift).get_paths()
+                out.append({"view": view, "order": order, "paths": paths, "shift": shift, "xy": xy, "offset": offset})
+                offset -= np.ptp(xy[:, 1]) + SKIN_GAP_M
+            out[-1]["end"] = offset
+            self.panels[views] = out
+        return self.panels[views]
+
+
+_SCENES: dict = {}
+
+
+def scene_skins(scene_file: Path) -> tuple[SkinGeometry, np.ndarray, list[str], np.ndarray]:
+    """(skin geometry, fuselage_C, sensor names, sensor positions) of a scene file, read once per
+    process and file version (a study prepares it while its runs are computed)."""
+    key = (str(scene_file), Path(scene_file).stat().st_mtime_ns)
+    if key not in _SCENES:
+        with np.load(scene_file) as z:
+            verts, faces, c = z["fuselage_vertices"], z["fuselage_faces"], z["fuselage_C"].astype(float)
+            names, positions = [str(s) for s in z["sensor_names"]], z["sensor_positions"]
+        _SCENES.clear()
+        _SCENES[key] = (SkinGeometry(verts, faces), c, names, positions)
+    return _SCENES[key]
+
+
+def prepare(scene_file: Path) -> None:
+    """Do the figures' run-independent work ahead (matplotlib, the scene, the skins' polygons)."""
+    pyplot()
+    skins = scene_skins(scene_file)[0]
+    for views in (("top", "bottom"), ("left", "right")):
+        skins.panel(views)
+
+
+def _skins(ax, skins: SkinGeometry, values, views, norm, cmap, acc, strut):
     """Two orthographic views of the fuselage stacked in one panel (e.g. top skin above the bottom skin),
     faces turned away from the eye culled, near faces drawn last; error sensors marked on both."""
-    from matplotlib.collections import PolyCollection
-    offset, coll = 0.0, None
-    for view in views:
-        xy = project(verts, view)
-        shift = np.array([0.0, offset - xy[:, 1].max()])
-        order, _ = facing_faces(verts, faces, view)
-        coll = PolyCollection(project(verts[faces[order]], view) + shift, array=values[faces[order]].mean(axis=1),
-                              cmap=cmap, norm=norm, edgecolors="face", linewidths=0.2)
-        ax.add_collection(coll)
+    from matplotlib.collections import Collection, PolyCollection
+    coll, faces = None, skins.faces
+    panel = skins.panel(tuple(views))
+    for part in panel:
+        view, shift, xy, offset = part["view"], part["shift"], part["xy"], part["offset"]
+        # no edges and no antialiasing: adjacent faces meet without seams, and the fill alone is
+        # half the drawing time; the limits are set below, so no data limits from 10^4 polygons
+        coll = PolyCollection([], array=values[faces[part["order"]]].mean(axis=1), cmap=cmap, norm=norm,
+                              linewidths=0, antialiased=False)
+        Collection.set_paths(coll, part["paths"])        # the panel's shared polygons, made once
+        ax.add_collection(coll, autolim=False)
         for points, marker in ((acc, "o"), (strut, "^")):
             if len(points):
                 p = project(points, view) + shift
@@ -73,10 +126,9 @@ def _skins(ax, verts, faces, values, views, norm, cmap, acc, strut):
                            linewidths=1.1, zorder=5)
         ax.text(xy[:, 0].max() + 0.3, offset - 0.5 * np.ptp(xy[:, 1]), VIEWS[view][0].split("(")[-1].rstrip(")"),
                 fontsize=8, va="center", ha="left")
-        offset -= np.ptp(xy[:, 1]) + SKIN_GAP_M
-    xy = project(verts, views[0])
+    xy = panel[0]["xy"]
     ax.set_xlim(xy[:, 0].min() - 0.2, xy[:, 0].max() + 2.2)
-    ax.set_ylim(offset + SKIN_GAP_M - 0.1, 0.1)
+    ax.set_ylim(panel[-1]["end"] + SKIN_GAP_M - 0.1, 0.1)
     ax.set_aspect("equal")
     ax.set_yticks([])
     ax.tick_params(labelsize=7)
@@ -94,23 +146,26 @@ def _change_limit(changes) -> float:
     return float(min(100.0, max(5.0, 5.0 * np.ceil(q / 5.0))))
 
 
-def rms_maps(out: Path, study: dict, scene_file: Path) -> Path:
+def _result(out: Path, results: dict | None, label: str):
+    """The result of run ``label``: from ``results`` (already read) or its file in ``out``."""
+    from davi.model.results import SimulationResult
+    return results[label] if results and label in results else SimulationResult.load(out / f"{label}.npz")
+
+
+def rms_maps(out: Path, study: dict, scene_file: Path, results: dict | None = None) -> Path:
     """Write ``out/rms_maps.png`` (:func:`rms_maps_figure`)."""
-    return save_figure(rms_maps_figure(out, study, scene_file), out / "rms_maps.png", dpi=90)
+    return save_figure(rms_maps_figure(out, study, scene_file, results), out / "rms_maps.png", dpi=90)
 
 
-def rms_maps_figure(out: Path, study: dict, scene_file: Path):
+def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | None = None):
     """Fig. 9 over every fuselage vertex, one row per run: RMS |a| (top skin above the bottom skin) and its
     change vs passive; the passive row shows its RMS seen from both sides instead; error sensors marked."""
     plt = pyplot()
     from matplotlib.colors import LogNorm, Normalize
     from matplotlib.lines import Line2D
-    from davi.model.results import SimulationResult
-    with np.load(scene_file) as z:
-        verts, faces, c = z["fuselage_vertices"], z["fuselage_faces"], z["fuselage_C"].astype(float)
-        names, positions = [str(s) for s in z["sensor_names"]], z["sensor_positions"]
+    skins, c, names, positions = scene_skins(scene_file)
     runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
-    rms = {lab: vertex_rms(c, SimulationResult.load(out / f"{lab}.npz").qdd_second_moment) for lab, _ in runs}
+    rms = {lab: vertex_rms(c, _result(out, results, lab).qdd_second_moment) for lab, _ in runs}
     change = {lab: 100.0 * (rms[lab] / rms["passive"] - 1.0) for lab, entry in runs if entry is not None}
     every = np.concatenate(list(rms.values()))
     norm_abs = LogNorm(max(np.percentile(every, 1), 1e-9), np.percentile(every, 99.5), clip=True)
@@ -122,13 +177,13 @@ def rms_maps_figure(out: Path, study: dict, scene_file: Path):
     for row, (lab, entry) in zip(axes, runs):
         acc, strut = _error_points(entry, names, positions)
         title = run_title(lab, entry)
-        abs_coll = _skins(row[0], verts, faces, rms[lab], ("top", "bottom"), norm_abs, "viridis", acc, strut)
+        abs_coll = _skins(row[0], skins, rms[lab], ("top", "bottom"), norm_abs, "viridis", acc, strut)
         row[0].set_title(f"{title}\nRMS |a|: top skin seen from above, bottom skin seen from below", fontsize=10)
         if entry is None:
-            _skins(row[1], verts, faces, rms[lab], ("left", "right"), norm_abs, "viridis", acc, strut)
+            _skins(row[1], skins, rms[lab], ("left", "right"), norm_abs, "viridis", acc, strut)
             row[1].set_title(f"{title}\nRMS |a|: left (port) side above, right (starboard) side below", fontsize=10)
         else:
-            change_coll = _skins(row[1], verts, faces, change[lab], ("top", "bottom"), norm_change, "RdBu_r",
+            change_coll = _skins(row[1], skins, change[lab], ("top", "bottom"), norm_change, "RdBu_r",
                                  acc, strut)
             row[1].set_title(f"{title}\nRMS change vs passive: top skin above, bottom skin below", fontsize=10)
     fig.suptitle(f"RMS acceleration over the fuselage surface ({study['preset']} preset)\n{load_case_text(study)}",
@@ -163,20 +218,19 @@ def _frequency_axis(ax, t: np.ndarray, f: np.ndarray) -> None:
     sec.set_xlabel("bΩ [Hz]", fontsize=9)
 
 
-def time_histories(out: Path, study: dict) -> Path:
+def time_histories(out: Path, study: dict, results: dict | None = None) -> Path:
     """Write ``out/time_histories.png`` (:func:`time_histories_figure`)."""
-    return save_figure(time_histories_figure(out, study), out / "time_histories.png", dpi=110)
+    return save_figure(time_histories_figure(out, study, results), out / "time_histories.png", dpi=110)
 
 
-def time_histories_figure(out: Path, study: dict):
+def time_histories_figure(out: Path, study: dict, results: dict | None = None):
     """Zone RMS envelopes and the largest actuator force amplitude versus time (and bΩ) for every run."""
     plt = pyplot()
-    from davi.model.results import SimulationResult
     runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
     fig, axes = plt.subplots(len(ZONES) + 1, 1, figsize=(12, 13), sharex=True)
     t_ref = f_ref = None
     for k, (lab, entry) in enumerate(runs):
-        res = SimulationResult.load(out / f"{lab}.npz")
+        res = _result(out, results, lab)
         style = dict(PASSIVE_STYLE if entry is None else run_style(k - 1), label=run_title(lab, entry))
         if t_ref is None:
             t_ref, f_ref = res.time, res.frequency_hz

@@ -36,13 +36,24 @@ def format_tables(study: dict) -> str:
     return "\n".join(lines)
 
 
-def figures(out: Path, study: dict, preset: str, params=None, log=print) -> list[Path]:
+def _scene(preset: str, params=None) -> Path:
     import sys
-    from davi.control.study_figures import rms_maps, time_histories
     from davi.model.params import load_scenario
     from davi.model.scene import ensure_scene
-    scene = ensure_scene(load_scenario(preset, params), log=lambda m: print(m, file=sys.stderr, flush=True))
-    paths = [rms_maps(out, study, scene), time_histories(out, study)]
+    return ensure_scene(load_scenario(preset, params), log=lambda m: print(m, file=sys.stderr, flush=True))
+
+
+def prepare_figures(preset: str, params=None) -> None:
+    """The figures' work that needs no result (the scene, matplotlib, the skins), done ahead."""
+    from davi.control.study_figures import prepare
+    prepare(_scene(preset, params))
+
+
+def figures(out: Path, study: dict, preset: str, params=None, log=print, results: dict | None = None) -> list[Path]:
+    """Write the study's figures; ``results``: the runs' results by label (read from ``out`` when not given)."""
+    from davi.control.study_figures import rms_maps, time_histories
+    scene = _scene(preset, params)
+    paths = [rms_maps(out, study, scene, results), time_histories(out, study, results)]
     for p in paths:
         log(f"wrote {p}")
     return paths
