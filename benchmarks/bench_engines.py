@@ -1,7 +1,7 @@
 """Linear vs Exudyn engine: the study (figures side by side, wall times) and the real-time factor.
 
     python benchmarks/bench_engines.py study [--preset default] [--engines linear,exudyn] [--jobs 2]
-    python benchmarks/bench_engines.py realtime [--preset default] [--controller 6] [--duration 10]
+    python benchmarks/bench_engines.py realtime [--preset default] [--controller 6] [--duration 10] [--control FILE]
 
 ``study`` runs ``davi-simulate study`` as a subprocess per engine (and per --jobs value, e.g.
 ``--jobs 1,2``) and times the whole command, wall and CPU time (the command and every process it
@@ -9,8 +9,9 @@ started: workers included), with the study's own breakdown (study.json ``timing_
 start, plant, runs, bounds, tables, figures; the tasks' CPU time). ``--repeats`` runs each
 configuration that many times, interleaved, and keeps the fastest.
 ``realtime`` times one controlled run on the linear engine: the stepping alone (plant and engine
-built beforehand) and ``davi-simulate run`` end to end. The machine may be shared: repeat and
-report the spread.
+built beforehand), wall and CPU, next to the same run passive and with a controller that commands
+nothing (what the control law itself costs is the difference), and ``davi-simulate run`` end to
+end. The machine may be shared: compare ratios within one invocation, repeat, report the spread.
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 ZONES = ("cockpit", "cabin", "global")
 
@@ -91,38 +94,71 @@ def print_study(rows: dict) -> None:
         print(f"largest difference of a figure between the engines: {diff:.2f} points")
 
 
-def bench_realtime(preset: str, controller: str, duration: float, repeats: int, out: Path) -> dict:
+class _ZeroController:
+    """Reads the channels, commands nothing: the loop's cost without a control law."""
+
+    def __init__(self, channels):
+        self.channels, self.zero = list(channels), np.zeros(4)
+
+    def update(self, t, phase, frequency_hz, signals):
+        return self.zero
+
+
+def _best_of(repeats: int, run) -> tuple[list[float], list[float], object]:
+    walls, cpus, res = [], [], None
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        res = run()
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return walls, cpus, res
+
+
+def bench_realtime(preset: str, controller: str, duration: float, repeats: int, out: Path,
+                   control_file: str | None = None) -> dict:
+    """One controlled run of ``duration`` on the linear engine, plant and engine built beforehand: its
+    wall and CPU time (best of ``repeats``), next to the same run passive (the engine's bulk work)
+    and with a controller that commands nothing (the loop without a control law); then
+    ``davi-simulate run`` end to end."""
     from davi.control.config import load_control
     from davi.control.runs import RunSpec, make_controller, plant_for, scenario_for
     from davi.model.simulate import simulate
     spec = RunSpec("bench", controller, str(out / "bench.npz"), preset, case="sweep", duration=duration,
-                   progress=False, engine="linear")
+                   progress=False, engine="linear", control_file=control_file)
     scenario = scenario_for(spec)
     t0 = time.perf_counter()
     plant, lp, engine = plant_for(spec, scenario)
     setup = time.perf_counter() - t0
-    control = load_control()
-    walls, cpus = [], []
-    for _ in range(repeats):
-        ctrl = make_controller(lp, scenario, control, controller)
-        t0, c0 = time.perf_counter(), time.process_time()
-        res = simulate(plant, ctrl, label="bench", progress=False, engine="linear", linear_model=engine)
-        walls.append(time.perf_counter() - t0)
-        cpus.append(time.process_time() - c0)
+    control = load_control(control_file)
+
+    def run(ctrl):
+        return lambda: simulate(plant, ctrl() if ctrl else None, label="bench", progress=False, engine="linear",
+                                linear_model=engine)
+
+    walls, cpus, res = _best_of(repeats, run(lambda: make_controller(lp, scenario, control, controller)))
+    channels = make_controller(lp, scenario, control, controller).channels
+    parts = {"passive": _best_of(repeats, run(None)),
+             "zero controller": _best_of(repeats, run(lambda: _ZeroController(channels)))}
     t0 = time.perf_counter()
-    proc = subprocess.run([_cli(), "run", "--preset", preset, "--engine", "linear", "--controller", controller,
-                           "--case", "sweep", "--out", str(out / "run")], capture_output=True, text=True)
+    cmd = [_cli(), "run", "--preset", preset, "--engine", "linear", "--controller", controller, "--case", "sweep",
+           "--out", str(out / "run")] + (["--control", control_file] if control_file else [])
+    proc = subprocess.run(cmd, capture_output=True, text=True)
     command = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"run failed:\n{proc.stderr[-3000:]}")
-    best = min(walls)
-    r = {"preset": preset, "controller": controller, "duration_s": duration, "stepping_wall_s": walls,
-         "stepping_cpu_s": cpus, "real_time_factor": duration / best, "real_time_factor_cpu": duration / min(cpus), "setup_wall_s": setup, "run_command_wall_s": command,
+    best, best_cpu = min(walls), min(cpus)
+    r = {"preset": preset, "controller": controller, "control_file": control_file, "duration_s": duration,
+         "stepping_wall_s": walls, "stepping_cpu_s": cpus, "real_time_factor": duration / best,
+         "real_time_factor_cpu": duration / best_cpu, "setup_wall_s": setup,
+         "parts_cpu_s": {k: min(v[1]) for k, v in parts.items()}, "run_command_wall_s": command,
          "run_command_real_time_factor": duration / command, "status": res.meta["status"]}
-    print(f"linear engine, controller {controller}, {duration:g} s ({preset}): stepping {best:.3f} s "
-          f"(best of {repeats}: {', '.join(f'{w:.3f}' for w in walls)}) = {duration / best:.1f} x real time "
-          f"(process CPU time {min(cpus):.3f} s = {duration / min(cpus):.1f} x); "
-          f"plant + engine setup {setup:.2f} s; `davi-simulate run` end to end {command:.1f} s "
+    print(f"linear engine, controller {controller}, {duration:g} s ({preset}): stepping {best:.3f} s wall "
+          f"(best of {repeats}: {', '.join(f'{w:.3f}' for w in walls)}) = {duration / best:.1f} x real time; "
+          f"CPU {best_cpu:.3f} s = {duration / best_cpu:.1f} x real time")
+    print("  same run, CPU [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in r["parts_cpu_s"].items())
+          + f", with the controller {best_cpu:.3f} (the controller's own share: "
+          f"{best_cpu - r['parts_cpu_s']['zero controller']:.3f})")
+    print(f"  plant + engine setup {setup:.2f} s; `davi-simulate run` end to end {command:.1f} s "
           f"= {duration / command:.1f} x real time")
     return r
 
@@ -140,6 +176,7 @@ def main(argv=None) -> int:
     rt.add_argument("--controller", default="6")
     rt.add_argument("--duration", type=float, default=10.0)
     rt.add_argument("--repeats", type=int, default=3)
+    rt.add_argument("--control", help="control TOML (default data/control.toml), e.g. to pick [fxlms] algorithm")
     for p in (st, rt):
         p.add_argument("--out", default="results/bench_engines")
         p.add_argument("--json", help="write the numbers here")
@@ -151,7 +188,7 @@ def main(argv=None) -> int:
         print_study(rows)
         result = {"study": rows}
     else:
-        result = {"realtime": bench_realtime(a.preset, a.controller, a.duration, a.repeats, out)}
+        result = {"realtime": bench_realtime(a.preset, a.controller, a.duration, a.repeats, out, a.control)}
     if a.json:
         Path(a.json).write_text(json.dumps(result, indent=1))
     return 0
