@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.signal import lfilter
 
 HOLDS = ("zoh", "foh")
 RIGID_HZ = 0.5      # undamped modes below this are the free aircraft's rigid-body modes
@@ -154,8 +153,12 @@ class ModalSystem:
                 force[:, 1:] += d.Gz0 @ u[:-1].T
                 force_r[1:] += u[:-1] @ d.Gr0.T
         z = np.empty((T, self.m), dtype=complex)
-        for i in range(self.m):          # one first-order recursion per mode, contiguous in time
-            z[:, i] = lfilter([1.0], [1.0, -self.Ez[i]], force[i])
+        force = np.ascontiguousarray(force.T)
+        zk, ez = np.zeros(self.m, dtype=complex), self.Ez
+        for k in range(T):               # z_k = Ez z_{k-1} + force_k, every mode at once
+            zk = ez * zk
+            zk += force[k]
+            z[k] = zk
         return z, self._rigid_trajectory(force_r)
 
     def _rigid_trajectory(self, force_r: np.ndarray) -> np.ndarray:
