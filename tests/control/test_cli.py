@@ -104,6 +104,10 @@ def test_study(tmp_path):
         assert entry["optimal_harmonic_rms_change_pct"]["1"]["global"] < 0
     for name in ("rms_maps.png", "time_histories.png", "passive.npz", "controller_1.npz", "controller_3.npz"):
         assert (out / name).stat().st_size > 0, name
+    timing = study["timing_s"]          # where the command's time went (benchmarks/bench_engines.py reports it)
+    assert {"cluster_start", "plant", "runs", "bounds", "tables", "figures", "total"} <= set(timing["wall"])
+    assert sum(v for k, v in timing["wall"].items() if k != "total") <= timing["wall"]["total"] + 1e-6
+    assert timing["cpu"]["run_tasks"] > 0 and timing["cpu"]["bound_tasks"] > 0
     # the tables are the result files' figures: recompute them from the saved runs
     from davi.control.config import load_control
     from davi.model.results import SimulationResult

@@ -67,3 +67,19 @@ def test_tabulated_phase_and_frequency_are_the_step_by_step_ones(coarse_scenario
         times, phases, freqs = logic._grid
         for k in (0, 1, 777, 10000, 20000):
             assert times[k] == t[k] and phases[k] == load.phase_rad(t[k]) and freqs[k] == load.frequency_hz(t[k])
+
+
+def test_a_linear_task_needs_no_exudyn_model(coarse_plant, session_cache, tmp_path):
+    """With the linear model cached, a linear run (a study's task) imports neither Exudyn nor NGsolve."""
+    import json
+    import subprocess
+    import sys
+    cached_linear_model(coarse_plant.scenario)
+    code = ("import json, sys\n"
+            "from davi.control.runs import RunSpec, run_one\n"
+            f"info = run_one(RunSpec('controller_3', '3', {str(tmp_path / 'c3.npz')!r}, 'coarse', engine='linear', "
+            "duration=0.5, progress=False))\n"
+            "print(json.dumps([info['status'], 'exudyn' in sys.modules, 'ngsolve' in sys.modules]))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == ["completed", False, False]
