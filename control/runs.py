@@ -7,6 +7,7 @@ nothing depends on the process or the machine that ran it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -126,6 +127,18 @@ def path_plant(spec: RunSpec, log=lambda m: None):
     from davi.model.linear import linearize
     from davi.model.params import load_scenario
     return linearize(build(load_scenario(spec.preset, spec.path_params), log=log))
+
+
+@functools.lru_cache(maxsize=2)
+def linear_plant_of(preset: str, params: str | None, plant_key: str):
+    """(plant, its linearisation), built once per process and plant parameters (``plant_key``:
+    ``Scenario.key()``; the load case and solver are replaced per run). For work on the Exudyn
+    plant itself; a linear run needs only :func:`linear_model_of`."""
+    from davi.model.build import build
+    from davi.model.linear import linearize
+    from davi.model.params import load_scenario
+    plant = build(load_scenario(preset, params), log=lambda m: None)
+    return plant, linearize(plant)
 
 
 _LINEAR_MODELS: dict = {}     # this process's linear models and engines, by plant tables (a worker runs many tasks)
