@@ -60,15 +60,6 @@ def thinning_step(time: np.ndarray, rate_hz: float = COMPACT_RATE_HZ) -> int:
     return max(1, int(np.floor(1.0 / (rate_hz * float(time[1] - time[0])) + 1e-9)))
 
 
-def _savez_fast(fh, arrays: dict) -> None:
-    """``np.savez_compressed`` at zlib level 1: the same NPZ (np.load reads it), a third faster to
-    write; the float32 histories hardly compress further at higher levels (2.43 vs 2.44 MB)."""
-    with zipfile.ZipFile(fh, mode="w", compression=zipfile.ZIP_DEFLATED, compresslevel=1, allowZip64=True) as zf:
-        for name, value in arrays.items():
-            with zf.open(name + ".npy", "w", force_zip64=True) as f:
-                np.lib.format.write_array(f, np.asanyarray(value), allow_pickle=False)
-
-
 @dataclass
 class SimulationResult:
     time: np.ndarray                 # (T,) [s]
@@ -136,9 +127,8 @@ class SimulationResult:
                 arrays[f.name] = value
         arrays["format"] = np.array(FORMAT)
         from .cache import write_atomic      # unique temporary name, removed if interrupted
-        if store == "compact":
-            return write_atomic(path, lambda fh: _savez_fast(fh, arrays))
-        return write_atomic(path, lambda fh: np.savez(fh, allow_pickle=False, **arrays))
+        write = np.savez_compressed if store == "compact" else np.savez
+        return write_atomic(path, lambda fh: write(fh, allow_pickle=False, **arrays))
 
     @classmethod
     def load(cls, path: str | Path) -> "SimulationResult":
