@@ -95,8 +95,6 @@ class FxlmsController:
         # (bΩ estimate, its mu, its Ŝ list): the tachometer's estimate holds between pulses, so the
         # samples in between share them (the Ŝ arrays are read, never written, by the steps)
         self._at = (None, None, None)
-        cores = getattr(self.fxlms, "cores", ())
-        self._one_core = cores[0] if len(cores) == 1 else None    # its weights are the log's row
         self.log_t, self.log_w = [], []
 
     def s_hats(self, frequency_hz: float) -> list[np.ndarray]:
@@ -127,7 +125,7 @@ class FxlmsController:
         else:
             y = self.control_step(*estimate, signals)
             self.log_t.append(t)
-            self.log_w.append(self.fxlms.weights if self._one_core is None else self._one_core.weights)
+            self.log_w.append(self.fxlms.weights)
         if self.delay:
             self._queue.append(y)
             y = self._queue.popleft()
