@@ -180,7 +180,13 @@ def placed_plant(spec: RunSpec, control: ControlParams, plant, lp, engine):
         return plant, lp, engine
     from davi.control.placement_sensors import with_sensors
     from davi.model.engine_linear import LinearEngine
-    plant, lp, _ = with_sensors(plant, lp, sensors)
+    from davi.model.linear_model import LinearModel
+    if isinstance(plant, LinearModel):           # the rows come from the built plant's reduced body
+        built, built_lp = linear_plant_of(spec.preset, spec.params, plant.scenario.key())
+        _, lp, _ = with_sensors(built, built_lp, sensors)
+        plant = dataclasses.replace(plant, lp=lp)
+    else:
+        plant, lp, _ = with_sensors(plant, lp, sensors)
     return plant, lp, LinearEngine(lp, engine.h, engine.rotation_index)
 
 
