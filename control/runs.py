@@ -98,7 +98,9 @@ def make_controller(lp, scenario, control: ControlParams, controller_id: str, sw
     f = control.fxlms
     model_lp = lp if path_lp is None else path_lp
     channels = expand_channels(cfg.channels, model_lp.sensor_names)
-    path = SecondaryPath(model_lp, channels, f.band_hz, f.band_points, harmonics=f.harmonics)
+    from davi.model.actuator import CurrentAmplifier
+    path = SecondaryPath(model_lp, channels, f.band_hz, f.band_points, harmonics=f.harmonics,
+                         actuator_lag=CurrentAmplifier(scenario.actuator, scenario.solver.step_size).lag)
     sampling = dict(sample_rate_hz=f.sample_rate_hz, computation_delay_samples=f.computation_delay_samples,
                     reference=make_reference(control), harmonics=f.harmonics,
                     path_error=path_error_factor(f.path_error_gain_db, f.path_error_phase_deg))

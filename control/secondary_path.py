@@ -74,10 +74,13 @@ class SecondaryPath:
     ``tables[h]`` harmonic h's. :meth:`scaled` gives the controller's model of it (delays, errors).
     """
 
-    def __init__(self, lp: LinearPlant, channels, band_hz=(14.0, 20.0), points: int = 241, harmonics=(1,)):
+    def __init__(self, lp: LinearPlant, channels, band_hz=(14.0, 20.0), points: int = 241, harmonics=(1,),
+                 actuator_lag=None):
         self.channels = list(channels)
         self.freq_hz = np.linspace(band_hz[0], band_hz[1], points)
         self.tables = {int(h): -channel_response(lp, self.channels, h * self.freq_hz, lp.B_act) for h in harmonics}
+        if actuator_lag is not None:     # delivered / commanded force (the amplifier's current loop), at h x bΩ
+            self.tables = {h: t * np.asarray(actuator_lag(h * self.freq_hz))[:, None, None] for h, t in self.tables.items()}
         self._f0, self._df = self.freq_hz[0], self.freq_hz[1] - self.freq_hz[0]
         self._last = len(self.freq_hz) - 1
 

@@ -50,3 +50,56 @@ def coil_figures(p: ActuatorParams, current_peak: np.ndarray, voltage_peak: np.n
     i_max = np.asarray(current_peak, dtype=float)
     return {"current_a": i_max, "voltage_v": np.asarray(voltage_peak, dtype=float),
             "power_w": p.resistance * i_max ** 2, "mean_power_w": np.asarray(mean_power, dtype=float)}
+
+
+SATURATION_TOLERANCE = 0.01   # a step saturates when the limits cut the loop's current by > 1 %
+
+
+class CurrentAmplifier:
+    """Current-mode amplifier of the four coils, stepped with the engines' step size h.
+
+    The current loop is first order: without limits, over one step I_k = I_{k-1} + a (I*_k - I_{k-1}) with
+    a = 1 - exp(-2π f_c h) and I* = F*/K_f (exact for a command held over the step). The voltage that change
+    needs over the step, U = R (I_{k-1} + I_k)/2 + L (I_k - I_{k-1})/h + K_s v, is limited to the supply
+    ±V_s: where it would exceed it, I_k is what ±V_s gives, I_k = (h (±V_s - K_s v) + (L - R h/2) I_{k-1})
+    / (L + R h/2). Then |I_k| ≤ current_limit_a. The force is K_f I_k. ``v`` is the coil's relative
+    velocity (bob minus MGB bracket) read with the controller's channels.
+
+    A step saturates (``saturated`` counts them per coil) when the limits leave the current more than 1 %
+    short of what the unlimited loop delivers from the same state: the loop's own lag is no saturation
+    (the controller's secondary path includes it, :meth:`lag`).
+    """
+
+    def __init__(self, p: ActuatorParams, step_size: float, n: int = 4):
+        self.p, self.h = p, step_size
+        self.a = 1.0 - np.exp(-2.0 * np.pi * p.current_loop_bandwidth_hz * step_size)
+        self.current = np.zeros(n)
+        self.steps = 0
+        self.saturated = np.zeros(n, dtype=int)
+
+    def lag(self, freq_hz) -> np.ndarray:
+        """Delivered over commanded force of the unlimited loop at ``freq_hz`` (its z-transform at e^{jωh})."""
+        z1 = np.exp(-2j * np.pi * np.asarray(freq_hz, dtype=float) * self.h)
+        return self.a / (1.0 - (1.0 - self.a) * z1)
+
+    def step(self, command: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
+        """(n,) delivered forces [N] for the step from the commanded forces (n,) and coil velocities (n,) [m/s]."""
+        p, h, i0 = self.p, self.h, self.current
+        back_emf = 0.0 if velocity is None else p.back_emf_constant * np.asarray(velocity, dtype=float)
+        ideal = i1 = i0 + self.a * (np.asarray(command, dtype=float) / p.force_constant - i0)
+        u = p.resistance * 0.5 * (i0 + i1) + p.inductance * (i1 - i0) / h + back_emf
+        over = np.abs(u) > p.supply_voltage_v
+        if over.any():
+            v_s = np.sign(u) * p.supply_voltage_v
+            limited = (h * (v_s - back_emf) + (p.inductance - 0.5 * p.resistance * h) * i0) / (
+                p.inductance + 0.5 * p.resistance * h)
+            i1 = np.where(over, limited, i1)
+        i1 = np.clip(i1, -p.current_limit_a, p.current_limit_a)
+        self.current = i1
+        self.steps += 1
+        self.saturated += np.abs(i1 - ideal) > SATURATION_TOLERANCE * np.abs(ideal)
+        return p.force_constant * i1
+
+    def saturation_fraction(self) -> np.ndarray:
+        """(n,) fraction of the controller's steps in which each coil saturated."""
+        return self.saturated / max(self.steps, 1)

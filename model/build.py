@@ -24,6 +24,7 @@ from .exu import load_exudyn
 from .fuselage_body import FuselageHandles, add_fuselage
 from .layout import ENGINE_PADS, UNIT_NAMES
 from .params import Scenario
+from .unit_parts import add_stop, add_strut_body
 
 
 
@@ -41,6 +42,11 @@ class UnitHandles:
     velocity_bob: object      # SensorMarker velocity of the bob point
     velocity_mgb: object      # SensorMarker velocity of the MGB bracket point
     strut_force: object       # SensorObject ForceLocal of the strut
+    strut_body: object = None # the strut's rigid body and node (``[sarib] strut_bodies``), else None
+    strut_node: object = None
+    stop: object = None       # ConnectorCoordinateSpringDamperExt of the arm stops (bob travel along MGB z)
+    stop_sensor: object = None  # its Displacement sensor (the bob's travel, in the connector's coordinate)
+    stop_data: object = None  # its data node (contact state)
 
 
 @dataclass(frozen=True)
@@ -57,12 +63,21 @@ class Plant:
     hub_point: np.ndarray
     hub_force: object         # LoadForceVector at the hub
     hub_torque: object        # LoadTorqueVector at the hub
+    hub_body: object          # the hub + mast body (the gearbox's when ``[gearbox] hub_body`` is false)
+    hub_node: object
     units: tuple              # four UnitHandles, order UNIT_NAMES
     engines: dict             # "R"/"L" -> (body, node, com)
     k_theta: float            # tuned leaf-spring rotational stiffness [N m/rad]
     coordinate_sensors: tuple # (node, coordinates sensor, second-derivative sensor) per node
     flight: "FlightLoads"     # gravity, thrust and temporary-support handles
     equilibrium: object = None  # equilibrium.Equilibrium once settled (None only inside build)
+    installed: object = None  # travel.InstalledTravel: the stops about the 1 g position (None only inside build)
+
+    @property
+    def hub_local(self) -> np.ndarray:
+        """The hub point in the hub body's local axes, from that body's centre of mass [m]."""
+        com = self.hub_point if self.hub_body != self.gearbox_body else self.gearbox_com
+        return np.asarray(self.hub_point - com, dtype=float)
 
     @property
     def sensor_names(self) -> list[str]:
@@ -137,11 +152,26 @@ def iso6(k_t: float, k_r: float) -> np.ndarray:
     return np.diag([k_t] * 3 + [k_r] * 3)
 
 
+def mast_foot(s: Scenario, z_pad: float) -> np.ndarray:
+    """The mast spring's point [m]: the mast foot on top of the MGB's box."""
+    g = s.gearbox
+    return np.array([g.axis_x, 0.0, z_pad + g.mgb_cg_height + 0.5 * g.mgb_size[2]])
+
+
 def add_gearbox(mbs, exu, s: Scenario, z_pad: float):
-    """MGB and hub as one rigid body (rigidly linked); returns (body, node, com, hub point)."""
+    """The MGB and the hub: with ``[gearbox] hub_body`` two bodies joined at the mast foot by the mast
+    spring, else one body (rigidly linked). Returns (MGB body, node, com, hub body, hub node, hub point)."""
     g = s.gearbox
     p_mgb = np.array([g.axis_x, 0.0, z_pad + g.mgb_cg_height])
     p_hub = np.array([g.axis_x, 0.0, z_pad + g.hub_height])
+    if g.hub_body:
+        body, node = rigid_body(mbs, exu, "gearbox", p_mgb, g.mgb_mass, np.diag(g.mgb_inertia))
+        hub_body, hub_node = rigid_body(mbs, exu, "hub", p_hub, g.hub_mass, np.diag(g.hub_inertia))
+        foot = mast_foot(s, z_pad)
+        k6 = iso6(*g.mast_stiffness)
+        beta = sr.proportional_damping(1.0, s.sarib.joint_damping_ratio, s.sarib.antiresonance_hz)
+        spring(mbs, body, foot - p_mgb, hub_body, foot - p_hub, k6, beta * k6)
+        return body, node, p_mgb, hub_body, hub_node, p_hub
     mass = g.mgb_mass + g.hub_mass
     com = (g.mgb_mass * p_mgb + g.hub_mass * p_hub) / mass
     tensor = np.diag(g.mgb_inertia) + np.diag(g.hub_inertia)
@@ -149,7 +179,7 @@ def add_gearbox(mbs, exu, s: Scenario, z_pad: float):
         r = p - com
         tensor = tensor + m * (np.dot(r, r) * np.eye(3) - np.outer(r, r))
     body, node = rigid_body(mbs, exu, "gearbox", com, mass, tensor)
-    return body, node, com, p_hub
+    return body, node, com, body, node, p_hub
 
 
 def add_unit(mbs, exu, s: Scenario, name: str, pad_marker, pad_point: np.ndarray,
@@ -168,9 +198,15 @@ def add_unit(mbs, exu, s: Scenario, name: str, pad_marker, pad_point: np.ndarray
     hinge = np.column_stack([geo.e_t, -geo.e_r, geo.frame[:, 2]])
     leaf = spring(mbs, mgb_body, geo.pivot - mgb_com, body, geo.pivot - geo.com, in_frame(k["leaf"], geo.frame, hinge),
                   in_frame(damp["leaf"], geo.frame, hinge), hinge, intrinsic=LEAF_INTRINSIC)
-    strut = spring(mbs, mgb_body, geo.strut_point - mgb_com, body, geo.strut_point - geo.com,
-                   in_frame(k["strut"], geo.frame, hinge), in_frame(damp["strut"], geo.frame, hinge), hinge,
-                   intrinsic=STRUT_INTRINSIC)
+    strut_body = strut_node = None
+    if p.strut_bodies:
+        beta = sr.proportional_damping(1.0, p.joint_damping_ratio, p.antiresonance_hz)
+        strut_body, strut_node, strut = add_strut_body(mbs, exu, name, p, geo, body, geo.com, mgb_body, mgb_com, beta)
+    else:
+        strut = spring(mbs, mgb_body, geo.strut_point - mgb_com, body, geo.strut_point - geo.com,
+                       in_frame(k["strut"], geo.frame, hinge), in_frame(damp["strut"], geo.frame, hinge), hinge,
+                       intrinsic=STRUT_INTRINSIC)
+    stop, stop_sensor, stop_data = add_stop(mbs, exu, p, mgb_body, geo.bob - mgb_com, body, geo.bob - geo.com)
     m_bob = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=body, localPosition=list(geo.bob - geo.com)))
     m_mgb = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=mgb_body, localPosition=list(geo.bob - mgb_com)))
     load_bob = mbs.AddLoad(eii.LoadForceVector(markerNumber=m_bob, loadVector=[0.0, 0.0, 0.0]))
@@ -180,7 +216,8 @@ def add_unit(mbs, exu, s: Scenario, name: str, pad_marker, pad_point: np.ndarray
     v_mgb = mbs.AddSensor(eii.SensorMarker(markerNumber=m_mgb, outputVariableType=vel, storeInternal=True))
     f_strut = mbs.AddSensor(eii.SensorObject(objectNumber=strut, outputVariableType=exu.OutputVariableType.ForceLocal,
                                              storeInternal=True))
-    return UnitHandles(name, geo, body, node, strut, fitting, leaf, load_bob, load_mgb, v_bob, v_mgb, f_strut)
+    return UnitHandles(name, geo, body, node, strut, fitting, leaf, load_bob, load_mgb, v_bob, v_mgb, f_strut,
+                       strut_body, strut_node, stop, stop_sensor, stop_data)
 
 
 def add_engine(mbs, exu, s: Scenario, side: str, pad_marker, pad_point: np.ndarray, mgb_body, mgb_com):
@@ -195,7 +232,7 @@ def add_engine(mbs, exu, s: Scenario, side: str, pad_marker, pad_point: np.ndarr
     return body, node, com
 
 
-def add_flight_loads(mbs, exu, reduced, fus: FuselageHandles, gearbox: MassItem, hub_marker,
+def add_flight_loads(mbs, exu, reduced, fus: FuselageHandles, gearbox: list, hub_marker,
                      units: tuple, engines: dict) -> FlightLoads:
     """Gravity on every body, the follower thrust at the hub and the (inactive) soft frame support.
 
@@ -203,7 +240,7 @@ def add_flight_loads(mbs, exu, reduced, fus: FuselageHandles, gearbox: MassItem,
     """
     import exudyn.itemInterface as eii
     items = [MassItem("fuselage", float(reduced.mass), np.asarray(reduced.center_of_mass, dtype=float), fus.body,
-                      False), gearbox]
+                      False), *gearbox]
     items += [MassItem(f"unit {u.name}", float(u_mass), u.geometry.com, u.body, True) for u, u_mass in units]
     items += [MassItem(f"engine {side}", float(mass), com, body, False) for side, (body, mass, com) in engines.items()]
     gravity = tuple(mbs.AddLoad(eii.LoadMassProportional(
@@ -234,26 +271,33 @@ def build(s: Scenario, reduced=None, log=print) -> Plant:
     fus = add_fuselage(mbs, exu, reduced, s.fuselage.damping_ratio, log)
     pads = fus.attach_points
     z_pad = float(np.mean([pads[f"fitting_{u}"][2] for u in UNIT_NAMES]))
-    mgb_body, mgb_node, mgb_com, hub = add_gearbox(mbs, exu, s, z_pad)
+    mgb_body, mgb_node, mgb_com, hub_body, hub_node, hub = add_gearbox(mbs, exu, s, z_pad)
     k_theta = flight_tuned_leaf_stiffness(s)
     units = tuple(add_unit(mbs, exu, s, u, fus.markers[f"fitting_{u}"], pads[f"fitting_{u}"],
                            mgb_body, mgb_com, k_theta) for u in UNIT_NAMES)
     engines = {side: add_engine(mbs, exu, s, side, fus.markers[pad], pads[pad], mgb_body, mgb_com)
                for side, pad in ENGINE_PADS.items()}
-    m_hub = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=mgb_body, localPosition=list(hub - mgb_com)))
+    hub_com = hub if hub_body != mgb_body else mgb_com
+    m_hub = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=hub_body, localPosition=list(hub - hub_com)))
     hub_force = mbs.AddLoad(eii.LoadForceVector(markerNumber=m_hub, loadVector=[0.0, 0.0, 0.0]))
     hub_torque = mbs.AddLoad(eii.LoadTorqueVector(markerNumber=m_hub, loadVector=[0.0, 0.0, 0.0]))
     g = s.gearbox
+    gearbox = [MassItem("gearbox", g.mgb_mass, mgb_com, mgb_body, True), MassItem("hub", g.hub_mass, hub, hub_body, True)] \
+        if hub_body != mgb_body else [MassItem("gearbox", g.mgb_mass + g.hub_mass, mgb_com, mgb_body, True)]
+    gearbox += [MassItem(f"strut {u.name}", s.sarib.strut_mass, 0.5 * (u.geometry.strut_point + u.geometry.strut_top),
+                         u.strut_body, True) for u in units if u.strut_body is not None]
     flight = add_flight_loads(
-        mbs, exu, reduced, fus, MassItem("gearbox", g.mgb_mass + g.hub_mass, mgb_com, mgb_body, True), m_hub,
+        mbs, exu, reduced, fus, gearbox, m_hub,
         tuple((u, s.sarib.arm_mass + s.sarib.bob_mass) for u in units),
         {side: (e[0], s.engines.mass, e[2]) for side, e in engines.items()})
-    nodes = [fus.node_rigid, fus.node_modal, mgb_node] + [u.node for u in units] + [e[1] for e in engines.values()]
+    nodes = [fus.node_rigid, fus.node_modal, mgb_node] + ([hub_node] if hub_node != mgb_node else []) \
+        + [u.node for u in units] + [u.strut_node for u in units if u.strut_node is not None] + [e[1] for e in engines.values()]
     coords = tuple(_coordinate_sensors(mbs, exu, node) for node in nodes)
     mbs.Assemble()
     plant = Plant(s, exu, sc, mbs, reduced, fus, mgb_body, mgb_node, mgb_com, hub, hub_force, hub_torque,
-                  units, engines, k_theta, coords, flight)
-    return settle(plant, log=log)
+                  hub_body, hub_node, units, engines, k_theta, coords, flight)
+    from .travel import install_stops
+    return install_stops(settle(plant, log=log), log=log)
 
 
 def _coordinate_sensors(mbs, exu, node):

@@ -56,6 +56,7 @@ class LinearEngine:
         ks, cs = lp.strut_stiffness, lp.strut_damping
         self.out = {"strut_force": self.sys.outputs(Cq=ks * lp.C_strut, Cv=cs * lp.C_strut),
                     "actuator_velocity": self.sys.outputs(Cv=lp.C_act),
+                    "stroke": self.sys.outputs(Cq=lp.C_act),
                     "q": self.sys.outputs(Cq=np.eye(lp.n)),
                     "qdd": self.sys.outputs(Ca=np.eye(lp.n), B=B)}
 
@@ -73,7 +74,8 @@ class LinearEngine:
     @staticmethod
     def rotations(plant) -> np.ndarray:
         """Indices in q of the rotation coordinates of every rigid body and of the fuselage frame."""
-        nodes = [plant.fuselage.node_rigid, plant.gearbox_node, *(u.node for u in plant.units),
+        nodes = [plant.fuselage.node_rigid, plant.gearbox_node, *([plant.hub_node] if plant.hub_node != plant.gearbox_node else []),
+                 *(u.node for u in plant.units), *(u.strut_node for u in plant.units if u.strut_node is not None),
                  *(e[1] for e in plant.engines.values())]
         return np.array([plant.mbs.GetNodeODE2Index(nd) + i for nd in nodes for i in (3, 4, 5)])
 
@@ -92,8 +94,11 @@ class LinearEngine:
         U = np.zeros((len(t), self.lp.B_act.shape[1]))
         if logic.controller is None:
             return U, None, n_steps
-        n_hub = self.lp.B_hub.shape[1]
-        rows = self.sys.outputs(**channel_rows(self.lp, logic.channels), B=self._B)
+        n_hub, n_ch = self.lp.B_hub.shape[1], len(logic.channels)
+        ch = channel_rows(self.lp, logic.channels)        # the channels, then the coils' velocities (amplifier)
+        ch = {"Cq": np.vstack([ch["Cq"], 0.0 * self.lp.C_act]), "Cv": np.vstack([ch["Cv"], self.lp.C_act]),
+              "Ca": np.vstack([ch["Ca"], 0.0 * self.lp.C_act])}
+        rows = self.sys.outputs(**ch, B=self._B)
         e_hub = self.sys.evaluate(rows, z_hub, r_hub, np.hstack([hub, U]))     # the hub load's part (U = 0)
         yr, yu = rows.Yr, rows.Yu[:, n_hub:]
         ez, phi_r, gr1 = self.sys.Ez, self.sys.Phi_r, self.act.Gr1
@@ -114,7 +119,7 @@ class LinearEngine:
             signals = e_hub[k] + dot(yc, V[k])
             if rigid:
                 signals += yr @ X[k]
-            f = control(k + 1, signals)
+            f = control(k + 1, signals[:n_ch], signals[n_ch:])
             if f is None:
                 return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
             mul(ez, Z[k], out=Z[k + 1])
@@ -124,7 +129,7 @@ class LinearEngine:
             if rigid:
                 X[k + 1] = phi_r @ X[k] + gr1 @ f
         signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
-        logic.last_signals(float(t[n_steps]), signals)
+        logic.last_signals(float(t[n_steps]), signals[:n_ch])
         return U, (Z, X), n_steps
 
     def run(self, logic: StepLogic, duration: float) -> dict:
@@ -152,6 +157,6 @@ class LinearEngine:
                                         "beyond the small-angle linear model; use --engine exudyn")
         return {"time": t, "sensor_names": list(self.lp.sensor_names),
                 "sensor_acc": out["sensor_acc"].reshape(len(t), -1, 3), "strut_force": out["strut_force"],
-                "actuator_velocity": out["actuator_velocity"], "q": out["q"],
+                "actuator_velocity": out["actuator_velocity"], "stroke": out["stroke"], "q": out["q"],
                 "qdd_second_moment": second_moment(qdd), "meta": meta,
                 "wall_time_s": wall.perf_counter() - start}

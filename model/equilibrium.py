@@ -33,7 +33,7 @@ from .build import Plant
 from .static_solve import EquilibriumError, solve_static
 from .unit_rig import STANDARD_GRAVITY
 
-__all__ = ["Equilibrium", "EquilibriumError", "settle", "static_figures"]
+__all__ = ["Equilibrium", "EquilibriumError", "equilibrium_at", "settle", "static_figures"]
 
 REACTION_TOLERANCE = 2e-5    # of the thrust (N) and of its moment arm thrust x |hub - CoM| (N m): the support
                              # reaction left at the trimmed equilibrium; at 1 g 2 N and 5 N m, a 0.05 mm offset
@@ -109,12 +109,12 @@ def current_center_of_mass(plant: Plant, com_map: np.ndarray, deformed: bool = T
 
 
 def _hub_position(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
-    """(hub point, gearbox rotation matrix) in the Current configuration."""
+    """(hub point, hub body's rotation matrix: the follower thrust's axes) in the Current configuration."""
     mbs, exu = plant.mbs, plant.exu
     cur = exu.ConfigurationType.Current
-    hub = np.asarray(mbs.GetObjectOutputBody(plant.gearbox_body, exu.OutputVariableType.Position,
-                                             list(plant.hub_point - plant.gearbox_com), configuration=cur))
-    a = np.asarray(mbs.GetObjectOutputBody(plant.gearbox_body, exu.OutputVariableType.RotationMatrix,
+    hub = np.asarray(mbs.GetObjectOutputBody(plant.hub_body, exu.OutputVariableType.Position,
+                                             list(plant.hub_local), configuration=cur))
+    a = np.asarray(mbs.GetObjectOutputBody(plant.hub_body, exu.OutputVariableType.RotationMatrix,
                                            [0.0, 0.0, 0.0], configuration=cur)).reshape(3, 3)
     return hub, a
 
@@ -240,6 +240,17 @@ def _cached(plant: Plant, log) -> Equilibrium:
         raise RuntimeError(f"equilibrium cache entry has {values['q0'].shape} coordinates for a plant of "
                            f"{plant.mbs.systemData.ODE2Size()}")
     return Equilibrium(**values)
+
+
+def equilibrium_at(plant: Plant, load_factor: float, log=print) -> Equilibrium:
+    """The (cached) equilibrium of ``plant`` at another ``load_factor``; a cache miss solves it on ``plant``,
+    whose loads and state it then leaves there (settle again after)."""
+    from .params import FlightParams
+    if load_factor == 0.0:
+        return unloaded(plant)
+    s = plant.scenario
+    other = dataclasses.replace(plant, scenario=dataclasses.replace(s, flight=FlightParams(load_factor)))
+    return _cached(other, log)
 
 
 def settle(plant: Plant, log=print) -> Plant:

@@ -127,11 +127,11 @@ def input_output_maps(plant: Plant) -> dict:
     cmap = CoordinateMap(plant)
     red = plant.reduced
     ez = np.array([0.0, 0.0, 1.0])
-    hub = cmap.rigid_rows(plant.gearbox_node, plant.hub_point)                   # (3, n)
+    hub = cmap.rigid_rows(plant.hub_node, plant.hub_point)                       # (3, n)
     b_hub = np.zeros((cmap.n, 6))
     b_hub[:, :3] = hub.T
-    start = plant.mbs.GetNodeODE2Index(plant.gearbox_node)
-    b_hub[start + 3:start + 6, 3:] = rotation_rate_map(plant.mbs, plant.exu, plant.gearbox_node).T   # Q = Gᵀ M
+    start = plant.mbs.GetNodeODE2Index(plant.hub_node)
+    b_hub[start + 3:start + 6, 3:] = rotation_rate_map(plant.mbs, plant.exu, plant.hub_node).T   # Q = Gᵀ M
     b_act, c_strut, c_act, c_fit = [], [], [], []
     for u in plant.units:
         g = u.geometry
@@ -139,8 +139,12 @@ def input_output_maps(plant: Plant) -> dict:
         bracket = ez @ cmap.rigid_rows(plant.gearbox_node, g.bob)
         b_act.append(bob - bracket)
         c_act.append(bob - bracket)
-        c_strut.append(ez @ (cmap.rigid_rows(plant.gearbox_node, g.strut_point)
-                             - cmap.rigid_rows(u.node, g.strut_point)))
+        if u.strut_node is not None:      # the top rod end's axial elongation (2 k_b: the strut_stiffness below)
+            c_strut.append(ez @ (cmap.rigid_rows(plant.gearbox_node, g.strut_top)
+                                 - cmap.rigid_rows(u.strut_node, g.strut_top)))
+        else:
+            c_strut.append(ez @ (cmap.rigid_rows(plant.gearbox_node, g.strut_point)
+                                 - cmap.rigid_rows(u.node, g.strut_point)))
         c_fit.append(ez @ (cmap.rigid_rows(u.node, g.pivot) - _pad_rows(cmap, f"fitting_{u.name}")))
     names = tuple(red.points)
     c_acc = cmap.fuselage_rows([red.points[k] for k in names])
@@ -166,9 +170,10 @@ def linearize(plant: Plant) -> LinearPlant:
         m, k, d = plant.mbs.ComputeLinearizedSystem()
     p = plant.scenario.sarib
     beta = proportional_damping(1.0, p.joint_damping_ratio, p.antiresonance_hz)
+    k_strut = 2.0 * p.strut_stiffness if p.strut_bodies else p.strut_stiffness      # the rod end's or the strut's
     return LinearPlant(np.asarray(m), np.asarray(k), np.asarray(d), **input_output_maps(plant),
                        fitting_stiffness=p.fitting_stiffness[0], fitting_damping=beta * p.fitting_stiffness[0],
-                       strut_stiffness=p.strut_stiffness, strut_damping=beta * p.strut_stiffness,
+                       strut_stiffness=k_strut, strut_damping=beta * k_strut,
                        mesh_hash=plant.reduced.cache_key)
 
 

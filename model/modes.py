@@ -51,7 +51,10 @@ def part_slices(plant: Plant) -> dict[str, slice]:
     mbs = plant.mbs
     fus = mbs.GetNodeODE2Index(plant.fuselage.node_rigid)
     parts = {"fuselage": slice(fus, fus + 6 + plant.fuselage.n_modes), "gearbox": _six(mbs, plant.gearbox_node)}
+    if plant.hub_node != plant.gearbox_node:
+        parts["hub"] = _six(mbs, plant.hub_node)
     parts.update({f"unit {u.name}": _six(mbs, u.node) for u in plant.units})
+    parts.update({f"strut {u.name}": _six(mbs, u.strut_node) for u in plant.units if u.strut_node is not None})
     parts.update({f"engine {side}": _six(mbs, e[1]) for side, e in plant.engines.items()})
     return parts
 

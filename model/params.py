@@ -32,6 +32,8 @@ class GearboxParams:
     hub_mass: float = positive("kg", "rotor hub plus blades (lumped) mass (plausible: up to 10 t)", hi=1e4)
     hub_inertia: tuple = vector("kg m^2", 3, 1e-3, 1e5, doc="principal inertias of hub plus blades")
     hub_height: float = positive("m", "height of the hub centre (load point) above the fitting pads")
+    hub_body: bool = flag("the hub and mast are their own rigid body on the MGB, joined by the mast spring (false: lumped)")
+    mast_stiffness: tuple = vector("N/m | N m/rad", 2, 1e5, 1e12, doc="mast spring at the mast foot (top of the MGB box): translational, rotational")
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,12 @@ class SaribParams:
     leaf_rotation_stiffness: float = quantity("N m/rad", 0.0, 1e9, doc="leaf spring rotational stiffness about the non-hinge axes")
     joint_damping_ratio: float = quantity("-", 0.0, 1.0, hi_open=True, doc="stiffness-proportional damping of every joint, as a ratio at antiresonance_hz")
     tuning_load_factor: float = quantity("-", *LOAD_FACTOR_RANGE, doc="load factor n at which the isolated unit, preloaded, sits at antiresonance_hz (0: unloaded closed form)")
+    strut_bodies: bool = flag("each strut is a rigid body with a rod-end joint at both ends (false: one axial spring)")
+    strut_mass: float = positive("kg", "strut rigid-body mass (plausible: up to 50 kg)", hi=50.0)
+    rod_end_torsion_stiffness: float = positive("N m/rad", "rod-end (elastomeric bearing) stiffness about each rotation axis", hi=1e6)
+    stop_clearance_m: float = positive("m", "arm stop clearance at the bob, +/- along the coil axis from the 1 g installed position", hi=0.2)
+    stop_stiffness: float = positive("N/m", "elastomer stop stiffness at the bob (plausible: up to 1e9 N/m)", hi=1e9)
+    stop_damping: float = quantity("N s/m", 0.0, 1e6, doc="elastomer stop damping at the bob")
 
 
 @dataclass(frozen=True)
@@ -119,6 +127,10 @@ class ActuatorParams:
     back_emf_constant: float = positive("V s/m", "K_s (equals K_f in SI for an ideal coil)")
     resistance: float = positive("ohm", "R")
     inductance: float = quantity("H", 0.0, 1.0, doc="L_a")
+    supply_voltage_v: float = positive("V", "amplifier supply: |R I + L dI/dt + K_s v| cannot exceed it", hi=1e4)
+    current_limit_a: float = positive("A", "amplifier current limit |I|", hi=1e3)
+    current_loop_bandwidth_hz: float = positive("Hz", "current loop: first-order lag from commanded to delivered current", hi=1e5)
+    stroke_m: float = positive("m", "coil stroke, +/- along the coil axis from the 1 g installed position", hi=0.5)
 
 
 @dataclass(frozen=True)

@@ -32,8 +32,8 @@ def _bodies(plant: Plant):
     z_pad = plant.units[0].geometry.pivot[2]
     out.append(("gearbox", (150, 150, 160), plant.gearbox_node,
                 box([g.axis_x, 0, z_pad + g.mgb_cg_height], g.mgb_size)))
-    out.append(("rotor hub", (90, 90, 100), plant.gearbox_node, box(plant.hub_point, [0.6, 0.6, 0.35])))
-    out.append(("mast", (120, 120, 130), plant.gearbox_node,
+    out.append(("rotor hub", (90, 90, 100), plant.hub_node, box(plant.hub_point, [0.6, 0.6, 0.35])))
+    out.append(("mast", (120, 120, 130), plant.hub_node,
                 box((plant.hub_point + [g.axis_x, 0, z_pad + g.mgb_cg_height + 0.5 * g.mgb_size[2]]) / 2,
                     [0.2, 0.2, plant.hub_point[2] - z_pad - g.mgb_cg_height - 0.5 * g.mgb_size[2]])))
     for u in plant.units:

@@ -14,11 +14,13 @@ from typing import Sequence
 import numpy as np
 
 from . import interrupt
+from .actuator import CurrentAmplifier
 from .build import Plant
 from .channels import parse_channel  # noqa: F401 (re-exported)
 from .exu import is_fast
 from .loads import RotorLoad
 from .provenance import record_provenance
+from .travel import installed_travel, reset_contacts, run_statistics, travel_facts
 from .step_logic import (ACC_LIMIT, Controller, Progress, SimulationError, StepLogic,  # noqa: F401 (re-exported)
                          assemble_result, check_engine, finish, second_moment)
 
@@ -36,6 +38,13 @@ def channel_reader(plant: Plant, channels: Sequence[str]):
         else:                   # accelerations are zero at the equilibrium
             plan.append((plant.fuselage.sensors[name], axis, 1.0, 0.0))
     return lambda: np.array([sign * get(s)[i] - offset for s, i, sign, offset in plan])
+
+
+def _coil_velocity_reader(plant: Plant):
+    """A function () -> (4,) coil relative velocities [m/s] (bob minus MGB bracket, vertical) from the sensors."""
+    get = plant.mbs.GetSensorValues
+    pairs = [(u.velocity_bob, u.velocity_mgb) for u in plant.units]
+    return lambda: np.array([get(b)[2] - get(m)[2] for b, m in pairs])
 
 
 def _static_strut_forces(plant: Plant) -> np.ndarray:
@@ -89,7 +98,9 @@ def _exudyn_outputs(plant: Plant) -> dict:
     vel = np.stack([_stored(plant, u.velocity_bob)[:rows, 3] - _stored(plant, u.velocity_mgb)[:rows, 3]
                     for u in plant.units], axis=1)
     q, qdd = _coordinates(plant, rows)
-    return {"time": acc[0][:rows, 0] / plant.scenario.solver.time_warp(), "sensor_names": names,
+    travel = np.stack([_stored(plant, u.stop_sensor)[:rows, 1] for u in plant.units], axis=1) \
+        - plant.installed.installed_m
+    return {"time": acc[0][:rows, 0] / plant.scenario.solver.time_warp(), "sensor_names": names, "travel": travel,
             "sensor_acc": np.stack([a[:rows, 1:4] for a in acc], axis=1), "strut_force": strut,
             "actuator_velocity": vel, "q": q, "qdd_second_moment": second_moment(qdd)}
 
@@ -98,7 +109,8 @@ def plant_facts(plant: Plant) -> dict:
     """The plant's part of the metadata every result carries."""
     return {"mesh_hash": plant.reduced.cache_key, "n_coordinates": plant.mbs.systemData.ODE2Size(),
             "n_fuselage_vertices": int(len(np.unique(plant.reduced.surface_faces))),
-            "static_strut_force_n": _static_strut_forces(plant).tolist()}
+            "static_strut_force_n": _static_strut_forces(plant).tolist(),
+            "installed_travel": travel_facts(plant.installed)}
 
 
 def _plant_view(plant) -> tuple[list, list, np.ndarray | None, dict]:
@@ -131,6 +143,7 @@ def _simulate_exudyn(plant: Plant, logic: StepLogic, duration: float, label: str
     mbs, set_load = plant.mbs, plant.mbs.SetLoadParameter
     warp = plant.scenario.solver.time_warp()
     read = channel_reader(plant, logic.channels) if logic.controller is not None else None
+    coil_velocity = _coil_velocity_reader(plant)
     zero = [0.0, 0.0, 0.0]
 
     def hook(mbs_, t):
@@ -138,7 +151,7 @@ def _simulate_exudyn(plant: Plant, logic: StepLogic, duration: float, label: str
         f_hub = logic.hub_load(t)
         set_load(plant.hub_force, "loadVector", [f_hub[0], f_hub[1], f_hub[2]])
         set_load(plant.hub_torque, "loadVector", [f_hub[3], f_hub[4], f_hub[5]])
-        forces = logic.control(t, read() if read is not None else None)
+        forces = logic.control(t, read(), coil_velocity()) if read is not None else logic.control(t, None)
         if forces is None:
             return not logic.stop
         for u, f in zip(plant.units, forces):
@@ -152,6 +165,7 @@ def _simulate_exudyn(plant: Plant, logic: StepLogic, duration: float, label: str
     set_load(plant.hub_force, "loadVector", list(f0[:3])), set_load(plant.hub_torque, "loadVector", list(f0[3:]))
     for u in plant.units:
         set_load(u.load_bob, "loadVector", zero), set_load(u.load_mgb, "loadVector", zero)
+    reset_contacts(plant)
     mbs.SetPreStepUserFunction(hook)
     start = wall.perf_counter()
     try:
@@ -194,12 +208,14 @@ def simulate(plant, controller: Controller | None = None, duration: float | None
     if not 0.0 < duration <= sc.rotor_load.duration:
         raise ValueError(f"{label}: the run must stop within the load case: stop at {duration:g} s, "
                          f"allowed (0, {sc.rotor_load.duration:g}] s (rotor_load.duration)")
-    sensors, unit_names, q0, _ = _plant_view(plant)
+    sensors, unit_names, q0, facts = _plant_view(plant)
+    installed = installed_travel(facts.get("installed_travel"))
     channels = list(controller.channels) if controller is not None else []
     for ch in channels:                       # unknown channels fail before the run
         parse_channel(ch, sensors)
     bar = Progress(label, duration, sc.solver.progress if progress is None else progress)
-    logic = StepLogic(RotorLoad(sc.rotor_load), controller, len(unit_names), sc.solver.step_size, bar)
+    amplifier = CurrentAmplifier(sc.actuator, sc.solver.step_size, len(unit_names)) if controller is not None else None
+    logic = StepLogic(RotorLoad(sc.rotor_load), controller, len(unit_names), sc.solver.step_size, bar, amplifier)
     if engine == "exudyn":
         if not isinstance(plant, Plant):
             raise TypeError("the Exudyn engine needs the Plant of model.build, not a linear model")
@@ -209,9 +225,13 @@ def simulate(plant, controller: Controller | None = None, duration: float | None
         model = linear_model if linear_model is not None else LinearEngine.for_plant(plant)
         with interrupt.deferred():
             out = model.run(logic, duration)
+        out["travel"] = out.pop("stroke") + installed.static_offset_m
         if q0 is not None:                     # the linear engine steps the motion about the equilibrium
             out["q"] = out["q"] + np.asarray(q0, dtype=out["q"].dtype)
         out["meta"] = {**run_meta(plant, label, duration, "linear", out.pop("wall_time_s")), **out["meta"]}
+    stats = run_statistics(unit_names, out.pop("travel"), installed, amplifier, engine)
+    out["meta"]["warnings"] = out["meta"].get("warnings", []) + stats.pop("warnings")
+    out["meta"].update(stats)
     res = assemble_result(logic, sc.actuator, out["time"], out["sensor_names"], out["sensor_acc"],
                           out["strut_force"], out["actuator_velocity"], out["q"], out["qdd_second_moment"],
                           unit_names, out["meta"])

@@ -83,8 +83,10 @@ class StepLogic:
     """Hub load, controller call and checks, logs and progress of one run (see the module docstring)."""
 
     def __init__(self, load, controller: Controller | None, n_actuators: int, step_size: float,
-                 progress: Progress):
+                 progress: Progress, amplifier=None):
         self.load, self.controller, self.h = load, controller, step_size
+        self.amplifier = amplifier            # actuator.CurrentAmplifier: commanded -> delivered forces (None: exact)
+        self.commands: list[np.ndarray] = []  # the controller's commanded forces (``forces`` are delivered)
         self.channels = list(controller.channels) if controller is not None else []
         self.n_act, self.bar = n_actuators, progress
         self.force_t: list[float] = []        # time of each commanded force (end of its step)
@@ -97,10 +99,11 @@ class StepLogic:
         """(6,) hub force and moment at t [s]; (T, 6) for an array of T times."""
         return self.load.hub_load(t)
 
-    def control(self, t: float, signals: np.ndarray) -> np.ndarray | None:
-        """Forces (4,) for the step ending at t from ``signals`` read at t - h; None: no forces (passive),
+    def control(self, t: float, signals: np.ndarray, velocity: np.ndarray | None = None) -> np.ndarray | None:
+        """Delivered forces (4,) for the step ending at t from ``signals`` read at t - h (and the coils'
+        relative ``velocity`` (4,) read with them, for the amplifier); None: no forces (passive),
         or stop the run when :attr:`stop` says why (SIGINT/SIGTERM included)."""
-        return self._control(t, self.load.phase_rad(t), self.load.frequency_hz(t), signals)
+        return self._control(t, self.load.phase_rad(t), self.load.frequency_hz(t), signals, velocity)
 
     def schedule(self, t: np.ndarray) -> None:
         """Tabulate the rotor phase and bΩ on a time grid known in advance (the linear engine's), for
@@ -108,12 +111,13 @@ class StepLogic:
         self._grid = (np.asarray(t, dtype=float).tolist(), np.asarray(self.load.phase_rad(t), dtype=float).tolist(),
                       np.asarray(self.load.frequency_hz(t), dtype=float).tolist())
 
-    def control_at(self, k: int, signals: np.ndarray) -> np.ndarray | None:
+    def control_at(self, k: int, signals: np.ndarray, velocity: np.ndarray | None = None) -> np.ndarray | None:
         """:meth:`control` for the step ending at the k-th time of :meth:`schedule`'s grid."""
         t, phase, freq = self._grid
-        return self._control(t[k], phase[k], freq[k], signals)
+        return self._control(t[k], phase[k], freq[k], signals, velocity)
 
-    def _control(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray | None:
+    def _control(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray,
+                 velocity: np.ndarray | None = None) -> np.ndarray | None:
         if interrupt.requested() is not None:         # stop before this step
             self.stop.append(f"interrupted at t = {t - self.h:.4f} s")
             return None
@@ -136,6 +140,9 @@ class StepLogic:
         except Exception as exc:          # the controller's own message says why
             self.stop.append(f"controller stopped at t = {t:.4f} s: {exc}")
             return None
+        if self.amplifier is not None:
+            self.commands.append(forces)
+            forces = self.amplifier.step(forces, velocity)
         self.force_t.append(t)
         self.forces.append(forces)
         return forces

@@ -55,7 +55,7 @@ def build_rig(s: Scenario, k_theta: float, load_factor: float = 0.0):
     unit = add_unit(mbs, exu, s, "FL", pad, pivot, block, com, k_theta)
     if load_factor > 0:
         g = load_factor * STANDARD_GRAVITY
-        for body in (block, unit.body):
+        for body in (block, unit.body) + ((unit.strut_body,) if unit.strut_body is not None else ()):
             mbs.AddLoad(eii.LoadMassProportional(markerNumber=mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=body)),
                                                  loadVector=[0.0, 0.0, -g]))
         lift = g * total_mass(s) / 4
@@ -69,9 +69,10 @@ def build_rig(s: Scenario, k_theta: float, load_factor: float = 0.0):
 
 def total_mass(s: Scenario) -> float:
     """Aircraft mass [kg] from the parameters: fuselage FE (non-structural mass included), MGB + hub,
-    four units, two engines (the built plant's mass budget; tests check they agree)."""
+    four units (with their strut bodies), two engines (the built plant's mass budget; tests check they agree)."""
     return (s.fuselage.mass + s.gearbox.mgb_mass + s.gearbox.hub_mass
-            + 4 * (s.sarib.arm_mass + s.sarib.bob_mass) + 2 * s.engines.mass)
+            + 4 * (s.sarib.arm_mass + s.sarib.bob_mass + (s.sarib.strut_mass if s.sarib.strut_bodies else 0.0))
+            + 2 * s.engines.mass)
 
 
 def _pivot_rise_row(mbs, exu, unit, eps: float = 1e-7) -> np.ndarray:
