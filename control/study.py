@@ -123,7 +123,7 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
     study = {"preset": scenario.preset, "zones": zones, "load_case": case,
              "engine": passive.meta.get("engine", "exudyn"),
              "controllers": {"passive": {"rms_m_s2": rms_passive, "status": passive.meta["status"],
-                                         "wall_time_s": passive.meta["wall_time_s"]}}}
+                                         "wall_time_s": passive.meta["wall_time_s"], **travel_statistics(passive)}}}
     for info in infos:
         if info["label"] == "passive":
             continue
@@ -146,6 +146,7 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
                  "optimal_harmonic_rms_change_pct": b["optimal_harmonic_rms_change_pct"],
                  "wall_time_s": res.meta["wall_time_s"]}
         entry.update(actuator_figures(res, scenario.actuator))
+        entry.update(travel_statistics(res))
         study["controllers"][cid] = entry
     return study
 
@@ -154,6 +155,14 @@ def load_results(infos: list[dict]) -> dict:
     """{label: SimulationResult} of the runs that have a result file."""
     from davi.model.results import SimulationResult
     return {i["label"]: SimulationResult.load(i["path"]) for i in infos if i.get("path")}
+
+
+TRAVEL_KEYS = ("saturation_fraction", "stop_hits", "peak_stroke_m", "warnings")
+
+
+def travel_statistics(res) -> dict:
+    """The run's amplifier and travel statistics {FR..RL} (and warnings) from its metadata."""
+    return {k: res.meta[k] for k in TRAVEL_KEYS if k in res.meta}
 
 
 def _bare(info: dict) -> dict:

@@ -67,7 +67,7 @@ def static_figures(plant: Plant, lp=None) -> dict:
         "antiresonance_closed_form_hz": unit["analytic"], "k_theta": plant.k_theta,
         "support_reaction": {"force_n": eq.support_reaction[:3].tolist(), "moment_n_m": eq.support_reaction[3:].tolist()},
         "thrust_direction": eq.thrust_direction.tolist(), "static_solve_time_s": eq.solve_time_s,
-        "newton_iterations": eq.iterations,
+        "newton_iterations": eq.iterations, **_travel_figures(plant),
     }
 
 
@@ -87,7 +87,23 @@ def format_figures(r: dict) -> str:
     lines += [f"  MGB displacement (fuselage axes) [mm]: ({d[0]:.3f}, {d[1]:.3f}, {d[2]:.3f})",
               f"  isolated unit anti-resonance {r['antiresonance_hz']:.4f} Hz (closed form {r['antiresonance_closed_form_hz']:.4f} Hz), "
               f"passive notch {r['notch_hz']:.3f} Hz"]
+    if "coil_travel_from_installed_m" in r:
+        t = r["coil_travel_from_installed_m"]
+        lines.append(f"  coil travel from the 1 g installed position [mm]: " + ", ".join(f"{u} {1e3 * t[u]:+.2f}" for u in t)
+                     + f"; {100 * r['stroke_used_static']:.0f} % of the stroke ±{1e3 * r['stroke_m']:.0f} mm, "
+                     f"{100 * r['clearance_used_static']:.0f} % of the stop clearance ±{1e3 * r['stop_clearance_m']:.0f} mm")
     return "\n".join(lines)
+
+
+def _travel_figures(plant: Plant) -> dict:
+    """The static coil travel from the 1 g installed position and the share of stroke and clearance it uses."""
+    info = plant.installed
+    if info is None:
+        return {}
+    return {"coil_travel_from_installed_m": dict(zip(UNIT_NAMES, map(float, info.static_offset_m))),
+            "stroke_m": info.stroke_m, "stop_clearance_m": info.clearance_m,
+            "stroke_used_static": info.as_dict(UNIT_NAMES)["stroke_used_static"],
+            "clearance_used_static": info.as_dict(UNIT_NAMES)["clearance_used_static"]}
 
 
 def format_sweep(rows: list[dict]) -> str:

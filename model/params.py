@@ -52,7 +52,7 @@ class SaribParams:
     arm_mass: float = positive("kg", "flapper arm mass (uniform bar from P to the bob; plausible: up to 200 kg)", hi=200.0)
     strut_length: float = positive("m", "vertical strut length from arm to MGB attachment", hi=3.0)
     strut_stiffness: float = quantity("N/m", 1e5, 1e10, doc="k_b: strut axial stiffness (plausible: [1e5, 1e10] N/m)")
-    strut_shear_ratio: float = quantity("-", 0.0, 1.0, doc="strut lateral and rotational stiffness / axial (rod-end elastomer)")
+    strut_shear_ratio: float = quantity("-", 0.0, 1.0, doc="single-spring strut (strut_bodies = false): lateral stiffness / axial")
     fitting_stiffness: tuple = vector("N/m | N m/rad", 2, 1e3, 1e11, doc="k_f: fitting translational, rotational (not about the hinge)")
     hinge_stiffness: float = quantity("N m/rad", 0.0, 1e9, doc="fitting rotational stiffness about the hinge axis (ideal hinge: 0)")
     leaf_translation_stiffness: tuple = vector("N/m", 2, 0.0, 1e10, doc="leaf spring: horizontal, vertical")

@@ -85,13 +85,25 @@ def geometric_stiffness(p: SaribParams, strut_tension: float, arm_rotation: floa
     The strut tension F pulls the strut point A = P + a (cos θ e_r - sin θ e_z) along e_z, a moment
     -a F cos θ about e_t whose slope stiffens the hinge by -a F sin θ₀ (θ₀ < 0 when the strut lifts A);
     the arm's weight n g m at its first moment S gives n g S sin θ₀; and A now moves radially by
-    -a sin θ₀ δθ against the strut's rod-end shear stiffness k_s. All three vanish unloaded.
+    -a sin θ₀ δθ against the strut's lateral stiffness k_s. All three vanish unloaded.
+
+    k_s: a strut body pinned on its rod ends (``strut_bodies``) is a pendulum under its tension, k_s =
+    F / L + 2 k_rod / L² (the geometric stiffness of the preloaded pinned strut plus the rod ends' torsion);
+    a single-spring strut has its shear k_s = strut_shear_ratio k_b.
     """
     from .unit_rig import STANDARD_GRAVITY
     _, s = hinge_inertia(p)
     sin0 = math.sin(arm_rotation)
-    shear = p.strut_shear_ratio * p.strut_stiffness
+    shear = strut_lateral_stiffness(p, strut_tension)
     return (load_factor * STANDARD_GRAVITY * s - p.strut_arm * strut_tension) * sin0 + shear * (p.strut_arm * sin0) ** 2
+
+
+def strut_lateral_stiffness(p: SaribParams, strut_tension: float) -> float:
+    """Lateral stiffness [N/m] of the strut at the arm (see :func:`geometric_stiffness`)."""
+    if p.strut_bodies:
+        length = p.strut_length
+        return strut_tension / length + 2.0 * p.rod_end_torsion_stiffness / length ** 2
+    return p.strut_shear_ratio * p.strut_stiffness
 
 
 def tuned_leaf_stiffness(p: SaribParams) -> float:

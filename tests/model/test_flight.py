@@ -42,7 +42,8 @@ def test_statics_by_hand(coarse_plant, loaded_figures):
     assert r["total_mass_kg"] == pytest.approx(total_mass(s), rel=1e-4)
     assert r["thrust_n"] == pytest.approx(n * G * r["total_mass_kg"], rel=1e-12)
     g, u = s.gearbox, s.sarib
-    assert r["suspended_mass_kg"] == pytest.approx(g.mgb_mass + g.hub_mass + 4 * (u.arm_mass + u.bob_mass))
+    assert u.strut_bodies
+    assert r["suspended_mass_kg"] == pytest.approx(g.mgb_mass + g.hub_mass + 4 * (u.arm_mass + u.bob_mass + u.strut_mass))
     # the four fitting forces into the fuselage add up to (thrust - n g m_suspended) along the thrust line
     total = np.sum([r["fitting_force_on_fuselage_n"][k] for k in ("FR", "FL", "RR", "RL")], axis=0)
     expect = (r["thrust_n"] - n * G * r["suspended_mass_kg"]) * np.asarray(eq.thrust_direction)
@@ -53,8 +54,7 @@ def test_statics_by_hand(coarse_plant, loaded_figures):
     # lever, 0.02 deg of trim: Exudyn applies the fuselage weight's moment on the FFRF frame at its
     # undeformed centre of mass, measured 0.5 mm from the thrust line)
     plant = coarse_plant
-    hub = plant.mbs.GetObjectOutputBody(plant.gearbox_body, plant.exu.OutputVariableType.Position,
-                                        list(plant.hub_point - plant.gearbox_com))
+    hub = plant.mbs.GetObjectOutputBody(plant.hub_body, plant.exu.OutputVariableType.Position, list(plant.hub_local))
     lever = np.asarray(hub) - current_center_of_mass(plant, _fuselage_com_map(plant), deformed=True)
     assert np.linalg.norm(np.cross(lever, eq.thrust_direction)) < 1e-3
     assert np.abs(eq.support_reaction[3:]).max() < 2e-5 * r["thrust_n"] * np.linalg.norm(lever)
