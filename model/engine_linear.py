@@ -9,8 +9,9 @@ after the loop every output (accelerations, struts, stroke velocity, q, q̈) com
 both inputs.
 
 What the linear engine leaves out: large motion (rotations where the small-angle model stops
-being true, see ``ROTATION_LIMIT``); a run that gets there carries a warning in
-``meta["warnings"]``.
+being true, see ``ROTATION_LIMIT``) and the arm stops (a run whose travel passes the stop clearance,
+:mod:`travel`); a run that gets there carries a warning in ``meta["warnings"]``. The amplifier's
+supply and current limits are in the step logic both engines share, so its saturation is exact here too.
 """
 from __future__ import annotations
 

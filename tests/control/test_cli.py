@@ -89,7 +89,8 @@ def test_study(tmp_path):
         assert entry["error_sensors"] == sensors
         assert set(entry["rms_change_pct"]) == zones
         assert set(entry["optimal_rms_change_pct"]) == zones
-        for key in ("max_force_n", "power_w", "voltage_v", "current_a"):
+        for key in ("max_force_n", "power_w", "voltage_v", "current_a", "saturation_fraction", "stop_hits",
+                    "peak_stroke_m"):
             assert set(entry[key]) == ACTUATORS, key
             assert all(v >= 0 for v in entry[key].values()), key
         # the optimum of a controller with E <= R cancels its own error sensors at every bΩ: it is a reduction

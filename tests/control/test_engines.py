@@ -93,3 +93,21 @@ def test_unknown_engine_is_rejected(tmp_path, coarse_plant, capsys):
         assert main([cmd, "--preset", "coarse", "--engine", "lineaire", "--out", str(tmp_path)]) == 2
         assert "unknown engine 'lineaire'" in capsys.readouterr().err
     assert not list(tmp_path.glob("*.npz"))
+
+
+def test_the_study_neither_saturates_nor_hits_a_stop(study_runs):
+    """Issue 8's margins on the study (both engines): no saturation, no stop contact; the coil's peak voltage
+    and current stay below half of the supply and of the current limit (measured on the 10 s coarse study:
+    7.1 V of 28 V, 3.0 A of 12 A, 1.9 mm of travel against the 38 mm stop clearance)."""
+    from davi.model.params import load_scenario
+    s = load_scenario("coarse")
+    for (engine, label), res in study_runs.items():
+        assert set(res.meta["saturation_fraction"]) == {"FR", "FL", "RR", "RL"}
+        assert max(res.meta["saturation_fraction"].values()) == 0.0, (engine, label)
+        assert max(res.meta["stop_hits"].values()) == 0, (engine, label)
+        assert max(res.meta["peak_stroke_m"].values()) < 0.1 * s.sarib.stop_clearance_m, (engine, label)
+        assert np.abs(res.voltage).max() < 0.5 * s.actuator.supply_voltage_v, (engine, label)
+        assert np.abs(res.current).max() < 0.5 * s.actuator.current_limit_a, (engine, label)
+    for label in ("passive", "controller_5"):
+        a, b = (study_runs[e, label].meta["peak_stroke_m"] for e in ("linear", "exudyn"))
+        assert all(a[k] == pytest.approx(b[k], rel=0.03) for k in a), label
