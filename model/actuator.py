@@ -88,6 +88,10 @@ class CurrentAmplifier:
         back_emf = 0.0 if velocity is None else p.back_emf_constant * np.asarray(velocity, dtype=float)
         ideal = i1 = i0 + self.a * (np.asarray(command, dtype=float) / p.force_constant - i0)
         u = p.resistance * 0.5 * (i0 + i1) + p.inductance * (i1 - i0) / h + back_emf
+        if not p.amplifier_limits:
+            self.current = i1
+            self.steps += 1
+            return p.force_constant * i1
         over = np.abs(u) > p.supply_voltage_v
         if over.any():
             v_s = np.sign(u) * p.supply_voltage_v

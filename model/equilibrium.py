@@ -258,6 +258,7 @@ def settle(plant: Plant, log=print) -> Plant:
     n = plant.scenario.flight.load_factor
     if n == 0.0:
         eq = unloaded(plant)
+        apply_loads(plant, 0.0, eq.thrust_direction)      # every load zero (another load factor's solve may have set them)
     else:
         eq = _cached(plant, log)
         apply_loads(plant, n, eq.thrust_direction, eq.thrust_local)

@@ -130,6 +130,7 @@ class ActuatorParams:
     supply_voltage_v: float = positive("V", "amplifier supply: |R I + L dI/dt + K_s v| cannot exceed it", hi=1e4)
     current_limit_a: float = positive("A", "amplifier current limit |I|", hi=1e3)
     current_loop_bandwidth_hz: float = positive("Hz", "current loop: first-order lag from commanded to delivered current", hi=1e5)
+    amplifier_limits: bool = flag("apply supply_voltage_v and current_limit_a (false: an unlimited current source behind the loop's lag)")
     stroke_m: float = positive("m", "coil stroke, +/- along the coil axis from the 1 g installed position", hi=0.5)
 
 

@@ -47,17 +47,30 @@ def hinge_inertia(p: SaribParams) -> tuple[float, float]:
     return i_p, first_moment
 
 
-def antiresonance_hz(p: SaribParams, k_theta: float) -> float:
-    """Analytic anti-resonance [Hz] of the isolated unit for leaf-spring rotational stiffness k_theta."""
-    i_p, s = hinge_inertia(p)
-    k_b, k_lv, a = p.strut_stiffness, p.leaf_translation_stiffness[1], p.strut_arm
-    k_t = k_theta + p.hinge_stiffness
+def parallel_hinge_stiffness(p: SaribParams) -> float:
+    """What resists the arm's rotation beside the leaf spring [N m/rad]: the fitting's hinge stiffness, and
+    for a strut body its lower rod end, which twists with the arm against the strut (``rod_end_torsion_stiffness``)."""
+    return p.hinge_stiffness + (p.rod_end_torsion_stiffness if p.strut_bodies else 0.0)
+
+
+def _zero_w2(k_t: float, p: SaribParams, a: float, i_p: float, s: float) -> float:
+    """ω_a² = (k_t (k_b + k_lv) + k_lv k_b a²) / (I_P (k_b + k_lv) - S k_b a) (the module docstring).
+
+    A strut body's mass drops out: axially rigid between its rod ends, it moves by the mean of the arm's and
+    the MGB's ends, and that coupling cancels in the zero (the rig at 1.7, 20 and 50 kg: within 0.2 mHz)."""
+    k_b, k_lv = p.strut_stiffness, p.leaf_translation_stiffness[1]
     num = k_t * (k_b + k_lv) + k_lv * k_b * a * a
     den = i_p * (k_b + k_lv) - s * k_b * a
     if den <= 0:
         raise ParameterError("sarib: the lever gives no anti-resonance (I_P (k_b + k_lv) <= S k_b a); "
-                         "increase lever_ratio above 1")
-    return math.sqrt(num / den) / (2 * math.pi)
+                             "increase lever_ratio above 1")
+    return num / den
+
+
+def antiresonance_hz(p: SaribParams, k_theta: float) -> float:
+    """Analytic anti-resonance [Hz] of the isolated unit for leaf-spring rotational stiffness k_theta."""
+    i_p, s = hinge_inertia(p)
+    return math.sqrt(_zero_w2(k_theta + parallel_hinge_stiffness(p), p, p.strut_arm, i_p, s)) / (2 * math.pi)
 
 
 def loaded_antiresonance_hz(p: SaribParams, k_theta: float, strut_tension: float, arm_rotation: float,
@@ -71,11 +84,8 @@ def loaded_antiresonance_hz(p: SaribParams, k_theta: float, strut_tension: float
     """
     c = math.cos(arm_rotation)
     i_p, s = hinge_inertia(p)
-    k_b, k_lv, a = p.strut_stiffness, p.leaf_translation_stiffness[1], p.strut_arm * c
-    k_t = k_theta + p.hinge_stiffness + geometric_stiffness(p, strut_tension, arm_rotation, load_factor)
-    num = k_t * (k_b + k_lv) + k_lv * k_b * a * a
-    den = i_p * (k_b + k_lv) - s * c * k_b * a
-    return math.sqrt(num / den) / (2 * math.pi)
+    k_t = k_theta + parallel_hinge_stiffness(p) + geometric_stiffness(p, strut_tension, arm_rotation, load_factor)
+    return math.sqrt(_zero_w2(k_t, p, p.strut_arm * c, i_p, s * c)) / (2 * math.pi)
 
 
 def geometric_stiffness(p: SaribParams, strut_tension: float, arm_rotation: float, load_factor: float) -> float:
@@ -112,7 +122,7 @@ def tuned_leaf_stiffness(p: SaribParams) -> float:
     k_b, k_lv, a = p.strut_stiffness, p.leaf_translation_stiffness[1], p.strut_arm
     w2 = (2 * math.pi * p.antiresonance_hz) ** 2
     k_t = (w2 * (i_p * (k_b + k_lv) - s * k_b * a) - k_lv * k_b * a * a) / (k_b + k_lv)
-    k_theta = k_t - p.hinge_stiffness
+    k_theta = k_t - parallel_hinge_stiffness(p)
     if k_theta <= 0:
         raise ParameterError(f"sarib: antiresonance_hz = {p.antiresonance_hz} cannot be reached with "
                          f"positive leaf stiffness (needed k_theta = {k_theta:.4g} N m/rad); lower "

@@ -276,6 +276,9 @@ def test_divergent_step_stops_with_message_and_partial_result(coarse_plant, coar
     """Plain mu = 1e6 (N/(m/s²))²: mu |s|² ~ 10 per step, the weights grow ~5x per step from switch-on."""
     duration, t_on = 1.0, 0.5
     plant = tone_plant(coarse_plant, duration)
+    s = plant.scenario                 # the amplifier's limits would hold the force (and the loop) bounded
+    plant = dataclasses.replace(plant, scenario=dataclasses.replace(
+        s, actuator=dataclasses.replace(s.actuator, amplifier_limits=False)))
     f = control.fxlms
     path = SecondaryPath(coarse_linear, ["pilot_seat:z", "copilot_seat:z"], f.band_hz, f.band_points)
     ctrl = FxlmsController(path, plant.scenario.solver.step_size, f.time_constant_periods, mu=1e6,

@@ -89,7 +89,9 @@ def test_tuned_unit_in_flight_and_the_geometric_term(coarse_scenario):
     # closed form (sarib.geometric_stiffness) accounts for most of it
     k0 = sr.tuned_leaf_stiffness(s.sarib)
     base = isolated_unit_antiresonance(s, k0, 0.0)["model"]
-    for n, lo, hi in ((1.0, 0.01, 0.05), (2.5, 0.08, 0.25)):
+    # (the pinned strut bodies: +0.011 Hz at 1 g, +0.070 Hz at 2.5 g; a single-spring strut with its 1.5 MN/m
+    # shear gave +0.026 / +0.157 Hz)
+    for n, lo, hi in ((1.0, 0.005, 0.05), (2.5, 0.04, 0.25)):
         r = isolated_unit_antiresonance(s, k0, n)
         shift = r["model"] - base
         assert lo < shift < hi

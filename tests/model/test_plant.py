@@ -116,8 +116,11 @@ def test_runaway_controller_stops_with_message_and_partial_result(coarse_plant):
         channels = ["pilot_seat"]
         def update(self, t, phase, f, signals):
             return np.full(4, 1e3 * np.exp(60 * t))
+    s = coarse_plant.scenario          # the amplifier's limits would hold the force: take them off
+    unlimited = dataclasses.replace(coarse_plant, scenario=dataclasses.replace(
+        s, actuator=dataclasses.replace(s.actuator, amplifier_limits=False)))
     with pytest.raises(SimulationError) as err:
-        simulate(coarse_plant, Runaway(), duration=1.0, progress=False)
+        simulate(unlimited, Runaway(), duration=1.0, progress=False)
     msg = str(err.value)
     assert "out of bounds" in msg and "simulated time reached" in msg
     part = err.value.partial

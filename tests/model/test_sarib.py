@@ -10,8 +10,9 @@ from davi.model.unit_rig import isolated_unit_antiresonance
 
 
 def test_point_mass_limit_is_classical_davi():
-    """Massless arm, point bob, k_lv = 0: ω_a² = k / (m R (R - 1)) with k = k_θ / a²."""
-    p = dataclasses.replace(load_scenario().sarib, arm_mass=1e-9, leaf_translation_stiffness=(5e7, 0.0))
+    """Massless arm, point bob, k_lv = 0, single-spring strut: ω_a² = k / (m R (R - 1)) with k = k_θ / a²."""
+    p = dataclasses.replace(load_scenario().sarib, arm_mass=1e-9, leaf_translation_stiffness=(5e7, 0.0),
+                            strut_bodies=False)
     k_theta = 5.0e4
     m, r, a = p.bob_mass, p.lever_ratio, p.strut_arm
     s = sr.bob_side(p)
@@ -29,6 +30,19 @@ def test_tuning_hits_target_and_is_independent_of_mgb_mass():
     assert sr.antiresonance_hz(s.sarib, k) == pytest.approx(17.0, abs=1e-9)
     heavy = dataclasses.replace(s, gearbox=dataclasses.replace(s.gearbox, mgb_mass=3 * s.gearbox.mgb_mass))
     assert isolated_unit_antiresonance(heavy)["model"] == pytest.approx(17.0, abs=0.01)
+
+
+def test_strut_body_terms_in_the_closed_form():
+    """A strut body adds its lower rod end's torsion to the hinge (sarib.parallel_hinge_stiffness); its mass
+    drops out of the zero: the rig stays at 17 Hz with the same k_θ for a 1.7 or a 50 kg strut."""
+    s = load_scenario()
+    k = sr.tuned_leaf_stiffness(s.sarib)
+    spring = dataclasses.replace(s.sarib, strut_bodies=False)
+    assert k == pytest.approx(sr.tuned_leaf_stiffness(spring) - s.sarib.rod_end_torsion_stiffness, rel=1e-12)
+    heavy = dataclasses.replace(s, sarib=dataclasses.replace(s.sarib, strut_mass=50.0))
+    assert isolated_unit_antiresonance(heavy, k)["model"] == pytest.approx(17.0, abs=1e-3)
+    # without the rod end's torsion in the closed form the rig would sit 6.6 mHz above it
+    assert isolated_unit_antiresonance(s, sr.tuned_leaf_stiffness(spring))["model"] - 17.0 > 0.005
 
 
 def test_exudyn_rig_matches_analytic_formula():
