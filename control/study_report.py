@@ -32,8 +32,26 @@ def format_tables(study: dict) -> str:
             left = "".join(f"{v[keys[0]][a]:8.2f}" for a in ACTUATORS)
             right = "".join(f"{v[keys[1]][a]:8.2f}" for a in ACTUATORS)
             lines.append(f"  {k + ' ' + v['label']:28s}{left} |{right}")
+    lines += hardware_lines(study)
     lines.append(f"\nstudy wall time {study.get('wall_time_s', float('nan')):.1f} s")
     return "\n".join(lines)
+
+
+def hardware_lines(study: dict) -> list[str]:
+    """Amplifier saturation, stop contacts and peak travel per run (issue 8's statistics), and warnings."""
+    runs = [(k, v) for k, v in study["controllers"].items() if "peak_stroke_m" in v]
+    if not runs:
+        return []
+    lines = ["", "Hardware: saturation [% of steps] | stop contacts | peak travel from the 1 g position [mm]",
+             f"  {'run':28s}" + "".join(f"{a:>7s}" for a in ACTUATORS) + " |" + "".join(f"{a:>5s}" for a in ACTUATORS)
+             + " |" + "".join(f"{a:>7s}" for a in ACTUATORS)]
+    for k, v in runs:
+        label = k if k == "passive" else f"{k} {v.get('label', '')}"
+        lines.append(f"  {label:28s}" + "".join(f"{100 * v['saturation_fraction'][a]:7.2f}" for a in ACTUATORS) + " |"
+                     + "".join(f"{v['stop_hits'][a]:5d}" for a in ACTUATORS) + " |"
+                     + "".join(f"{1e3 * v['peak_stroke_m'][a]:7.2f}" for a in ACTUATORS))
+        lines += [f"    warning: {w}" for w in v.get("warnings", [])]
+    return lines
 
 
 def _scene(preset: str, params=None) -> Path:

@@ -194,3 +194,25 @@ def test_stroke_smaller_than_the_offset_fails_before_any_run(coarse_scenario):
     s = dataclasses.replace(coarse_scenario, actuator=dataclasses.replace(coarse_scenario.actuator, stroke_m=0.015))
     with pytest.raises(ParameterError, match="actuator.stroke_m"):
         build(s, log=lambda m: None)
+
+
+def test_the_pullup_case_hits_the_stops_and_the_linear_engine_says_so():
+    """data/cases/pullup_stops.toml (2.5 g, 3x hub load): the rear arms strike their stops; Exudyn counts the
+    contacts without a warning, the linear engine (no stops) warns that the run is not the aircraft's."""
+    from davi.model.build import build
+    from davi.model.params import load_scenario
+    from davi.model.paths import data_dir
+    from davi.model.simulate import simulate
+    s = load_scenario("coarse", data_dir() / "cases" / "pullup_stops.toml")
+    s = dataclasses.replace(s, solver=dataclasses.replace(s.solver, progress=False))
+    plant = build(s, log=lambda m: None)
+    offset = plant.installed.static_offset_m
+    assert offset[2] == pytest.approx(1.5 * -plant.installed.unloaded_offset_m[2], rel=0.05)   # ~ linear in n
+    assert s.sarib.stop_clearance_m - offset.max() < 0.005
+    exu = simulate(plant, None, duration=1.2, engine="exudyn", label="pullup")
+    lin = simulate(plant, None, duration=1.2, engine="linear", label="pullup")
+    assert exu.meta["stop_hits"]["RR"] > 3 and exu.meta["stop_hits"]["FR"] == 0
+    assert not any("stops" in w for w in exu.meta["warnings"])
+    assert any("stops" in w and "use --engine exudyn" in w for w in lin.meta["warnings"])
+    # contact: Exudyn's travel goes past the clearance only by the elastomer's deflection (< 1 mm here)
+    assert exu.meta["peak_stroke_m"]["RR"] - s.sarib.stop_clearance_m < 1e-3
