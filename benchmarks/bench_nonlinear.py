@@ -4,7 +4,10 @@ fitted at a few accelerometers: amplitude ratio and phase difference (Exudyn aga
 run again at half the step (the stop contact's step-size check).
 
     python benchmarks/bench_nonlinear.py [--preset coarse|default] [--case data/cases/pullup_stops.toml]
-        [--duration 3] [--window 1] [--half-step]
+        [--duration 3] [--window 1] [--half-step] [--controller ID]
+
+With ``--controller`` (switched on at 0.5 s) and ``--case data/cases/low_supply.toml`` it shows the other
+side: the amplifier's saturation is in the step logic both engines share, so there they agree.
 
 Numbers go in the issue notes; nothing here is asserted.
 """
@@ -38,6 +41,7 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=3.0)
     ap.add_argument("--window", type=float, default=1.0)
     ap.add_argument("--half-step", action="store_true", help="also run Exudyn at half the step size")
+    ap.add_argument("--controller", default=None, help="a controller id of data/control.toml (default: passive)")
     a = ap.parse_args()
     from davi.model.build import build
     from davi.model.params import load_scenario
@@ -46,14 +50,21 @@ def main() -> None:
     s = dataclasses.replace(s, solver=dataclasses.replace(s.solver, progress=False))
     plant = build(s, log=lambda m: None)
     f = s.rotor_load.tone_hz
-    runs = {}
+    runs, lp = {}, None
+    if a.controller is not None:
+        from davi.control.config import load_control
+        from davi.control.runs import make_controller
+        from davi.model.linear import linearize
+        lp, control = linearize(plant), load_control()
     for label, engine, h in (("exudyn", "exudyn", s.solver.step_size), ("linear", "linear", s.solver.step_size)) + \
             ((("exudyn h/2", "exudyn", 0.5 * s.solver.step_size),) if a.half_step else ()):
         p = dataclasses.replace(plant, scenario=dataclasses.replace(s, solver=dataclasses.replace(s.solver, step_size=h)))
         t0 = time.process_time()
-        res = simulate(p, None, duration=a.duration, engine=engine, label=label)
+        ctrl = None if lp is None else make_controller(lp, p.scenario, control, a.controller, switch_on=0.5)
+        res = simulate(p, ctrl, duration=a.duration, engine=engine, label=label)
         runs[label] = res
-        print(f"{label}: {time.process_time() - t0:.1f} CPU s, stop hits {res.meta.get('stop_hits')}, "
+        sat = ", ".join(f"{k} {100 * v:.1f}" for k, v in res.meta["saturation_fraction"].items())
+        print(f"{label}: {time.process_time() - t0:.1f} CPU s, saturation [%] {sat}, stop hits {res.meta.get('stop_hits')}, "
               f"peak travel [mm] {{{', '.join(f'{k}: {1e3 * v:.2f}' for k, v in res.meta.get('peak_stroke_m', {}).items())}}}")
         for w in res.meta.get("warnings", []):
             print(f"   warning: {w}")
