@@ -74,14 +74,13 @@ def stop_rebound(stiffness: float, damping: float, mass: float, speed: float, st
                               inertia=rbu.RigidBodyInertia(mass=mass, inertiaTensor=np.eye(3) * mass, com=np.zeros(3)),
                               nodeType=exu.NodeType.RotationRxyz, returnDict=True)["bodyNumber"]
     clearance, travel = 5e-4, 2e-3            # the upper stop 0.5 mm away, the lower one 2 mm behind the start
-    stop, sensor, _ = add_stop(mbs, exu, SimpleNamespace(stop_stiffness=stiffness, stop_damping=damping),
+    stop, _, _ = add_stop(mbs, exu, SimpleNamespace(stop_stiffness=stiffness, stop_damping=damping),
                                anchor, [0, 0, 0], bob, [0, 0, 0])
-    mbs.Assemble()
-    mbs.SetObjectParameter(stop, "limitStopsLower", -travel)
-    mbs.SetObjectParameter(stop, "limitStopsUpper", clearance)
     v_sensor = mbs.AddSensor(exu.itemInterface.SensorObject(objectNumber=stop, storeInternal=True,
                                                             outputVariableType=exu.OutputVariableType.Velocity))
     mbs.Assemble()
+    mbs.SetObjectParameter(stop, "limitStopsLower", -travel)
+    mbs.SetObjectParameter(stop, "limitStopsUpper", clearance)
     end = clearance / speed + 1.2 * np.pi * np.sqrt(mass / stiffness)     # past the contact, before the other stop
     settings = exu.SimulationSettings()
     settings.timeIntegration.numberOfSteps = int(round(end / step_size))

@@ -59,7 +59,7 @@ def add_strut_body(mbs, exu, name: str, p, geo, arm_body, arm_com, mgb_body, mgb
 
 
 def add_stop(mbs, exu, p, mgb_body, bracket_local, arm_body, bob_local):
-    """The arm's stops on the bob's travel along the MGB's z; returns (connector, its displacement sensor)."""
+    """The arm's stops on the bob's travel along the MGB's z; returns (connector, its displacement sensor, data node)."""
     import exudyn.itemInterface as eii
     ground = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     m0 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ground, coordinate=0))
