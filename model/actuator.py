@@ -74,6 +74,7 @@ class CurrentAmplifier:
         self.p, self.h = p, step_size
         self.a = 1.0 - np.exp(-2.0 * np.pi * p.current_loop_bandwidth_hz * step_size)
         self.current = np.zeros(n)
+        self.voltage = np.zeros(n)            # the coil voltage over the last step [V]
         self.steps = 0
         self.saturated = np.zeros(n, dtype=int)
 
@@ -89,7 +90,7 @@ class CurrentAmplifier:
         ideal = i1 = i0 + self.a * (np.asarray(command, dtype=float) / p.force_constant - i0)
         u = p.resistance * 0.5 * (i0 + i1) + p.inductance * (i1 - i0) / h + back_emf
         if not p.amplifier_limits:
-            self.current = i1
+            self.current, self.voltage = i1, u
             self.steps += 1
             return p.force_constant * i1
         over = np.abs(u) > p.supply_voltage_v
@@ -100,6 +101,7 @@ class CurrentAmplifier:
             i1 = np.where(over, limited, i1)
         i1 = np.clip(i1, -p.current_limit_a, p.current_limit_a)
         self.current = i1
+        self.voltage = p.resistance * 0.5 * (i0 + i1) + p.inductance * (i1 - i0) / h + back_emf   # over the step
         self.steps += 1
         self.saturated += np.abs(i1 - ideal) > SATURATION_TOLERANCE * np.abs(ideal)
         return p.force_constant * i1

@@ -10,6 +10,7 @@ and :func:`finish` applies the checks after the run, the same for both engines.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time as wall
@@ -87,6 +88,7 @@ class StepLogic:
         self.load, self.controller, self.h = load, controller, step_size
         self.amplifier = amplifier            # actuator.CurrentAmplifier: commanded -> delivered forces (None: exact)
         self.commands: list[np.ndarray] = []  # the controller's commanded forces (``forces`` are delivered)
+        self.voltages: list[np.ndarray] = []  # the amplifier's coil voltage over each step
         self.channels = list(controller.channels) if controller is not None else []
         self.n_act, self.bar = n_actuators, progress
         self.force_t: list[float] = []        # time of each commanded force (end of its step)
@@ -143,6 +145,7 @@ class StepLogic:
         if self.amplifier is not None:
             self.commands.append(forces)
             forces = self.amplifier.step(forces, velocity)
+            self.voltages.append(self.amplifier.voltage)
         self.force_t.append(t)
         self.forces.append(forces)
         return forces
@@ -154,10 +157,14 @@ class StepLogic:
             self.signals.append(signals)
 
     def force_history(self, t: np.ndarray) -> np.ndarray:
-        """(T, 4) commanded forces on the result's time grid (0 before the first)."""
-        if not self.forces:
+        """(T, 4) delivered forces on the result's time grid (0 before the first)."""
+        return self.history(t, self.forces)
+
+    def history(self, t: np.ndarray, values: list) -> np.ndarray:
+        """(T, 4) per-step actuator values (logged at each step's end, like the forces) on the grid ``t``."""
+        if not values:
             return np.zeros((len(t), self.n_act))
-        ft, f = np.asarray(self.force_t), np.asarray(self.forces)
+        ft, f = np.asarray(self.force_t), np.asarray(values)
         return np.stack([np.interp(t, ft, f[:, i], left=0.0) for i in range(self.n_act)], axis=1)
 
     def signal_history(self, t: np.ndarray) -> np.ndarray:
@@ -173,6 +180,9 @@ def assemble_result(logic: StepLogic, actuator, time: np.ndarray, sensor_names, 
     """One :class:`SimulationResult` from an engine's outputs on ``time`` and the step logic's logs."""
     force = logic.force_history(time)
     coil = coil_signals(actuator, time, force, actuator_velocity)
+    if logic.voltages:             # the amplifier's own voltage (finite differences of a clipped current overshoot)
+        coil = dataclasses.replace(coil, voltage=logic.history(time, logic.voltages))
+        coil = dataclasses.replace(coil, power=coil.voltage * coil.current)
     load = logic.load
     return SimulationResult(
         time=time, sensor_names=list(sensor_names), sensor_acc=sensor_acc, actuator_names=list(actuator_names),

@@ -154,17 +154,19 @@ def test_the_unit_stays_tuned_at_1g(coarse_scenario):
     assert r["analytic"] == pytest.approx(17.0, abs=0.02)     # the closed form, with the pinned strut's k_geo
 
 
-def test_stop_contact_dissipates_what_its_damping_implies():
+def test_stop_contact_dissipates_what_its_damping_implies(coarse_scenario):
     """A bob of 20 kg hits an elastomer stop (k, c) at 0.1 m/s: the Kelvin-Voigt contact returns it at
     e v with e = exp(-ζ π / sqrt(1 - ζ²)), ζ = c / (2 sqrt(k m)); without damping it keeps its energy;
-    both at the plant's step (0.5 ms) and at half of it."""
+    both at the plant's step and integrator (1 ms, trapezoidal: measured 0.732 against e = 0.723) and at
+    half the step."""
     from davi.model.asbuilt import stop_rebound
     k, m = 2.0e6, 20.0
+    solver = coarse_scenario.solver
     for c in (0.0, 1.3e3):
         zeta = c / (2 * math.sqrt(k * m))
         e = math.exp(-zeta * math.pi / math.sqrt(1 - zeta ** 2))
-        for h in (5e-4, 2.5e-4):
-            ratio = stop_rebound(k, c, m, 0.1, h)
+        for h in (solver.step_size, 0.5 * solver.step_size):
+            ratio = stop_rebound(k, c, m, 0.1, h, solver.spectral_radius)
             assert ratio == pytest.approx(e, abs=0.02), (c, h)
 
 
