@@ -47,6 +47,15 @@ class UnitHandles:
     stop: object = None       # ConnectorCoordinateSpringDamperExt of the arm stops (bob travel along MGB z)
     stop_sensor: object = None  # its Displacement sensor (the bob's travel, in the connector's coordinate)
     stop_data: object = None  # its data node (contact state)
+    rod_ends: tuple = ()      # the strut body's (bottom, top) rod-end connectors; () for a single-spring strut
+
+    def springs(self, name: str) -> list:
+        """(connector, 6x6 mask of the entries that ``[sarib]``'s stiffness of ``name`` sets): the leaf, the
+        fitting, or the strut (its two rod ends' translations when it is a body, k_b each in series)."""
+        if name == "strut" and self.rod_ends:
+            mask = np.diag([1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+            return [(c, mask) for c in self.rod_ends]
+        return [(getattr(self, name), np.ones((6, 6)))]
 
 
 @dataclass(frozen=True)
@@ -199,9 +208,11 @@ def add_unit(mbs, exu, s: Scenario, name: str, pad_marker, pad_point: np.ndarray
     leaf = spring(mbs, mgb_body, geo.pivot - mgb_com, body, geo.pivot - geo.com, in_frame(k["leaf"], geo.frame, hinge),
                   in_frame(damp["leaf"], geo.frame, hinge), hinge, intrinsic=LEAF_INTRINSIC)
     strut_body = strut_node = None
+    rod_ends = ()
     if p.strut_bodies:
         beta = sr.proportional_damping(1.0, p.joint_damping_ratio, p.antiresonance_hz)
-        strut_body, strut_node, strut = add_strut_body(mbs, exu, name, p, geo, body, geo.com, mgb_body, mgb_com, beta)
+        strut_body, strut_node, rod_ends = add_strut_body(mbs, exu, name, p, geo, body, geo.com, mgb_body, mgb_com, beta)
+        strut = rod_ends[1]
     else:
         strut = spring(mbs, mgb_body, geo.strut_point - mgb_com, body, geo.strut_point - geo.com,
                        in_frame(k["strut"], geo.frame, hinge), in_frame(damp["strut"], geo.frame, hinge), hinge,
@@ -217,7 +228,7 @@ def add_unit(mbs, exu, s: Scenario, name: str, pad_marker, pad_point: np.ndarray
     f_strut = mbs.AddSensor(eii.SensorObject(objectNumber=strut, outputVariableType=exu.OutputVariableType.ForceLocal,
                                              storeInternal=True))
     return UnitHandles(name, geo, body, node, strut, fitting, leaf, load_bob, load_mgb, v_bob, v_mgb, f_strut,
-                       strut_body, strut_node, stop, stop_sensor, stop_data)
+                       strut_body, strut_node, stop, stop_sensor, stop_data, rod_ends)
 
 
 def add_engine(mbs, exu, s: Scenario, side: str, pad_marker, pad_point: np.ndarray, mgb_body, mgb_com):

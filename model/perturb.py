@@ -151,23 +151,27 @@ def sensitivities(plant) -> Sensitivities:
     out = exu.OutputVariableType
     for u in plant.units:
         for name in SPRINGS:
-            obj = getattr(u, name)
-            k6 = np.asarray(mbs.GetObjectParameter(obj, "stiffness"))
-            d6 = np.asarray(mbs.GetObjectParameter(obj, "damping"))
-            off = np.asarray(mbs.GetObjectParameter(obj, "offset"))
-            force = np.r_[mbs.GetObjectOutput(obj, out.ForceLocal, configuration=cur),
-                          mbs.GetObjectOutput(obj, out.TorqueLocal, configuration=cur)]
-            strain = np.r_[mbs.GetObjectOutput(obj, out.DisplacementLocal, configuration=cur),
-                           mbs.GetObjectOutput(obj, out.Rotation, configuration=cur)]
-            mbs.SetObjectParameter(obj, "stiffness", 2.0 * k6)
-            mbs.SetObjectParameter(obj, "damping", 2.0 * d6)
-            mbs.SetObjectParameter(obj, "offset", strain - np.linalg.pinv(2.0 * k6) @ force)   # same static force
+            saved = []
+            for obj, mask in u.springs(name):      # a strut body: both rod ends' translations
+                k6 = np.asarray(mbs.GetObjectParameter(obj, "stiffness"))
+                d6 = np.asarray(mbs.GetObjectParameter(obj, "damping"))
+                off = np.asarray(mbs.GetObjectParameter(obj, "offset"))
+                saved.append((obj, k6, d6, off))
+                force = np.r_[mbs.GetObjectOutput(obj, out.ForceLocal, configuration=cur),
+                              mbs.GetObjectOutput(obj, out.TorqueLocal, configuration=cur)]
+                strain = np.r_[mbs.GetObjectOutput(obj, out.DisplacementLocal, configuration=cur),
+                               mbs.GetObjectOutput(obj, out.Rotation, configuration=cur)]
+                k2, d2 = k6 + mask * k6, d6 + mask * d6
+                mbs.SetObjectParameter(obj, "stiffness", k2)
+                mbs.SetObjectParameter(obj, "damping", d2)
+                mbs.SetObjectParameter(obj, "offset", strain - np.linalg.pinv(k2) @ force)   # same static force
             try:
                 _, k1, d1 = linearized_system(mbs, exu)
             finally:
-                mbs.SetObjectParameter(obj, "stiffness", k6)
-                mbs.SetObjectParameter(obj, "damping", d6)
-                mbs.SetObjectParameter(obj, "offset", off)
+                for obj, k6, d6, off in saved:
+                    mbs.SetObjectParameter(obj, "stiffness", k6)
+                    mbs.SetObjectParameter(obj, "damping", d6)
+                    mbs.SetObjectParameter(obj, "offset", off)
             springs[(u.name, name)] = (k1 - k0, d1 - d0)
     return Sensitivities(idx, s, plant.scenario.fuselage.damping_ratio, bob, springs, plant.scenario.sarib.bob_mass)
 

@@ -46,16 +46,16 @@ def strut_spin_hz(p) -> float:
 
 
 def add_strut_body(mbs, exu, name: str, p, geo, arm_body, arm_com, mgb_body, mgb_com, beta: float):
-    """The strut body and its two rod ends; returns (body, node, top rod end connector)."""
+    """The strut body and its two rod ends; returns (body, node, (bottom, top) rod-end connectors)."""
     from .build import rigid_body, spring
     com = 0.5 * (geo.strut_point + geo.strut_top)
     tensor, _ = strut_inertia(p.strut_mass, p.strut_length)
     body, node = rigid_body(mbs, exu, f"strut_{name}", com, p.strut_mass, tensor)
     k6 = rod_end_stiffness(p)
-    spring(mbs, arm_body, geo.strut_point - arm_com, body, geo.strut_point - com, k6, beta * k6)
+    bottom = spring(mbs, arm_body, geo.strut_point - arm_com, body, geo.strut_point - com, k6, beta * k6)
     # the top rod end: MGB first, like the single-spring strut, so that ForceLocal z is compression +
     top = spring(mbs, mgb_body, geo.strut_top - mgb_com, body, geo.strut_top - com, k6, beta * k6)
-    return body, node, top
+    return body, node, (bottom, top)
 
 
 def add_stop(mbs, exu, p, mgb_body, bracket_local, arm_body, bob_local):
