@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
+
 import pytest
 
 from davi.model import craig_bampton as cb
@@ -47,7 +49,8 @@ def test_fewer_cc_modes_bound_the_frequencies_from_above_and_keep_pads_rigid(par
 
 def test_interface_modes_out_of_range_is_bad_input(tmp_path):
     from davi.model.params_base import ParameterError
-    text = (fz.data_dir() / "fuselage.toml").read_text().replace("interface_modes = 0", "interface_modes = 31")
+    text, n = re.subn(r"(?m)^interface_modes = \d+", "interface_modes = 31", (fz.data_dir() / "fuselage.toml").read_text())
+    assert n == 1
     path = tmp_path / "fuselage.toml"
     path.write_text(text)
     with pytest.raises(ParameterError, match="interface_modes"):
