@@ -17,7 +17,6 @@ Every command also takes --stop-at S (end the run early, <= the load case's dura
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -140,9 +139,8 @@ def cmd_run(a) -> int:
 
 def build_parser():
     from davi.control.config import FxlmsParams
-    from davi.model.cli_args import field_type, value_type
+    from davi.model.cli_args import field_type
     from davi.model.params import RotorLoadParams
-    from davi.model.params_base import integer
     frequency = field_type(RotorLoadParams, "tone_hz", "--frequency")
     switch_on = field_type(FxlmsParams, "switch_on_time", "--switch-on")
     ap = parser("davi-simulate", __doc__)
@@ -150,11 +148,8 @@ def build_parser():
     st = add_subparser(sub, "study", "passive + controllers 1-6 on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)")
     _common(st, "results/study", "the load case's duration [s]: a sweep still runs 15 -> 19 Hz, at the rate "
                                   "that follows (default: data/loads.toml's, 10 s)")
-    st.add_argument("--jobs", metavar="N", type=value_type(integer(1, 256), "--jobs"),
-                    help=f"workers of the local Dask cluster, 1-256 (default: the number of cores, "
-                         f"{os.cpu_count()} here)")
-    st.add_argument("--scheduler", metavar="ADDRESS", help="run on the existing Dask cluster at ADDRESS "
-                    "(e.g. tcp://host:8786; see the README, Engines and Dask clusters) (default: a local cluster)")
+    from davi.control.cli_scale import add_cluster_options
+    add_cluster_options(st)
     st.add_argument("--controllers", metavar="LIST", help="comma-separated controller ids 1-6 or names of "
                     "[controllers.NAME] tables of the --control file (default: 1,2,3,4,5,6)")
     st.add_argument("--case", choices=["sweep", "tone", "profile"],

@@ -10,17 +10,24 @@ def _scale_options(p, common, out_default: str) -> None:
     for action in p._actions:            # these commands run on the linear engine by default
         if action.dest == "engine":
             action.default, action.help = "linear", action.help.replace("(default: exudyn)", "(default: linear)")
-    from davi.model.cli_args import value_type
-    from davi.model.params_base import integer
-    p.add_argument("--jobs", metavar="N", type=value_type(integer(1, 256), "--jobs"),
-                   help="workers of the local Dask cluster, 1-256 (default: the number of cores)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run on the existing Dask cluster at ADDRESS "
-                   "(e.g. tcp://host:8786) (default: a local cluster)")
+    add_cluster_options(p)
     p.add_argument("--json", metavar="PATH", help="also write the JSON summary to PATH (default: only "
                    "OUT/robustness.json or OUT/placement.json)")
     p.add_argument("--case", choices=["sweep", "tone", "profile"],
                    help="load case (default: the parameter file's; the seed's sweep unless --params says otherwise)")
 
+
+
+def add_cluster_options(p) -> None:
+    """--jobs and --scheduler: where the Dask tasks run."""
+    import os
+    from davi.model.cli_args import value_type
+    from davi.model.params_base import integer
+    p.add_argument("--jobs", metavar="N", type=value_type(integer(1, 256), "--jobs"),
+                   help=f"workers of the local Dask cluster, 1-256 (default: the number of cores, "
+                        f"{os.cpu_count()} here)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on the existing Dask cluster at ADDRESS "
+                   "(e.g. tcp://host:8786; see the README, Engines and Dask clusters) (default: a local cluster)")
 
 def add_parsers(sub, common, add_subparser) -> None:
     from davi.model.cli_args import value_type
