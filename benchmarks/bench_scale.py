@@ -1,12 +1,13 @@
 """Studies at scale, part 2: robustness and placement, timed end to end as the commands run them.
 
-    python benchmarks/bench_scale.py robustness [--preset default] [--samples 200] [--jobs 2] [--check-projection 2]
+    python benchmarks/bench_scale.py robustness [--preset default] [--samples 200] [--jobs 2] [--check-projection 2] [--resummarize]
     python benchmarks/bench_scale.py placement [--preset default] [--candidates mesh] [--params data/cases/cruise.toml]
     python benchmarks/bench_scale.py sensitivities [--preset default]
     python benchmarks/bench_scale.py sample [--preset default]
 
 ``robustness`` and ``placement`` run ``davi-simulate`` as a subprocess (cluster start, plant build,
-runs and figures included) and print the command's wall time with its JSON figures (placement:
+runs and figures included) and print the command's wall time with its JSON figures (robustness
+``--resummarize``: the saved samples through the current runaway and path criteria, no run; placement:
 the search's screened and exact evaluations and its own wall time). ``sensitivities`` compares the
 suspension's sensitivities (model/perturb.py) with a full rebuild and linearisation of the plant
 (equilibrium included) for a fitting stiffness, a strut stiffness and a bob mass 30 % up on every
@@ -43,6 +44,11 @@ def _timed(args: list[str]) -> float:
 
 def bench_robustness(a) -> dict:
     out = Path(a.out) / f"robustness-{a.preset}"
+    if a.resummarize:              # the saved runs again through the criteria (no run, no wall time)
+        from davi.control.robustness import resummarize
+        rep = resummarize(out)
+        rep.pop("per_sample")
+        return rep
     wall = _timed(["robustness", "--preset", a.preset, "--samples", str(a.samples), "--jobs", str(a.jobs),
                    "--controllers", a.controllers, "--check-projection", str(a.check_projection), "--out", str(out)])
     rep = json.loads((out / "robustness.json").read_text())
@@ -155,6 +161,8 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=200)
     ap.add_argument("--controllers", default="1,3")
     ap.add_argument("--check-projection", type=int, default=2)
+    ap.add_argument("--resummarize", action="store_true",
+                    help="robustness: recompute the summary and figure of the saved OUT/robustness-PRESET/robustness.json")
     ap.add_argument("--candidates", default="mesh", choices=["named", "mesh"])
     ap.add_argument("--count", type=int, default=4)
     ap.add_argument("--params")

@@ -4,7 +4,10 @@ Each sample draws an aircraft from the ranges of data/robustness.toml (model/per
 and fuel as zone non-structural mass, zone stiffness, bob mass and leaf stiffness per unit,
 strut and fitting stiffness per unit), perturbs the nominal linearised plant (no Exudyn build,
 no equilibrium, no reduction per sample), runs passive and every controller on it with the
-nominal aircraft's Ŝ, and keeps the global RMS change, the peak actuator force and the status.
+nominal aircraft's Ŝ, and keeps the global RMS change, the peak actuator force, the status, each
+run in 0.1 s blocks (force at the limit, global vibration against passive: the runaway criterion of
+control/robustness_metrics.py is applied to these afterwards, :func:`resummarize`) and the phase
+error and growth of the nominal Ŝ against the sample's own path.
 Samples are Dask tasks (control/cluster.py); a sample is a pure function of (scenario, ranges,
 seed, sample index). The engine is the linear one: the perturbation lives in its matrices.
 """
@@ -18,8 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
+from davi.control.robustness_metrics import blocks, largest_growth, path_figures, runaway_parts
 from davi.model.params_base import ParameterError
 
+GROWTH_NP = 1.0  # Np: an e-fold growth along the run (the summary's count of predicted runaways)
 NOMINAL = -1     # the sample index of the unperturbed aircraft (the reference of the spread)
 
 
@@ -62,19 +67,56 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
                            engine="linear", linear_model=engine)
         except SimulationError as exc:
             res = exc.partial
-        return res
-    passive = run(None)
+        return res, ctrl
+    passive, _ = run(None)
     rms_p = zone_rms(passive, zones)["global"]
     out = {"sample": sample, "draw": draw, "passive_global_rms_m_s2": rms_p, "controllers": {}}
     for cid in controllers:
-        res = run(cid)
+        res, ctrl = run(cid)
         ok = res.meta["status"] == "completed"
         out["controllers"][cid] = {
             "status": res.meta["status"],
             "global_change_pct": 100.0 * (zone_rms(res, zones)["global"] / rms_p - 1.0) if ok else None,
-            "max_force_n": float(np.max(res.stat("abs_max", "actuator_force"))) if ok else None}
+            "max_force_n": float(np.max(res.stat("abs_max", "actuator_force"))) if ok else None,
+            "blocks": blocks(res, passive, c["control"].fxlms.force_limit),
+            "path": sample_path_figures(c, lp, cid, ctrl, passive)}
     out["wall_time_s"] = time.perf_counter() - t0
     return out
+
+
+def sample_path_figures(c: dict, lp, cid: str, ctrl, passive) -> dict:
+    """The nominal Ŝ of controller ``ctrl`` (``cid``) against the path of the perturbed plant ``lp``
+    over the table frequencies inside the bΩ range of the run ``passive`` (control/robustness_metrics.py):
+    the largest phase error, where, the law's margin, the band beyond it [Hz] and the largest growth
+    the averaged loop builds along the run [Np]."""
+    from davi.control.adapter import sampling_factor
+    from davi.control.config import controller_algorithm
+    from davi.control.secondary_path import channel_response
+    from davi.model.actuator import CurrentAmplifier
+    f = c["control"].fxlms
+    lo, hi = float(np.min(passive.frequency_hz)), float(np.max(passive.frequency_hz))
+    grid = np.linspace(f.band_hz[0], f.band_hz[1], f.band_points)
+    freq = grid[(grid >= lo - 1e-9) & (grid <= hi + 1e-9)]
+    if not len(freq):
+        freq = np.array([0.5 * (lo + hi)])
+    k = sampling_factor(freq, ctrl.h, ctrl.m, ctrl.delay)        # known delays: in the true loop too
+    known = k * CurrentAmplifier(c["scenario"].actuator, c["scenario"].solver.step_size).lag(freq)
+    model_error = ctrl.path_factor(freq) / k                       # [fxlms] path_error_*: Ŝ only
+    s_true = -channel_response(lp, ctrl.channels, freq, lp.B_act) * known[:, None, None]
+    s_hat = -channel_response(c["lp"], ctrl.channels, freq, c["lp"].B_act) * (known * model_error)[:, None, None]
+    algorithm, gain = controller_algorithm(c["control"], cid), 1.0 / f.observer_time_constant_periods
+    mus = []
+    for fi, sh in zip(freq, s_hat):
+        ctrl.fxlms.mu = ctrl.mu_for(fi)
+        mus.append(ctrl.fxlms.cores[0].effective_mu(sh))
+    fig = path_figures(s_true, s_hat, algorithm, gain, np.array(mus))
+    updates_per_s = freq if algorithm == "observer" else np.full(len(freq), ctrl.sample_rate_hz)
+    i = int(np.argmax(fig["phase_error_deg"]))
+    step = freq[1] - freq[0] if len(freq) > 1 else 0.0
+    return {"phase_error_deg": float(fig["phase_error_deg"][i]), "at_hz": float(freq[i]),
+            "margin_deg": float(fig["margin_deg"].min()),
+            "beyond_margin_hz": float(step * np.sum(fig["phase_error_deg"] > fig["margin_deg"])),
+            "growth_np": largest_growth(passive.time, passive.frequency_hz, freq, fig["log_growth"] * updates_per_s)}
 
 
 def _percentiles(values, qs) -> dict:
@@ -83,14 +125,43 @@ def _percentiles(values, qs) -> dict:
 
 
 def summary(samples: list[dict], controllers) -> dict:
-    """The issue's JSON figures per controller over the finished samples."""
+    """The issue's JSON figures per controller over the finished samples. ``diverged_fraction``: the
+    runaways (control/robustness_metrics.py: stopped on divergence, or a second at the force limit
+    with the global vibration above passive); its parts ``stopped_fraction``,
+    ``at_force_limit_fraction`` (a second at the limit), ``worse_than_passive_fraction`` (the run's
+    global change > 0) and ``last_second_runaway_fraction`` (the test on the last second alone);
+    ``path_phase_error_deg`` {p50, p95, max} of the nominal Ŝ against each aircraft's path,
+    ``beyond_margin_fraction`` (phase error beyond the law's margin somewhere in the band),
+    ``growth_np`` {p50, p95, max} (the averaged loop's largest growth along the run) and how the
+    runaways, the samples beyond the margin and those with a growth above ``GROWTH_NP`` overlap."""
     out = {}
     for cid in controllers:
         entries = [s["controllers"][cid] for s in samples]
-        out[cid] = {"diverged_fraction": float(np.mean([e["status"] != "completed" for e in entries])) if entries else None,
+        parts = [runaway_parts(e) for e in entries]
+        frac = {k: (float(np.mean([bool(p[k]) for p in parts])) if parts else None)
+                for k in ("diverged", "stopped", "at_force_limit", "worse_than_passive", "last_second")}
+        paths = [(p["diverged"], e["path"]) for p, e in zip(parts, entries) if e.get("path")]
+        phase, growth = [q["phase_error_deg"] for _, q in paths], [q["growth_np"] for _, q in paths]
+        beyond = [q["phase_error_deg"] > q["margin_deg"] for _, q in paths]
+        grows = [q["growth_np"] > GROWTH_NP for _, q in paths]
+        runaway = [r for r, _ in paths]
+        out[cid] = {"diverged_fraction": frac["diverged"],
                     "global_change_pct": _percentiles([e["global_change_pct"] for e in entries], (5, 50, 95)),
-                    "max_force_n": _percentiles([e["max_force_n"] for e in entries], (50, 95))}
+                    "max_force_n": _percentiles([e["max_force_n"] for e in entries], (50, 95)),
+                    "stopped_fraction": frac["stopped"], "at_force_limit_fraction": frac["at_force_limit"],
+                    "worse_than_passive_fraction": frac["worse_than_passive"],
+                    "last_second_runaway_fraction": frac["last_second"],
+                    "path_phase_error_deg": _spread(phase), "growth_np": _spread(growth),
+                    "beyond_margin_fraction": float(np.mean(beyond)) if beyond else None,
+                    "runaways": int(sum(runaway)), "beyond_margin": int(sum(beyond)),
+                    "runaways_beyond_margin": int(sum(r and b for r, b in zip(runaway, beyond))),
+                    "growth_above": int(sum(grows)),
+                    "runaways_growth_above": int(sum(r and g for r, g in zip(runaway, grows)))}
     return out
+
+
+def _spread(values) -> dict:
+    return {**_percentiles(values, (50, 95)), "max": float(max(values)) if values else None}
 
 
 def run_robustness(out: Path, preset="default", params=None, control_file=None, samples=50, seed=0,
@@ -153,10 +224,23 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
               "wall_time_s": time.perf_counter() - t0, "per_sample": results}
     if check_projection:
         report["projection_check"] = projection_checks(args, results[:check_projection], log)
-    (out / "robustness.json").write_text(json.dumps(report, indent=1))
+    return write_report(out, report, log)
+
+
+def write_report(out: Path, report: dict, log=print) -> dict:
+    """robustness.json and robustness.png of ``report`` into ``out``."""
     from davi.control.robustness_figure import robustness_figure
-    log(f"wrote {out / 'robustness.json'}, {robustness_figure(out / 'robustness.png', report)}")
+    (out / "robustness.json").write_text(json.dumps(report, indent=1))
+    log(f"wrote {out / 'robustness.json'}, {robustness_figure(out / 'robustness.png', report, GROWTH_NP)}")
     return report
+
+
+def resummarize(out: Path, log=print) -> dict:
+    """Recompute the summary and the figure of a saved OUT/robustness.json from its samples (the
+    runs are not repeated): after a change of the criteria in control/robustness_metrics.py."""
+    report = json.loads((out / "robustness.json").read_text())
+    report["controllers"] = summary(report["per_sample"], list(report["controllers"]))
+    return write_report(out, report, log)
 
 
 def projection_checks(args, samples: list[dict], log) -> list[dict]:

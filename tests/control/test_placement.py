@@ -129,7 +129,13 @@ def test_robustness_command_and_its_bad_input(tmp_path, coarse_linear):
     e = res["controllers"]["3"]
     assert e["diverged_fraction"] == 0.0 and set(e["global_change_pct"]) == {"p5", "p50", "p95"}
     assert set(e["max_force_n"]) == {"p50", "p95"} and e["max_force_n"]["p95"] > 0
+    assert {"stopped_fraction", "at_force_limit_fraction", "worse_than_passive_fraction"} <= set(e)
+    assert set(e["path_phase_error_deg"]) == {"p50", "p95", "max"} and e["path_phase_error_deg"]["max"] > 0
     assert (out / "robustness.png").stat().st_size > 0
+    # the nominal Ŝ against the nominal aircraft's own path: no phase error, no growth; 10 blocks of 0.1 s
+    nominal = res["nominal"]["controllers"]["3"]
+    assert nominal["path"]["phase_error_deg"] < 1e-6 and nominal["path"]["growth_np"] == 0.0
+    assert len(nominal["blocks"]["t_end"]) == 10 and nominal["blocks"]["t_end"][-1] == pytest.approx(1.0)
     # the unperturbed aircraft, through the same perturbation path, is the nominal linear run
     from davi.control.metrics import rms_change_pct, zone_points, zone_rms
     from davi.control.runs import RunSpec, run_one
