@@ -133,7 +133,8 @@ def summary(samples: list[dict], controllers) -> dict:
     ``path_phase_error_deg`` {p50, p95, max} of the nominal Ŝ against each aircraft's path,
     ``beyond_margin_fraction`` (phase error beyond the law's margin somewhere in the band),
     ``growth_np`` {p50, p95, max} (the averaged loop's largest growth along the run) and how the
-    runaways, the samples beyond the margin and those with a growth above ``GROWTH_NP`` overlap."""
+    runaways, the samples worse than passive, those beyond the margin and those with a growth above
+    ``GROWTH_NP`` overlap (counts of samples)."""
     out = {}
     for cid in controllers:
         entries = [s["controllers"][cid] for s in samples]
@@ -144,6 +145,7 @@ def summary(samples: list[dict], controllers) -> dict:
         phase, growth = [q["phase_error_deg"] for _, q in paths], [q["growth_np"] for _, q in paths]
         beyond = [q["phase_error_deg"] > q["margin_deg"] for _, q in paths]
         grows = [q["growth_np"] > GROWTH_NP for _, q in paths]
+        worse = [p["worse_than_passive"] for p, e in zip(parts, entries) if e.get("path")]
         runaway = [r for r, _ in paths]
         out[cid] = {"diverged_fraction": frac["diverged"],
                     "global_change_pct": _percentiles([e["global_change_pct"] for e in entries], (5, 50, 95)),
@@ -155,6 +157,8 @@ def summary(samples: list[dict], controllers) -> dict:
                     "beyond_margin_fraction": float(np.mean(beyond)) if beyond else None,
                     "runaways": int(sum(runaway)), "beyond_margin": int(sum(beyond)),
                     "runaways_beyond_margin": int(sum(r and b for r, b in zip(runaway, beyond))),
+                    "worse_than_passive": int(sum(worse)),
+                    "worse_than_passive_beyond_margin": int(sum(w and b for w, b in zip(worse, beyond))),
                     "growth_above": int(sum(grows)),
                     "runaways_growth_above": int(sum(r and g for r, g in zip(runaway, grows)))}
     return out

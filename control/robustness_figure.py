@@ -2,9 +2,9 @@
 
 Top: each controller's global change (in dB of the passive RMS of the same aircraft), its peak
 actuator force and the passive RMS, the runaways (control/robustness_metrics.py) stacked in a darker
-shade. Bottom: the global change against the phase error of the nominal Ŝ (the law's margin
+shade of its colour. Bottom: the global change against the phase error of the nominal Ŝ (the law's margin
 dashed), against the averaged loop's growth along the run, and the phase error against the cabin's
-mass change; runaways as filled red markers.
+mass change; runaways as filled markers edged in red, a darker shade of the controller's colour.
 """
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ def robustness_figure(path: Path, report: dict, growth_np: float | None = None) 
     margin = None
     for k, cid in enumerate(report["controllers"]):
         col, mk = colors[k % len(colors)], MARKERS[k % len(MARKERS)]
+        dark = tuple(0.45 * np.asarray(matplotlib.colors.to_rgb(col)))       # the runaways: a darker shade
         rows = []
         for s in samples:
             e = s["controllers"][cid]
@@ -42,7 +43,7 @@ def robustness_figure(path: Path, report: dict, growth_np: float | None = None) 
         for ax, col_i in ((a1, 1), (a2, 2)):
             ok = [r[col_i] for r in rows if r[col_i] is not None and not r[0]]
             bad = [r[col_i] for r in rows if r[col_i] is not None and r[0]]
-            ax.hist([ok, bad], bins=25, stacked=True, alpha=0.6, color=[col, "darkred"],
+            ax.hist([ok, bad], bins=25, stacked=True, alpha=0.6, color=[col, dark],
                     label=[f"controller {cid}", f"controller {cid}: runaways ({100 * frac:.0f} %)"])
         for ax, xi, yi in ((b1, 3, 1), (b2, 4, 1), (b3, 5, 3)):
             for bad in (False, True):
@@ -50,7 +51,7 @@ def robustness_figure(path: Path, report: dict, growth_np: float | None = None) 
                 if pts:
                     x, y = zip(*pts)
                     ax.scatter(x, y, s=22 if bad else 14, marker=mk, alpha=0.8,
-                               facecolors="red" if bad else "none", edgecolors="darkred" if bad else col,
+                               facecolors=dark if bad else "none", edgecolors="red" if bad else col,
                                label=f"controller {cid}{': runaway' if bad else ''}")
     a3.hist([s["passive_global_rms_m_s2"] for s in samples], bins=25, color="0.5")
     if margin is not None:
@@ -60,11 +61,13 @@ def robustness_figure(path: Path, report: dict, growth_np: float | None = None) 
         b2.axvline(growth_np, ls="--", color="k", lw=1, label=f"{growth_np:g} Np")
     for ax in (b1, b2):
         ax.axhline(0.0, color="0.6", lw=0.8)
+    b2.set_xscale("symlog", linthresh=0.1)
+    b2.set_xlim(left=0.0)
     a1.set_xlabel("global RMS, controlled vs passive of the same aircraft [dB]")
     a2.set_xlabel("peak actuator force [N]")
     a3.set_xlabel("passive global RMS [m/s²]")
     b1.set_xlabel("phase error of the nominal Ŝ, largest over the swept band [deg]")
-    b2.set_xlabel("largest growth of the averaged loop along the run [Np]")
+    b2.set_xlabel("largest growth of the averaged loop along the run [Np] (linear below 0.1)")
     b3.set_xlabel("cabin mass change (payload + fuel) [kg]")
     b1.set_ylabel("global RMS change [dB]"), b2.set_ylabel("global RMS change [dB]")
     b3.set_ylabel("phase error [deg]")
