@@ -105,16 +105,18 @@ def sample_path_figures(c: dict, lp, cid: str, ctrl, passive) -> dict:
     s_true = -channel_response(lp, ctrl.channels, freq, lp.B_act) * known[:, None, None]
     s_hat = -channel_response(c["lp"], ctrl.channels, freq, c["lp"].B_act) * (known * model_error)[:, None, None]
     algorithm, gain = controller_algorithm(c["control"], cid), 1.0 / f.observer_time_constant_periods
-    mus = []
-    for fi, sh in zip(freq, s_hat):
-        ctrl.fxlms.mu = ctrl.mu_for(fi)
-        mus.append(ctrl.fxlms.cores[0].effective_mu(sh))
-    fig = path_figures(s_true, s_hat, algorithm, gain, np.array(mus))
+    mus = None
+    if algorithm != "observer":          # the FXLMS step at each bΩ (normalised by Ŝ's power)
+        mus = []
+        for fi, sh in zip(freq, s_hat):
+            ctrl.fxlms.mu = ctrl.mu_for(fi)
+            mus.append(ctrl.fxlms.cores[0].effective_mu(sh))
+    fig = path_figures(s_true, s_hat, algorithm, gain, mus)
     updates_per_s = freq if algorithm == "observer" else np.full(len(freq), ctrl.sample_rate_hz)
     i = int(np.argmax(fig["phase_error_deg"]))
     step = freq[1] - freq[0] if len(freq) > 1 else 0.0
     return {"phase_error_deg": float(fig["phase_error_deg"][i]), "at_hz": float(freq[i]),
-            "margin_deg": float(fig["margin_deg"].min()),
+            "margin_deg": float(fig["margin_deg"][i]),
             "beyond_margin_hz": float(step * np.sum(fig["phase_error_deg"] > fig["margin_deg"])),
             "growth_np": largest_growth(passive.time, passive.frequency_hz, freq, fig["log_growth"] * updates_per_s)}
 
@@ -131,7 +133,8 @@ def summary(samples: list[dict], controllers) -> dict:
     ``at_force_limit_fraction`` (a second at the limit), ``worse_than_passive_fraction`` (the run's
     global change > 0) and ``last_second_runaway_fraction`` (the test on the last second alone);
     ``path_phase_error_deg`` {p50, p95, max} of the nominal Ŝ against each aircraft's path,
-    ``beyond_margin_fraction`` (phase error beyond the law's margin somewhere in the band),
+    ``beyond_margin_fraction`` (phase error beyond the law's margin somewhere in the band:
+    ``beyond_margin_hz`` > 0),
     ``growth_np`` {p50, p95, max} (the averaged loop's largest growth along the run) and how the
     runaways, the samples worse than passive, those beyond the margin and those with a growth above
     ``GROWTH_NP`` overlap (counts of samples)."""
@@ -143,7 +146,7 @@ def summary(samples: list[dict], controllers) -> dict:
                 for k in ("diverged", "stopped", "at_force_limit", "worse_than_passive", "last_second")}
         paths = [(p["diverged"], e["path"]) for p, e in zip(parts, entries) if e.get("path")]
         phase, growth = [q["phase_error_deg"] for _, q in paths], [q["growth_np"] for _, q in paths]
-        beyond = [q["phase_error_deg"] > q["margin_deg"] for _, q in paths]
+        beyond = [q["beyond_margin_hz"] > 0.0 for _, q in paths]
         grows = [q["growth_np"] > GROWTH_NP for _, q in paths]
         worse = [p["worse_than_passive"] for p, e in zip(parts, entries) if e.get("path")]
         runaway = [r for r, _ in paths]

@@ -28,7 +28,7 @@ def robustness_figure(path: Path, report: dict, growth_np: float | None = None) 
     fig, axes = plt.subplots(2, 3, figsize=(15, 8.5))
     (a1, a2, a3), (b1, b2, b3) = axes
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    margin = None
+    margins = set()
     for k, cid in enumerate(report["controllers"]):
         col, mk = colors[k % len(colors)], MARKERS[k % len(MARKERS)]
         dark = tuple(0.45 * np.asarray(matplotlib.colors.to_rgb(col)))       # the runaways: a darker shade
@@ -38,7 +38,8 @@ def robustness_figure(path: Path, report: dict, growth_np: float | None = None) 
             path_fig = e.get("path") or {}
             rows.append((runaway_parts(e)["diverged"], _db(e["global_change_pct"]), e["max_force_n"],
                          path_fig.get("phase_error_deg"), path_fig.get("growth_np"), s["draw"]["zones"].get("cabin", [0.0])[0]))
-            margin = path_fig.get("margin_deg", margin)
+            if "margin_deg" in path_fig:
+                margins.add(round(path_fig["margin_deg"], 6))
         frac = report["controllers"][cid]["diverged_fraction"] or 0.0
         for ax, col_i in ((a1, 1), (a2, 2)):
             ok = [r[col_i] for r in rows if r[col_i] is not None and not r[0]]
@@ -54,7 +55,8 @@ def robustness_figure(path: Path, report: dict, growth_np: float | None = None) 
                                facecolors=dark if bad else "none", edgecolors="red" if bad else col,
                                label=f"controller {cid}{': runaway' if bad else ''}")
     a3.hist([s["passive_global_rms_m_s2"] for s in samples], bins=25, color="0.5")
-    if margin is not None:
+    if len(margins) == 1:                 # one margin for every sample (FXLMS: 90°; the observer's varies)
+        margin = margins.pop()
         b1.axvline(margin, ls="--", color="k", lw=1, label=f"margin {margin:g}°")
         b3.axhline(margin, ls="--", color="k", lw=1)
     if growth_np is not None:

@@ -29,7 +29,9 @@ scalars and cancel from the phase). The observer (control/observer.py) commands 
 S L ≈ S Ŝ⁺ on the range: per eigenvalue ν of S Ŝ⁺ its estimate moves by the factor 1 - g ν, stable
 for |1 - g ν| < 1 (the docstring's g/γ < 2 cos θ, with ν = e^{-jθ}/γ). The phase error of a sample
 is the largest |arg λ| over the eigenvalues and the band [deg]; ``margin_deg`` is the largest the
-law tolerates: 90° for FXLMS, arccos(g |ν| / 2) for the observer (82.8° at g = 1/4, |ν| = 1).
+law tolerates for that eigenvalue: 90° for FXLMS, arccos(g |ν| / 2) for the observer (82.8° at
+g = 1/4, |ν| = 1; g the nominal gain 1 / observer_time_constant_periods, before its schedule);
+``beyond_margin_hz`` the width of the band where the phase error exceeds its margin.
 Both are quasi-static criteria: lightly damped modes within the adaptation bandwidth move the
 measured limit a few degrees (data/control.toml: -85° / +95° for controller 1 at 17 Hz).
 
@@ -136,7 +138,7 @@ def _nonzero_eigs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def path_figures(s_true: np.ndarray, s_hat: np.ndarray, algorithm: str = "fxlms", gain: float = 0.25,
                  mu_eff=None) -> dict[str, np.ndarray]:
     """Per frequency of the tables ``s_true``, ``s_hat`` (F, E, R) (module docstring): the phase
-    error [deg] (largest |arg λ|), the law's margin [deg], and the natural log of the averaged loop's
+    error [deg] (largest |arg λ|), the law's margin for that eigenvalue [deg], and the natural log of the averaged loop's
     largest growth factor per update -- FXLMS: ln|1 - μ_eff λ / 2| per controller sample (``mu_eff``
     (F,); the factor 1/2 of the real error's demodulation: μ = 2 / (τ N) gives τ periods at λ = 1),
     observer: ln|1 - g ν| per period of bΩ; > 0: the loop runs away at that frequency."""
@@ -146,12 +148,14 @@ def path_figures(s_true: np.ndarray, s_hat: np.ndarray, algorithm: str = "fxlms"
     for i, (s, sh) in enumerate(zip(s_true, s_hat)):
         if algorithm == "observer":
             lam = _nonzero_eigs(s, np.linalg.pinv(sh))
-            margin[i] = float(np.degrees(np.arccos(np.clip(gain * np.abs(lam) / 2, -1, 1))).min())
             growth[i] = float(np.log(np.abs(1.0 - gain * lam)).max())
         else:
             lam = _nonzero_eigs(sh.conj().T, s)
             growth[i] = float(np.log(np.abs(1.0 - 0.5 * mu_eff[i] * lam)).max())
-        phase[i] = float(np.degrees(np.abs(np.angle(lam))).max())
+        k = int(np.argmax(np.abs(np.angle(lam))))
+        phase[i] = float(np.degrees(np.abs(np.angle(lam[k]))))
+        if algorithm == "observer":         # the margin of that eigenvalue: cos θ > g |ν| / 2
+            margin[i] = float(np.degrees(np.arccos(np.clip(gain * np.abs(lam[k]) / 2, -1, 1))))
     return {"phase_error_deg": phase, "margin_deg": margin, "log_growth": growth}
 
 

@@ -121,8 +121,11 @@ def test_placement_command_saves_a_controller_the_study_runs(tmp_path, coarse_li
 
 def test_robustness_command_and_its_bad_input(tmp_path, coarse_linear):
     out = tmp_path / "rob"
-    r = _cli("robustness", "--preset", "coarse", "--samples", "2", "--controllers", "3", "--stop-at", "1",
-             "--jobs", "1", "--out", str(out), cwd=tmp_path)
+    control = _control_with(tmp_path, '\n[controllers.obs]\nlabel = "observer on the fittings"\nchannels = '
+                                      '["fitting_FR", "fitting_FL", "fitting_RR", "fitting_RL"]\nmu_scale = 1.0\n'
+                                      'algorithm = "observer"\n')
+    r = _cli("robustness", "--preset", "coarse", "--samples", "2", "--controllers", "3,obs", "--stop-at", "1",
+             "--jobs", "1", "--control", str(control), "--out", str(out), cwd=tmp_path)
     assert r.returncode == 0, r.stderr + r.stdout
     res = json.loads((out / "robustness.json").read_text())
     assert res["samples"] == 2
@@ -135,7 +138,11 @@ def test_robustness_command_and_its_bad_input(tmp_path, coarse_linear):
     # the nominal Ŝ against the nominal aircraft's own path: no phase error, no growth; 10 blocks of 0.1 s
     nominal = res["nominal"]["controllers"]["3"]
     assert nominal["path"]["phase_error_deg"] < 1e-6 and nominal["path"]["growth_np"] == 0.0
+    observer = res["nominal"]["controllers"]["obs"]["path"]          # its margin: arccos(g |ν| / 2), g = 1/4
+    assert observer["phase_error_deg"] < 1e-6 and observer["margin_deg"] == pytest.approx(82.82, abs=0.01)
     assert len(nominal["blocks"]["t_end"]) == 10 and nominal["blocks"]["t_end"][-1] == pytest.approx(1.0)
+    from davi.control.robustness import resummarize      # the saved samples give the same summary again
+    assert resummarize(out, log=lambda m: None)["controllers"] == res["controllers"]
     # the unperturbed aircraft, through the same perturbation path, is the nominal linear run
     from davi.control.metrics import rms_change_pct, zone_points, zone_rms
     from davi.control.runs import RunSpec, run_one
