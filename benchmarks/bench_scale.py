@@ -4,6 +4,7 @@
     python benchmarks/bench_scale.py placement [--preset default] [--candidates mesh] [--params data/cases/cruise.toml]
     python benchmarks/bench_scale.py sensitivities [--preset default]
     python benchmarks/bench_scale.py sample [--preset default]
+    python benchmarks/bench_scale.py growth [--preset default] [--sample 2] [--controllers 1,3] [--tone-s 6]
 
 ``robustness`` and ``placement`` run ``davi-simulate`` as a subprocess (cluster start, plant build,
 runs and figures included) and print the command's wall time with its JSON figures (robustness
@@ -16,7 +17,10 @@ it to the changed strut and bob: a scatter is a change at fixed tuning). ``sampl
 a whole aircraft: cabin payload -1000 kg, cabin and boom stiffness -10 % / +10 %, every unit's bob
 +3 %, leaf -5 %, strut +20 %, fitting -30 %: the perturbed linearised plant against a full rebuild
 (fresh reduction, FFRF interface, equilibrium, linearisation), modes in 3-30 Hz and the
-accelerance of every named point to the hub's vertical force and to the actuators at 15-19 Hz. The machine may
+accelerance of every named point to the hub's vertical force and to the actuators at 15-19 Hz. ``growth``
+checks the robustness study's growth rate of the averaged loop (control/robustness.path_rates) against
+the FXLMS on a perturbed aircraft: a tone at the bΩ of the fastest predicted growth, no force or amplifier limit,
+the weights' measured growth rate; the nominal aircraft on the same tone for contrast. The machine may
 be shared: compare CPU-light ratios, repeat and report the spread.
 """
 from __future__ import annotations
@@ -154,9 +158,54 @@ def bench_sample(a) -> dict:
             "accelerance_error_rel": rel(acc["perturbed"], acc["rebuilt"])}
 
 
+def bench_growth(a) -> dict:
+    """The averaged loop's predicted growth rate (control/robustness.path_rates) against the FXLMS on
+    the perturbed plant: a tone at the bΩ of the fastest predicted growth, the force limit lifted to
+    1 MN and the amplifier's current and supply limits off (nothing holds the runaway), the growth rate of the weights' norm fitted over the run's
+    second half; the nominal aircraft on the same tone as the control case."""
+    import numpy as np
+    from davi.control import robustness as rob
+    from davi.control.runs import make_controller
+    from davi.model import perturb
+    from davi.model.engine_linear import LinearEngine
+    from davi.model.simulate import SimulationError, simulate
+    c = rob._context(a.preset, None, None, None, json.dumps({}, sort_keys=True))
+    sc, control = c["scenario"], c["control"]
+    free = dataclasses.replace(control, fxlms=dataclasses.replace(control.fxlms, force_limit=1e6))
+    grid = np.linspace(sc.rotor_load.sweep_start_hz, sc.rotor_load.sweep_end_hz, 161)
+    out = {"sample": a.sample, "seed": a.seed, "tone_s": a.tone_s, "mu_scale": a.mu_scale, "controllers": {}}
+    for cid in a.controllers.split(","):
+        entry = {}
+        for label, draw in (("perturbed", perturb.draw(c["ranges"], a.seed, a.sample)), ("nominal", perturb.nominal_draw())):
+            lp = perturb.perturbed_plant(c["lp"], c["sens"], c["zm"], draw)
+            ctrl0 = make_controller(c["lp"], sc, free, cid, mu_scale=a.mu_scale)
+            if label == "perturbed":
+                rates = rob.path_rates(c, lp, cid, ctrl0, grid)
+                f_star = float(grid[int(np.argmax(rates["rate_per_s"]))])
+            tone = dataclasses.replace(sc, rotor_load=dataclasses.replace(sc.rotor_load, case="tone", tone_hz=f_star,
+                                                                          duration=a.tone_s),
+                                       actuator=dataclasses.replace(sc.actuator, amplifier_limits=False))
+            plant = dataclasses.replace(c["plant"], scenario=tone)
+            ctrl = make_controller(c["lp"], tone, free, cid, mu_scale=a.mu_scale)   # nominal Ŝ, no force limit
+            predicted = float(rob.path_rates(c, lp, cid, ctrl0, [f_star])["rate_per_s"][0])
+            engine = LinearEngine(lp, tone.solver.step_size, LinearEngine.rotations(c["plant"]))
+            try:
+                res = simulate(plant, ctrl, label=f"{label} tone", progress=False, engine="linear", linear_model=engine)
+            except SimulationError as exc:
+                res = exc.partial
+            t, w = np.asarray(res.controller_time), np.asarray(res.controller_state)
+            norm = np.linalg.norm(w, axis=1)
+            sel = (t > 0.5 * t[-1]) & (norm > 0)
+            measured = float(np.polyfit(t[sel], np.log(norm[sel]), 1)[0])
+            entry[label] = {"tone_hz": f_star, "predicted_rate_per_s": predicted, "measured_rate_per_s": measured,
+                            "status": res.meta["status"], "end_s": float(t[-1]), "final_weight_norm_n": float(norm[-1])}
+        out["controllers"][cid] = entry
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["robustness", "placement", "sensitivities", "sample"])
+    ap.add_argument("what", choices=["robustness", "placement", "sensitivities", "sample", "growth"])
     ap.add_argument("--preset", default="default")
     ap.add_argument("--samples", type=int, default=200)
     ap.add_argument("--controllers", default="1,3")
@@ -166,11 +215,15 @@ def main() -> None:
     ap.add_argument("--candidates", default="mesh", choices=["named", "mesh"])
     ap.add_argument("--count", type=int, default=4)
     ap.add_argument("--params")
+    ap.add_argument("--sample", type=int, default=2, help="growth: the robustness sample (of --seed)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--tone-s", type=float, default=6.0, help="growth: the tone's duration [s]")
+    ap.add_argument("--mu-scale", type=float, help="growth: the controllers' mu_scale (default: data/control.toml's)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default="results/bench_scale")
     a = ap.parse_args()
     res = {"robustness": bench_robustness, "placement": bench_placement, "sensitivities": bench_sensitivities,
-           "sample": bench_sample}[a.what](a)
+           "sample": bench_sample, "growth": bench_growth}[a.what](a)
     print(json.dumps(res, indent=1))
 
 

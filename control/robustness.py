@@ -84,21 +84,16 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
     return out
 
 
-def sample_path_figures(c: dict, lp, cid: str, ctrl, passive) -> dict:
-    """The nominal Ŝ of controller ``ctrl`` (``cid``) against the path of the perturbed plant ``lp``
-    over the table frequencies inside the bΩ range of the run ``passive`` (control/robustness_metrics.py):
-    the largest phase error, where, the law's margin, the band beyond it [Hz] and the largest growth
-    the averaged loop builds along the run [Np]."""
+def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:
+    """Per bΩ of ``freq`` [Hz]: the nominal Ŝ of controller ``ctrl`` (``cid``) against the path of the
+    perturbed plant ``lp`` (control/robustness_metrics.path_figures), with ``rate_per_s`` the averaged
+    loop's growth rate [1/s] (the log growth per update x the updates per second)."""
     from davi.control.adapter import sampling_factor
     from davi.control.config import controller_algorithm
     from davi.control.secondary_path import channel_response
     from davi.model.actuator import CurrentAmplifier
     f = c["control"].fxlms
-    lo, hi = float(np.min(passive.frequency_hz)), float(np.max(passive.frequency_hz))
-    grid = np.linspace(f.band_hz[0], f.band_hz[1], f.band_points)
-    freq = grid[(grid >= lo - 1e-9) & (grid <= hi + 1e-9)]
-    if not len(freq):
-        freq = np.array([0.5 * (lo + hi)])
+    freq = np.atleast_1d(np.asarray(freq, dtype=float))
     k = sampling_factor(freq, ctrl.h, ctrl.m, ctrl.delay)        # known delays: in the true loop too
     known = k * CurrentAmplifier(c["scenario"].actuator, c["scenario"].solver.step_size).lag(freq)
     model_error = ctrl.path_factor(freq) / k                       # [fxlms] path_error_*: Ŝ only
@@ -113,12 +108,26 @@ def sample_path_figures(c: dict, lp, cid: str, ctrl, passive) -> dict:
             mus.append(ctrl.fxlms.cores[0].effective_mu(sh))
     fig = path_figures(s_true, s_hat, algorithm, gain, mus)
     updates_per_s = freq if algorithm == "observer" else np.full(len(freq), ctrl.sample_rate_hz)
+    return {**fig, "freq_hz": freq, "rate_per_s": fig["log_growth"] * updates_per_s}
+
+
+def sample_path_figures(c: dict, lp, cid: str, ctrl, passive) -> dict:
+    """:func:`path_rates` over the table frequencies inside the bΩ range of the run ``passive``: the
+    largest phase error, where, the law's margin there, the band beyond the margin [Hz] and the
+    largest growth the averaged loop builds along the run [Np]."""
+    f = c["control"].fxlms
+    lo, hi = float(np.min(passive.frequency_hz)), float(np.max(passive.frequency_hz))
+    grid = np.linspace(f.band_hz[0], f.band_hz[1], f.band_points)
+    freq = grid[(grid >= lo - 1e-9) & (grid <= hi + 1e-9)]
+    if not len(freq):
+        freq = np.array([0.5 * (lo + hi)])
+    fig = path_rates(c, lp, cid, ctrl, freq)
     i = int(np.argmax(fig["phase_error_deg"]))
     step = freq[1] - freq[0] if len(freq) > 1 else 0.0
     return {"phase_error_deg": float(fig["phase_error_deg"][i]), "at_hz": float(freq[i]),
             "margin_deg": float(fig["margin_deg"][i]),
             "beyond_margin_hz": float(step * np.sum(fig["phase_error_deg"] > fig["margin_deg"])),
-            "growth_np": largest_growth(passive.time, passive.frequency_hz, freq, fig["log_growth"] * updates_per_s)}
+            "growth_np": largest_growth(passive.time, passive.frequency_hz, freq, fig["rate_per_s"])}
 
 
 def _percentiles(values, qs) -> dict:
