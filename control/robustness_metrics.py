@@ -40,7 +40,11 @@ grows slowly, and a sweep crosses a bad band in a few seconds: how far the loop 
 the **growth** [Np], the largest integral over a stretch of the run of the averaged loop's growth
 rate at bΩ(t) (per update ln|1 - μ_eff λ / 2| for FXLMS, ln|1 - g ν| per period for the
 observer, at the largest eigenvalue). e^growth is the amplification of the runaway direction
-before bΩ leaves the band (on a tone it grows without end).
+before bΩ leaves the band (on a tone it grows without end). Measured on the tone of the fastest
+predicted growth of a -2.1 t cabin with no force or amplifier limit (benchmarks/bench_scale.py
+growth): within 3 % of the FXLMS's growth at μ/8; at the study's μ the loop grows 15 % (seats) and
+33 % (fittings) slower than predicted: the growth, ~1.3-1.5 /s, nears the decay rate of the 16-18 Hz
+modes (ζω ≈ 2 /s) and the plant is no longer quasi-static.
 """
 from __future__ import annotations
 
