@@ -90,14 +90,15 @@ def blocks(res, passive, force_limit: float | None, block: float = BLOCK_S) -> d
     t, amp = command_amplitude(res, np.asarray(res.actuator_force).shape[1])
     out = {"block_s": block, "t_end": [], "at_limit_share": [], "amplitude_max_n": [], "mean_square": [],
            "passive_mean_square": []}
+    g = lambda x: float(f"{x:.7g}")       # 7 digits: the JSON of 200 samples stays a few MB
     for e in ends:
         sel = (t > e - block) & (t <= e)
         out["t_end"].append(round(float(e), 9))
-        out["at_limit_share"].append(float(np.mean(amp[sel] >= AT_LIMIT_LEVEL * force_limit))
+        out["at_limit_share"].append(g(np.mean(amp[sel] >= AT_LIMIT_LEVEL * force_limit))
                                      if force_limit and sel.any() else 0.0)
-        out["amplitude_max_n"].append(float(amp[sel].max()) if sel.any() else 0.0)
-        out["mean_square"].append(global_rms(res, e - block, e) ** 2)
-        out["passive_mean_square"].append(global_rms(passive, e - block, e) ** 2)
+        out["amplitude_max_n"].append(g(amp[sel].max()) if sel.any() else 0.0)
+        out["mean_square"].append(g(global_rms(res, e - block, e) ** 2))
+        out["passive_mean_square"].append(g(global_rms(passive, e - block, e) ** 2))
     return out
 
 
