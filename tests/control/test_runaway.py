@@ -100,3 +100,14 @@ def test_observer_margin():
     assert fig["log_growth"][0] > 0                                     # beyond it: grows
     fig = path_figures(S[None], (S * np.exp(1j * np.radians(80.0)))[None], "observer", gain=g)
     assert fig["log_growth"][0] < 0
+
+
+def test_command_amplitude_without_weights_is_the_force_envelope():
+    from davi.control.robustness_metrics import command_amplitude
+    t = np.arange(1, 2001) * 1e-3
+    force = np.stack([400.0 * np.sin(2 * np.pi * F_HZ * t), 100.0 * np.cos(2 * np.pi * F_HZ * t)], axis=1)
+    res = SimpleNamespace(time=t, controller_state=np.zeros((0, 0)), actuator_force=force,
+                          frequency_hz=np.full(len(t), F_HZ))
+    times, amp = command_amplitude(res, 2)
+    late = times > 1.0 / F_HZ                 # a whole period in the window: the peak of the largest
+    assert np.all(amp[late] <= 400.0) and amp[late].min() > 399.0
