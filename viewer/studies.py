@@ -86,12 +86,15 @@ def studies_markdown(studies: dict) -> str:
                      f"in the loop {_fmt(p.get('loop_global_change_pct'))} %")
     r = studies.get("robustness")
     if r:
-        rows = ["| controller | diverged | global p5 / p50 / p95 [%] | force p50 / p95 [N] |", "|---|---|---|---|"]
+        rows = ["| controller | diverged | global p5 / p50 / p95 [%] | force p50 / p95 [N] | worse than passive "
+                "| phase error of Ŝ p50 / max [deg] |", "|---|---|---|---|---|---|"]
+        pct = lambda x: "—" if x is None else f"{100 * x:.0f} %"
         for cid, e in r["controllers"].items():
-            g, f = e["global_change_pct"], e["max_force_n"]
-            frac = e.get("diverged_fraction")
-            rows.append(f"| {cid} | {'—' if frac is None else f'{100 * frac:.0f} %'} | {_fmt(g['p5'])} / "
-                        f"{_fmt(g['p50'])} / {_fmt(g['p95'])} | {_fmt(f['p50'])} / {_fmt(f['p95'])} |")
+            g, f, ph = e["global_change_pct"], e["max_force_n"], e.get("path_phase_error_deg")
+            phase = "—" if not ph or ph.get("p50") is None else f"{ph['p50']:.0f} / {ph['max']:.0f}"
+            rows.append(f"| {cid} | {pct(e.get('diverged_fraction'))} | {_fmt(g['p5'])} / "
+                        f"{_fmt(g['p50'])} / {_fmt(g['p95'])} | {_fmt(f['p50'])} / {_fmt(f['p95'])} | "
+                        f"{pct(e.get('worse_than_passive_fraction'))} | {phase} |")
         parts.append(f"**Robustness**, {r['samples']} perturbed aircraft, nominal Ŝ:\n\n" + "\n".join(rows))
     return "\n\n".join(parts)
 

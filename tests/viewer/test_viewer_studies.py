@@ -22,7 +22,12 @@ def _write_studies(case):
     (loop.parent / "placement.json").write_text(json.dumps(placement))      # placement --out P, study in P/loop
     robustness = {"samples": 5, "controllers": {"3": {"diverged_fraction": 0.2,
                                                       "global_change_pct": {"p5": -70.0, "p50": -50.0, "p95": -10.0},
-                                                      "max_force_n": {"p50": 80.0, "p95": 120.0}}}}
+                                                      "max_force_n": {"p50": 80.0, "p95": 120.0},
+                                                      "worse_than_passive_fraction": 0.4,
+                                                      "path_phase_error_deg": {"p50": 97.2, "p95": 130.0, "max": 141.6}},
+                                                "1": {"diverged_fraction": None,
+                                                      "global_change_pct": {"p5": None, "p50": None, "p95": None},
+                                                      "max_force_n": {"p50": None, "p95": None}}}}
     (loop / "robustness.json").write_text(json.dumps(robustness))
     return scene, named
 
@@ -35,7 +40,8 @@ def test_placed_sensors_are_marked_and_the_figures_listed(case):
     assert names == [f"{named}:z", "placed_2_s2:z"]
     assert np.allclose(pos[0], scene.sensor_positions[0]) and np.allclose(pos[1], [1.01, 0.21, 0.1])
     text = studies_markdown(studies)
-    assert "-91.5 %" in text and "in the loop -60.2" in text and "| 3 | 20 % | -70.0 / -50.0 / -10.0 | +80.0 / +120.0 |" in text
+    assert "-91.5 %" in text and "in the loop -60.2" in text and "| 3 | 20 % | -70.0 / -50.0 / -10.0 | +80.0 / +120.0 | 40 % | 97 / 142 |" in text
+    assert "| 1 | — | — / — / — | — / — | — | — |" in text          # a summary without the phase error
     results, _ = load_results_dir(case[1], scene)
     app = ViewerApp(scene, results, port=0, plain=True, studies=studies)
     try:
