@@ -87,7 +87,9 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
 def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:
     """Per bΩ of ``freq`` [Hz]: the nominal Ŝ of controller ``ctrl`` (``cid``) against the path of the
     perturbed plant ``lp`` (control/robustness_metrics.path_figures), with ``rate_per_s`` the averaged
-    loop's growth rate [1/s] (the log growth per update x the updates per second)."""
+    loop's growth rate [1/s] (the log growth per update x the updates per second), and the tables
+    ``s_hat`` (the controller's Ŝ) and ``s_true`` (what its commands meet: the same known delays and
+    amplifier lag, without the model error of ``[fxlms] path_error_*``)."""
     from davi.control.adapter import sampling_factor
     from davi.control.config import controller_algorithm
     from davi.control.secondary_path import channel_response
@@ -108,7 +110,7 @@ def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:
             mus.append(ctrl.fxlms.cores[0].effective_mu(sh))
     fig = path_figures(s_true, s_hat, algorithm, gain, mus)
     updates_per_s = freq if algorithm == "observer" else np.full(len(freq), ctrl.sample_rate_hz)
-    return {**fig, "freq_hz": freq, "rate_per_s": fig["log_growth"] * updates_per_s}
+    return {**fig, "freq_hz": freq, "rate_per_s": fig["log_growth"] * updates_per_s, "s_hat": s_hat, "s_true": s_true}
 
 
 def sample_path_figures(c: dict, lp, cid: str, ctrl, passive) -> dict:

@@ -111,3 +111,23 @@ def test_command_amplitude_without_weights_is_the_force_envelope():
     times, amp = command_amplitude(res, 2)
     late = times > 1.0 / F_HZ                 # a whole period in the window: the peak of the largest
     assert np.all(amp[late] <= 400.0) and amp[late].min() > 399.0
+
+
+def test_path_rates_use_the_controllers_own_model(coarse_linear):
+    """On the nominal plant, path_rates' Ŝ is the controller's own table (delays and amplifier lag
+    included) and a model error of 30° in [fxlms] path_error_phase_deg is a phase error of 30°."""
+    import dataclasses
+    from davi.control.config import load_control
+    from davi.control.robustness import path_rates
+    from davi.control.runs import make_controller
+    from davi.model.params import load_scenario
+    scenario, control = load_scenario("coarse"), load_control()
+    off = dataclasses.replace(control, fxlms=dataclasses.replace(control.fxlms, path_error_phase_deg=30.0))
+    for ctl, expected in ((control, 0.0), (off, 30.0)):
+        ctrl = make_controller(coarse_linear, scenario, ctl, "3")
+        freq = ctrl.path.freq_hz[40:44]                  # table points: no interpolation
+        c = {"control": ctl, "scenario": scenario, "lp": coarse_linear}
+        rates = path_rates(c, coarse_linear, "3", ctrl, freq)
+        assert np.allclose(rates["s_hat"], [ctrl.path(f) for f in freq], rtol=1e-9, atol=0)
+        assert np.allclose(rates["phase_error_deg"], expected, atol=1e-6)
+        assert np.all(rates["rate_per_s"] < 0)           # within the margin: the loop converges
