@@ -65,7 +65,7 @@ def update_cost(preset: str, cfile: str, calls: int = 20000) -> dict:
     scenario = scenario_for(spec)
     _, lp = linear_plant_of(preset, None, scenario.key())
     out = {}
-    for algorithm in ("fxlms", "observer"):
+    for algorithm in ("fxlms", "observer", "estimator"):
         text = re.sub(r'^algorithm = "\w+"', f'algorithm = "{algorithm}"', Path(cfile).read_text(), flags=re.M)
         path = Path(cfile).with_name(f"cost_{algorithm}.toml")
         path.write_text(text)
@@ -94,7 +94,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--preset", default="default")
     ap.add_argument("--engine", default="linear", choices=["linear", "exudyn"])
-    ap.add_argument("--algorithm", choices=["observer", "fxlms"])
+    ap.add_argument("--algorithm", choices=["estimator", "observer", "fxlms"])
     ap.add_argument("--control", type=Path, default=data_dir() / "control.toml")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--out", type=Path)

@@ -13,7 +13,7 @@ LOAD_HARMONICS = (1, 2)     # harmonics of bΩ the hub load model has (davi.mode
 CONTROLLER_IDS = ("1", "2", "3", "4", "5", "6")     # the seed's study: tables [controller_1] .. [controller_6]
 NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 
-ALGORITHMS = ("observer", "fxlms")
+ALGORITHMS = ("estimator", "observer", "fxlms")
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,8 @@ class FxlmsParams:
     computation_delay_samples: int = integer(0, 100, "controller periods between reading an error and its output")
     path_error_gain_db: float = quantity("dB", -40.0, 40.0, doc="gain error g of the controller's Ŝ = 10^(g/20) e^(jφ) S")
     path_error_phase_deg: float = quantity("deg", -180.0, 180.0, doc="phase error φ of Ŝ (phasor convention of the loads)")
-    algorithm: str = text(ALGORITHMS, "control law: the hub-load observer (control/observer.py) or the seed's "
+    algorithm: str = text(ALGORITHMS, "control law: the hub-load estimator on the model's time responses "
+                          "(control/load_estimator.py), the quasi-static hub-load observer (control/observer.py) or the seed's "
                           "FXLMS (control/fxlms.py); a controller table's own key algorithm overrides it")
     observer_time_constant_periods: float = positive("periods", "observer: 1 / gain of the hub-load update per "
                                                      "period of bΩ")
@@ -55,7 +56,25 @@ class FxlmsParams:
     observer_transient_model: bool = flag("observer: subtract the modelled ringing of the plant's modes after each "
                                           "command change (control/transient.py) from the demodulated error")
 
+    estimator_memory_periods: float = positive("periods", "estimator: memory of the least-squares hub-load "
+                                               "estimate (exponential weight, periods of bΩ)", hi=1e4)
+    estimator_band_hz: float = quantity("Hz", 0.01, 50.0, doc="estimator: bandwidth of its band-pass at h x bΩ "
+                                        "on the error and the model's channels")
+    estimator_gain: float = quantity("-", 0.0, 1.0, lo_open=True, doc="estimator: relaxation of the estimate "
+                                     "towards the least-squares fit per period of bΩ (1: the fit itself)")
+    estimator_start_gain: float = quantity("-", 0.0, 1.0, lo_open=True, doc="estimator: relaxation at the start of "
+                                           "a controller started with the run (plant at rest), relaxing to estimator_gain")
+    estimator_start_periods: float = positive("periods", "estimator: e-folding of that start gain's relaxation", hi=1e4)
+    estimator_update_samples: int = integer(1, 10000, "estimator: controller samples between updates of the "
+                                            "estimate and the command")
+    estimator_source_reg: float = quantity("-", 0.0, 1.0, doc="estimator: regularisation of the estimate towards "
+                                           "the previous one, relative to the mean information per parameter")
+    estimator_effort_reg: float = quantity("-", 0.0, 1.0, doc="estimator: effort weight β relative to tr(ŜᴴŜ) / R")
+
     def check(self):
+        if self.estimator_start_gain < self.estimator_gain:
+            return (f"estimator_start_gain = {self.estimator_start_gain:g} must be >= estimator_gain = "
+                    f"{self.estimator_gain:g} (allowed range: [estimator_gain, 1])")
         if self.band_hz[1] <= self.band_hz[0]:
             return f"band_hz = {list(self.band_hz)} must be increasing"
         h = list(self.harmonics)

@@ -67,14 +67,11 @@ import numpy as np
 
 from davi.control.fxlms import ControllerDiverged, _check_positive_int, amplitudes_to_weights
 from davi.control.fxlms_harmonics import project_amplitude_sum
+from davi.control.gain_schedule import ErrorGainSchedule
 
-__all__ = ["PhasorObserver", "regularised_solve"]
+__all__ = ["PhasorObserver", "TonalCommand", "regularised_solve"]
 
 TWO_PI = 2.0 * math.pi
-ERROR_RATIO = 1.5        # error / disturbance-estimate power above which the gain is halved (+1.8 dB)
-CEILING_FACTOR = 0.8     # ... and the gain it recovers to lowered by this factor
-NOTCH_FLOOR = 0.1       # the disturbance power compared with is at least this x its running mean (-10 dB)
-PERSISTENCE = 3          # periods in a row above that ratio before the gain is lowered
 
 
 def regularised_solve(A: np.ndarray, b: np.ndarray, reg: float) -> np.ndarray:
@@ -88,7 +85,26 @@ def regularised_solve(A: np.ndarray, b: np.ndarray, reg: float) -> np.ndarray:
     return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
-class PhasorObserver:
+class TonalCommand:
+    """What the hub-load controllers share: the command amplitudes ``_Y`` (H, R) and the effort weight."""
+
+    @property
+    def amplitudes(self) -> np.ndarray:
+        """(H, R) complex command amplitudes [N]."""
+        return self._Y.copy()
+
+    @property
+    def weights(self) -> np.ndarray:
+        """(H, R, 2) the commands as FXLMS weights [N] (``y = w0 cos + w1 sin``)."""
+        return np.array([amplitudes_to_weights(y) for y in self._Y])
+
+    def effort_weight(self, s_hat) -> float:
+        """beta = effort_reg tr(Ŝ^H Ŝ) / R of one harmonic's Ŝ (E, R)."""
+        s_hat = np.asarray(s_hat)
+        return self.effort_reg * float(np.vdot(s_hat, s_hat).real) / s_hat.shape[1]
+
+
+class PhasorObserver(TonalCommand):
     """Hub-load observer and effort-weighted command per harmonic (module docstring).
 
     ``harmonics``: e.g. (1,) or (1, 2); ``n_sources``: the hub-load components n of P.
@@ -114,10 +130,9 @@ class PhasorObserver:
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
         if force_limit is not None and not (math.isfinite(force_limit) and force_limit > 0):
             raise ValueError(f"force_limit must be positive and finite (N) or None, got {force_limit!r}")
-        self.gain = self.gain_now = self.gain_ceiling = 1.0 / float(time_constant_periods)
-        self._over = 0                           # periods in a row with the error above the disturbance estimate
-        self._mean_z_power = None                # running mean of |z|² (time constant 1 / g_slow periods)
+        self.gain = 1.0 / float(time_constant_periods)
         self.slow_gain = self.gain if slow_time_constant_periods is None else min(self.gain, 1.0 / slow_time_constant_periods)
+        self._gains = ErrorGainSchedule(self.gain, self.slow_gain)     # control/gain_schedule.py
         self.source_reg, self.effort_reg = float(source_reg), float(effort_reg)
         if start_gain is not None and not (math.isfinite(start_gain) and 0 < start_gain <= 1):
             raise ValueError(f"start_gain must be in (0, 1] or None, got {start_gain!r}")
@@ -145,41 +160,24 @@ class PhasorObserver:
         self.sample_period = sample_period
 
     @property
-    def amplitudes(self) -> np.ndarray:
-        """(H, R) complex command amplitudes [N]."""
-        return self._Y.copy()
-
-    @property
-    def weights(self) -> np.ndarray:
-        """(H, R, 2) the commands as FXLMS weights [N] (``y = w0 cos + w1 sin``)."""
-        return np.array([amplitudes_to_weights(y) for y in self._Y])
-
-    @property
     def source_estimate(self) -> np.ndarray:
         """(H, n) complex hub-load phasors F̂ [N, N m]."""
         return self._F.copy()
 
-    def effort_weight(self, s_hat) -> float:
-        """beta = effort_reg tr(Ŝ^H Ŝ) / R of one harmonic's Ŝ (E, R)."""
-        s_hat = np.asarray(s_hat)
-        return self.effort_reg * float(np.vdot(s_hat, s_hat).real) / s_hat.shape[1]
+    @property
+    def gain_now(self) -> float:
+        """The gain of the error schedule (control/gain_schedule.py) now."""
+        return self._gains.gain_now
+
+    @property
+    def gain_ceiling(self) -> float:
+        return self._gains.gain_ceiling
 
     def _schedule(self, error_power: float, disturbance_power: float) -> None:
-        """The gain follows the loop's own error: halved (down to g_slow) at a block whose error power
-        exceeds ``ERROR_RATIO`` x the disturbance estimate's, or ``NOTCH_FLOOR`` x its running mean
-        when that is larger (the control adds vibration), else
-        raised by the factor 1 + g_slow per period back to g."""
-        m = self._mean_z_power
-        m = disturbance_power if m is None else m + self.slow_gain * (disturbance_power - m)
-        self._mean_z_power = m
-        reference = max(disturbance_power, NOTCH_FLOOR * m)     # no false alarm where the passive level dips
-        self._over = self._over + 1 if error_power > ERROR_RATIO * reference else 0
-        if self._over >= PERSISTENCE:
-            self._starting = False               # a gain cut ends the start-up floor for good
-            self.gain_now = max(self.slow_gain, 0.5 * self.gain_now)
-            self.gain_ceiling = max(self.slow_gain, CEILING_FACTOR * self.gain_ceiling)
-        else:
-            self.gain_now = min(self.gain_ceiling, self.gain_now * (1.0 + self.slow_gain))
+        """One period's error and disturbance-estimate powers to the gain schedule; a cut ends the
+        start-up floor for good."""
+        if self._gains.update(error_power, disturbance_power):
+            self._starting = False
 
     @property
     def gain_used(self) -> float:

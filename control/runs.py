@@ -105,7 +105,18 @@ def make_controller(lp, scenario, control: ControlParams, controller_id: str, sw
                     reference=make_reference(control), harmonics=f.harmonics,
                     path_error=path_error_factor(f.path_error_gain_db, f.path_error_phase_deg))
     switch_on = f.switch_on_time if switch_on is None else switch_on
-    if controller_algorithm(control, controller_id) == "observer":
+    algorithm = controller_algorithm(control, controller_id)
+    if algorithm == "estimator":
+        from davi.control.estimator_adapter import EstimatorController, unit_response_model
+        from davi.control.observer_adapter import primary_path
+        h = scenario.solver.step_size
+        primary = primary_path(model_lp, channels, f.band_hz, f.band_points, f.harmonics, h)
+        model = unit_response_model(model_lp, channels, h, CurrentAmplifier(scenario.actuator, h).a)
+        return EstimatorController(path, primary, model, h, f.estimator_memory_periods, f.estimator_update_samples,
+                                   f.estimator_source_reg, f.estimator_effort_reg, f.estimator_band_hz, f.estimator_gain,
+                                   f.estimator_start_gain, f.estimator_start_periods, force_limit=f.force_limit,
+                                   switch_on_time=switch_on, **sampling)
+    if algorithm == "observer":
         from davi.control.observer_adapter import ObserverController, primary_path
         from davi.control.transient import transient_model
         primary = primary_path(model_lp, channels, f.band_hz, f.band_points, f.harmonics, scenario.solver.step_size)

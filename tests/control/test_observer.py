@@ -141,7 +141,10 @@ def test_algorithm_global_and_per_controller(tmp_path):
 
 
 @pytest.mark.parametrize("old, new, pattern", [
-    ('label = "nose"', 'label = "nose"\nalgorithm = "pid"', r"controller_4\.algorithm = 'pid' is not one of observer, fxlms"),
+    ('label = "nose"', 'label = "nose"\nalgorithm = "pid"', r"controller_4\.algorithm = 'pid' is not one of estimator, observer, fxlms"),
+    ("^estimator_memory_periods = ", "estimator_memory_periods = -", r"fxlms\.estimator_memory_periods"),
+    ("^estimator_gain = [^ ]*", "estimator_gain = 1.5", r"fxlms\.estimator_gain = 1\.5 is outside the allowed range"),
+    ("^estimator_update_samples = [^ ]*", "estimator_update_samples = 0", r"fxlms\.estimator_update_samples"),
     ('^algorithm = "', 'algorithm = "lms', r"fxlms\.algorithm = '.*' is not one of"),
     ("^observer_time_constant_periods = ", "observer_time_constant_periods = -", r"fxlms\.observer_time_constant_periods"),
     ("^observer_effort_reg = [^ ]*", "observer_effort_reg = 2.0", r"fxlms\.observer_effort_reg = 2\.0 is outside the allowed range"),

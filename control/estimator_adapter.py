@@ -1,0 +1,74 @@
+"""The hub-load estimator (control.load_estimator) as a sampled controller in the time loop.
+
+Same sampling, reference, hold, delays and logs as :class:`~davi.control.adapter.FxlmsController`.
+Besides Ŝ it has the primary path P(f) of the observer (control.observer_adapter) and a time-domain
+copy of the linearised plant from the same model as Ŝ (:func:`unit_response_model`): the modal form
+of model/state_space.py at the integration step, the hub load on a first-order hold, the actuator
+force held over each step behind the amplifier's first-order current loop, the error channels read
+as the engines read them. The path error of ``[fxlms] path_error_gain_db`` / ``path_error_phase_deg``
+is on the controller's model only (Ŝ and the command it believes the plant receives).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from davi.control.adapter import FxlmsController
+from davi.control.load_estimator import LoadEstimator, UnitResponseModel
+from davi.control.secondary_path import SecondaryPath
+
+
+def unit_response_model(lp, channels, step_size: float, amplifier_gain: float = 1.0) -> UnitResponseModel:
+    """The controller's time-domain model of the linearised plant ``lp`` on ``channels`` at ``step_size``."""
+    from davi.model.engine_linear import HUB_HOLD, channel_rows
+    from davi.model.state_space import ModalSystem
+    sys = ModalSystem(lp.M, lp.K, lp.D, step_size)
+    hub = sys.inputs(lp.B_hub, HUB_HOLD)
+    act = sys.inputs(lp.B_act, "zoh")
+    n_hub = lp.B_hub.shape[1]
+    rows = sys.outputs(**channel_rows(lp, channels), B=np.hstack([lp.B_hub, lp.B_act]))
+    sees_rigid = rows.Yr.size and np.abs(rows.Yr).max() > 0.0
+    rigid = (sys.Phi_r, hub.Gr0, hub.Gr1, act.Gr1, rows.Yr) if sees_rigid else None
+    return UnitResponseModel(sys.Ez, hub.Gz0, hub.Gz1, act.Gz1, rows.Yz, rows.Yu[:, :n_hub], rows.Yu[:, n_hub:],
+                             step_size, float(amplifier_gain), rigid)
+
+
+def free_modes(model: UnitResponseModel, primary: SecondaryPath, low_hz: float = 1.0, factor: float = 2.0) -> np.ndarray:
+    """Indices of the elastic modes between ``low_hz`` and ``factor`` x the top of the band: the modes whose
+    free decay the estimate carries (an unknown initial state of the structure, e.g. after the load's onset)."""
+    f = np.abs(np.log(model.ez).imag) / (2 * np.pi * model.step_size)
+    return np.flatnonzero((f > low_hz) & (f < factor * primary.freq_hz[-1]) & (np.log(model.ez).imag > 0))
+
+
+class EstimatorController(FxlmsController):
+    """Sampled hub-load estimator: ``path`` as for FxlmsController, ``primary`` the observer's P(f)
+    (control.observer_adapter.primary_path), ``model`` from :func:`unit_response_model`. A controller
+    switched on after the start (``switch_on_time`` > 0: onto a steady tone) starts its model in the
+    periodic steady state, one started with the run (plant at rest) from rest."""
+
+    def __init__(self, path: SecondaryPath, primary: SecondaryPath, model: UnitResponseModel, step_size: float,
+                 memory_periods: float, update_samples: int, source_reg: float, effort_reg: float, band_hz: float,
+                 gain: float = 0.15, start_gain: float | None = None, start_periods: float = 15.0,
+                 force_limit: float | None = None, switch_on_time: float = 0.0, path_error: complex = 1.0,
+                 **sampling):
+        super().__init__(path, step_size, memory_periods, force_limit=force_limit, switch_on_time=switch_on_time,
+                         path_error=path_error, **sampling)
+        self.primary = primary
+        for k in self.harmonics:
+            primary(primary.freq_hz[0], k)
+        mid = primary(0.5 * (primary.freq_hz[0] + primary.freq_hz[-1]), self.harmonics[0])
+        norms = np.linalg.norm(mid, axis=0)
+        scale = 1.0 / np.maximum(norms, 1e-12 * norms.max(initial=1.0))     # unit primary-path norm per component
+        self.fxlms = LoadEstimator(model, self.harmonics, len(self.channels), memory_periods, update_samples,
+                                   source_reg, effort_reg, force_limit, path_error=path_error,
+                                   steps_per_sample=self.m, delay_samples=self.delay, column_scale=scale,
+                                   band_hz=band_hz, free_modes=free_modes(model, primary),
+                                   gain=gain, start_gain=start_gain if switch_on_time <= 0.0 else None,
+                                   start_periods=start_periods)
+
+    def effort_weights(self, frequency_hz: float) -> list[float]:
+        """β_h of each harmonic at bΩ = ``frequency_hz`` (the estimator's effort weight)."""
+        return [self.fxlms.effort_weight(s) for s in self.s_hats(frequency_hz)]
+
+    def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
+        return self.fxlms.step(phase_hat, f_hat, signals, lambda: (
+            self.s_hats(f_hat), [self.primary(f_hat, k) for k in self.harmonics]))

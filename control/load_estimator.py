@@ -1,0 +1,355 @@
+"""Tonal control by hub-load estimation on the plant model's own time responses (numpy only).
+
+Convention of the seed's FXLMS (:mod:`davi.control.fxlms`): commands ``y = Re(Y_h e^{j h phi})`` per
+harmonic h of the reference phase phi, ``e = d - Ŝ Y`` in phasors. The disturbance is the response of
+the hub load ``f(t) = Re(F_h e^{j h phi(t)})`` (n components; F_h, relative to the reference phase,
+is constant while the rotor speed sweeps: the load turns with the rotor).
+
+The quasi-static observer (:mod:`davi.control.observer`) reads the error as ``P(f) F`` at each period.
+In a sweep that is not true: the lightly damped modes near bΩ ring for ~0.5 s, so the sensors carry
+the plant's transient response to the chirp and to the controller's own command changes, and the
+estimate of F wanders with them. Here the controller carries a time-domain copy of the model (the
+linearised plant in modal form, stepped exactly like the linear engine, with the amplifier's
+current loop, the hold and the read delay) and runs it on what it knows:
+
+- the unit-load responses: for each harmonic h, component i and part (cos, sin), the model driven
+  by ``cos(h phî(t))`` or ``sin(h phî(t))`` on component i alone (first-order hold between samples),
+  giving ``c_hi(t), s_hi(t)`` (E,) at the error sensors; the disturbance of a constant F is then
+  exactly ``d(t) = sum_hi Re(F_hi) c_hi(t) - Im(F_hi) s_hi(t) = H(t) theta`` -- chirp, ringing and all;
+- the command's response ``ŷ_u(t)``: the model driven by the controller's own command as it believes
+  the plant receives it, ``Re(c Y_h e^{j h phî})`` with the path error c of its Ŝ (1 without one).
+
+The estimate is exponentially weighted least squares over the measured error e::
+
+    eps_k  = e_k - ŷ_u,k                              the error less the command's modelled response
+    Λ_b    = λ Λ_b-1 + sum_k H_kᵀ H_k,   β_b = λ β_b-1 + sum_k H_kᵀ eps_k     over a block of N samples
+    theta_b = (Λ_b + rho I)^-1 (β_b + rho theta_b-1),  rho = source_reg tr(Λ_b) / (2 n H)
+    Y_h    = L_h F̂_h,   L = (Ŝᴴ Ŝ + beta I)^-1 Ŝᴴ P                   effort-weighted optimum for D = P F
+
+with ``λ = exp(-N f̂ T_c / memory_periods)`` (the memory is ``memory_periods`` periods of bΩ), theta in
+columns scaled to unit primary-path norm (forces and moments alike), rho keeping the directions of F
+the sensors do not see at this frequency where they were. P and Ŝ are the phasor tables at the
+estimated bΩ (P with the read delay, Ŝ with every known delay and the path error); Y is projected on
+the force limit ``sum_h |Y_hr| <= force_limit``.
+
+Why it converges: with the true path (c = 1) the regression does not depend on the command at all:
+the loop is open, and a constant F is recovered exactly as soon as the data span it (one period at
+the first block: the estimate starts with no prior data), then held whatever the frequency does --
+no lag in the sweep, no feedback of the ringing. With a path error Ŝ = c S the residual of the
+command's response, ``(1/c - 1) Ŝ Y`` in steady state, enters the estimate: with full control
+(Ŝ L = 1 on the range) the observed disturbance x = P F̂ follows ``x_b+1 = x_b + g (P F - x_b / c)``,
+g ≈ 1 / memory_periods per period (the weight of the newest period), so the loop is stable for
+``g / gamma < 2 cos(theta)`` (c = gamma e^{j theta}), and its fixed point is ``S Y = P F``: the path
+error does not bias the converged command. Where it stops: a path error beyond that margin (the
+test on a synthetic plant shows both sides), a model that is not the plant (the estimate absorbs the
+mismatch as a load: measured in benchmarks/bench_limit.py), loads that are not tonal.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from davi.control.fxlms import ControllerDiverged, _check_positive_int
+from davi.control.fxlms_harmonics import project_amplitude_sum
+from davi.control.observer import TonalCommand
+
+__all__ = ["UnitResponseModel", "LoadEstimator"]
+
+
+@dataclass(frozen=True)
+class UnitResponseModel:
+    """The controller's time-domain model: z' = ez z + hub0 u_k + hub1 u_k+1 (hub load, first-order
+    hold) + act f (actuator force held over the step); error channels y = Re(yz z) + yr x_r + yu_hub
+    u + yu_act f. ``rigid``: (phi_r, hub_r0, hub_r1, act_r, yr) of the rigid-body block, or None when
+    the channels do not see it. ``amplifier_gain``: a of the current loop f_k = f_k-1 + a (f*_k - f_k-1)
+    per step (1: no lag)."""
+    ez: np.ndarray          # (m,) complex, e^{λ h}
+    hub0: np.ndarray        # (m, n) complex
+    hub1: np.ndarray        # (m, n) complex
+    act: np.ndarray         # (m, R) complex
+    yz: np.ndarray          # (E, m) complex
+    yu_hub: np.ndarray      # (E, n)
+    yu_act: np.ndarray      # (E, R)
+    step_size: float        # h [s] of the discretisation (the integration step)
+    amplifier_gain: float = 1.0
+    rigid: tuple | None = None
+
+    def steady_state(self, phase: float, frequency_hz: float, harmonics) -> tuple[np.ndarray, np.ndarray | None]:
+        """(Z, X_r) of the unit-load columns (m, 2 n H) in the periodic steady state at bΩ =
+        ``frequency_hz`` with the reference at ``phase`` now (columns cos, sin per harmonic, component)."""
+        cols, rcols = [], []
+        for h in harmonics:
+            th = 2.0 * math.pi * h * frequency_hz * self.step_size
+            psi = h * phase
+            up = (self.hub0 + self.hub1 * np.exp(1j * th)) / (np.exp(1j * th) - self.ez)[:, None]
+            dn = (self.hub0 + self.hub1 * np.exp(-1j * th)) / (np.exp(-1j * th) - self.ez)[:, None]
+            for a in (1.0, -1j):                    # cos = Re(e^{jψ}), sin = Re(-j e^{jψ})
+                cols.append(0.5 * (a * np.exp(1j * psi) * up + np.conj(a) * np.exp(-1j * psi) * dn))
+            if self.rigid is not None:
+                phi_r, r0, r1 = self.rigid[:3]
+                eye = np.eye(len(phi_r))
+                up_r = np.linalg.solve(np.exp(1j * th) * eye - phi_r, r0 + r1 * np.exp(1j * th))
+                for a in (1.0, -1j):
+                    rcols.append((a * np.exp(1j * psi) * up_r).real)
+        Z = np.hstack(cols) if cols else np.zeros((len(self.ez), 0))
+        return Z, (np.hstack(rcols) if self.rigid is not None else None)
+
+
+class BandPass:
+    """Cascaded second-order resonators at h x bΩ (each harmonic h), applied alike to the error and to
+    every model channel: a linear filter commutes with the regression (filtered e = filtered H theta
+    for a constant theta), and keeps out of the estimate what is not tonal -- e.g. the gearbox modes
+    (7.5 and 10.5 Hz) ringing after the load's fade-in, which the model, started in the steady state,
+    does not have. Per section y_k = g (x_k - x_k-2) - a1 y_k-1 - a2 y_k-2 with r = e^{-π B T},
+    a1 = -2 r cos(2π h f T), a2 = r², g = (1 - r²) / 2 (unit gain at the centre)."""
+
+    def __init__(self, harmonics, bandwidth_hz: float, sample_period: float, shape, sections: int = 2):
+        if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
+            raise ValueError(f"bandwidth_hz must be finite and > 0, got {bandwidth_hz!r}")
+        self.harmonics, self.T, self.sections = tuple(harmonics), float(sample_period), int(sections)
+        self.r = math.exp(-math.pi * bandwidth_hz * self.T)
+        self.g = 0.5 * (1.0 - self.r * self.r)
+        self._state = np.zeros((len(self.harmonics), self.sections, 4) + tuple(shape))  # x1, x2, y1, y2
+        self._freq, self._a1 = None, None
+
+    def __call__(self, x: np.ndarray, frequency_hz: float) -> np.ndarray:
+        if frequency_hz != self._freq:
+            self._freq = frequency_hz
+            self._a1 = [-2.0 * self.r * math.cos(2.0 * math.pi * h * frequency_hz * self.T) for h in self.harmonics]
+        a2, g, total = self.r * self.r, self.g, 0.0
+        for i, a1 in enumerate(self._a1):
+            u = x
+            for st in self._state[i]:
+                y = g * (u - st[1]) - a1 * st[2] - a2 * st[3]
+                st[1] = st[0]
+                st[0] = u
+                st[3] = st[2]
+                st[2] = y
+                u = y
+            total = total + u
+        return total
+
+
+class LoadEstimator(TonalCommand):
+    """Hub-load estimation on the model's unit-load responses and the effort-weighted command (module
+    docstring). :meth:`step` takes each controller sample: phase, bΩ estimate, the error read, and the
+    paths at bΩ (called at the block updates only)."""
+
+    def __init__(self, model: UnitResponseModel, harmonics, n_sensors, memory_periods=8.0, update_samples=8,
+                 source_reg=1e-4, effort_reg=0.05, force_limit=None, max_source=1e12, path_error=1.0,
+                 steps_per_sample=1, delay_samples=0, column_scale=None, steady_start=True, band_hz=16.0,
+                 free_modes=(), gain=0.15, start_gain=None, start_periods=15.0):
+        self.model = model
+        self.harmonics = tuple(_check_positive_int("harmonic", h) for h in harmonics)
+        if not self.harmonics or len(set(self.harmonics)) != len(self.harmonics):
+            raise ValueError(f"harmonics must be distinct integers >= 1, got {harmonics!r}")
+        self.n_sensors = _check_positive_int("n_sensors", n_sensors)
+        if model.yz.shape[0] != self.n_sensors:
+            raise ValueError(f"the model has {model.yz.shape[0]} error channels, the controller {n_sensors}")
+        if not (math.isfinite(memory_periods) and memory_periods > 0):
+            raise ValueError(f"memory_periods must be finite and > 0, got {memory_periods!r}")
+        self.memory = float(memory_periods)
+        self.update_samples = _check_positive_int("update_samples", update_samples)
+        for name, v in (("source_reg", source_reg), ("effort_reg", effort_reg)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        if force_limit is not None and not (math.isfinite(force_limit) and force_limit > 0):
+            raise ValueError(f"force_limit must be positive and finite (N) or None, got {force_limit!r}")
+        self.source_reg, self.effort_reg, self.force_limit = float(source_reg), float(effort_reg), force_limit
+        self.max_source, self.path_error = float(max_source), complex(path_error)
+        self.steps = _check_positive_int("steps_per_sample", steps_per_sample)
+        self.sample_period = self.steps * model.step_size
+        self.steady_start = bool(steady_start)
+        H, n, R = len(self.harmonics), model.hub0.shape[1], model.act.shape[1]
+        self.n_sources, self.n_actuators = n, R
+        self.n_load = 2 * n * H
+        self._free = np.asarray(free_modes, dtype=int)
+        self.n_theta = self.n_load + 2 * len(self._free)
+        scale = np.ones(n) if column_scale is None else np.asarray(column_scale, dtype=float)
+        if scale.shape != (n,) or not np.all(scale > 0):
+            raise ValueError(f"column_scale must be {n} positive numbers, got {column_scale!r}")
+        self._scale = np.tile(scale, 2 * H)                               # theta = scale x theta~
+        # unit-load columns: for each harmonic, cos then sin, each over the n components
+        self._hub0 = np.tile(model.hub0, 2 * H) * self._scale
+        self._hub1 = np.tile(model.hub1, 2 * H) * self._scale
+        self._yu_hub = np.tile(model.yu_hub, 2 * H) * self._scale
+        self._sign = np.tile(np.repeat([1.0, -1.0], n), H)                # d = Re(F) c - Im(F) s
+        m = len(model.ez)
+        self._Z = np.zeros((m, self.n_load + 1), dtype=complex)        # last column: the command's response
+        self._ez = model.ez[:, None]
+        if model.rigid is not None:
+            phi_r, r0, r1, ract, yr = model.rigid
+            self._rigid = (phi_r, np.tile(r0, 2 * H) * self._scale, np.tile(r1, 2 * H) * self._scale, ract, yr)
+            self._X = np.zeros((len(phi_r), self.n_load + 1))
+        else:
+            self._rigid, self._X = None, None
+        self._h = np.array(self.harmonics, dtype=float)
+        self._Y = np.zeros((H, R), dtype=complex)
+        self._theta = np.zeros(self.n_theta)
+        self._lam = np.zeros((self.n_theta, self.n_theta))
+        self._beta = np.zeros(self.n_theta)
+        self._free_ez = model.ez[self._free] ** self.steps
+        self._free_yz = np.ascontiguousarray(model.yz[:, self._free])
+        self._free_z = np.zeros(len(self._free), dtype=complex)   # free decay of each mode since the start
+        self._count = 0
+        self._filter = (BandPass(self.harmonics, band_hz, self.sample_period, (self.n_sensors, self.n_theta + 2))
+                        if band_hz else None)
+        self._x = np.zeros((self.n_sensors, self.n_theta + 2))
+        self._force = np.zeros(R)                  # the amplifier replica's delivered force (model's belief)
+        self._believed = np.zeros(R)               # the model's command now in effect
+        self._queue = deque([np.zeros(R)] * int(delay_samples))
+        self._phase = self._v = None               # the model's last phase and unit-input values
+        self.blocks = 0
+        if not (math.isfinite(gain) and 0 < gain <= 1):
+            raise ValueError(f"gain must be in (0, 1], got {gain!r}")
+        if start_gain is not None and not (math.isfinite(start_gain) and gain <= start_gain <= 1):
+            raise ValueError(f"start_gain must be in [gain, 1] or None, got {start_gain!r}")
+        if not (math.isfinite(start_periods) and start_periods > 0):
+            raise ValueError(f"start_periods must be finite and > 0, got {start_periods!r}")
+        self.gain, self.start_gain, self.start_periods = float(gain), start_gain, float(start_periods)
+        self._elapsed = 0.0                                 # periods of bΩ since the first sample
+        self._rows = np.zeros((self.update_samples, self.n_sensors, self.n_theta + 2))
+        # unit-load inputs: v = basis @ [cos h phi, sin h phi]_h
+        self._basis = np.zeros((self.n_load, 2 * H))
+        for i in range(H):
+            self._basis[2 * n * i:2 * n * i + n, 2 * i] = 1.0
+            self._basis[2 * n * i + n:2 * n * (i + 1), 2 * i + 1] = 1.0
+        self._YY = np.zeros((2, H, R), dtype=complex)      # the command, then the model's belief of it
+
+    # ------------------------------------------------------------------ results
+    @property
+    def source_estimate(self) -> np.ndarray:
+        """(H, n) complex hub-load phasors F̂ [N, N m]."""
+        th = (self._theta[:self.n_load] * self._scale).reshape(len(self.harmonics), 2, self.n_sources)
+        return th[:, 0] + 1j * th[:, 1]
+
+    # ------------------------------------------------------------------ the model
+    def _inputs(self, phase: float) -> np.ndarray:
+        """(2 n H,) values of the unit-load inputs cos(h phi), sin(h phi) at ``phase``."""
+        cs = []
+        for h in self.harmonics:
+            cs += (math.cos(h * phase), math.sin(h * phase))
+        return self._basis @ cs
+
+    def _start(self, read_phase: float, frequency_hz: float) -> None:
+        """The model at the first error read: at rest, or in the periodic steady state of the unit
+        loads (``steady_start``: a controller switched on onto a steady tone)."""
+        self._phase, self._v = read_phase, self._inputs(read_phase)
+        if self.steady_start:
+            Z, X = self.model.steady_state(read_phase, frequency_hz, self.harmonics)
+            self._Z[:, :-1] = Z * self._scale
+            if self._X is not None:
+                self._X[:, :-1] = X * self._scale
+        if len(self._free):         # the free-decay columns: unit initial states, scaled like the load's columns
+            load = np.linalg.norm(self._model_output()[:, :-1], axis=0)
+            typical = float(np.mean(load)) if load.size and np.mean(load) > 0 else 1.0
+            self._free_z[...] = typical / np.maximum(np.linalg.norm(self._free_yz, axis=0), 1e-300)
+
+    def _advance(self, read_phase: float) -> None:
+        """Step the model over the ``steps`` integration steps from the last error read to this one
+        (phase interpolated linearly between them), the amplifier replica with the command in effect."""
+        m, p0, v0, f = self.model, self._phase, self._v, self._force
+        for i in range(1, self.steps + 1):
+            v1 = self._inputs(read_phase if i == self.steps else p0 + (read_phase - p0) * i / self.steps)
+            f = f + m.amplifier_gain * (self._believed - f)
+            Z = self._Z
+            Z *= self._ez
+            Z[:, :-1] += self._hub0 * v0 + self._hub1 * v1
+            Z[:, -1] += m.act @ f
+            if self._X is not None:
+                phi_r, r0, r1, ract, _ = self._rigid
+                self._X = phi_r @ self._X
+                self._X[:, :-1] += r0 * v0 + r1 * v1
+                self._X[:, -1] += ract @ f
+            v0 = v1
+        self._force, self._phase, self._v = f, read_phase, v0
+
+    def _model_output(self) -> np.ndarray:
+        """The model's channels (E, 2 n H + 1) at the last error read: unit-load columns, then the command's."""
+        m = self.model
+        out = (m.yz @ self._Z).real
+        out[:, :-1] += self._yu_hub * self._v
+        out[:, -1] += m.yu_act @ self._force
+        if self._X is not None:
+            out += self._rigid[4] @ self._X
+        return out
+
+    # ------------------------------------------------------------------ the loop
+    def step(self, phase: float, frequency_hz: float, error, paths) -> np.ndarray:
+        """One controller sample: the error (E,) read one integration step before this sample at
+        ``phase`` [rad] and bΩ estimate ``frequency_hz``; ``paths()`` -> (Ŝ (E, R) of each harmonic,
+        P (E, n) of each harmonic) at that bΩ, called at the block updates. Returns the commands (R,)."""
+        if not math.isfinite(phase):
+            raise ValueError(f"phase must be a finite float [rad], got {phase!r}")
+        read_phase = phase - 2.0 * math.pi * frequency_hz * self.model.step_size   # the read: one step before
+        if self._phase is None:
+            self._start(read_phase, frequency_hz)
+        else:
+            self._advance(read_phase)
+        out = self._model_output()
+        e = np.asarray(error, dtype=float)
+        if not np.all(np.isfinite(e)):
+            bad = int(np.flatnonzero(~np.isfinite(e))[0])
+            raise ControllerDiverged(f"error[{bad}] (input non-finite)", math.nan, math.inf)
+        x = self._x
+        x[:, :self.n_load] = out[:, :-1] * self._sign
+        if len(self._free):         # Re(w a) = a Re(w) - b Im(w) for a = a + j b: the interleaved conj(w)
+            x[:, self.n_load:self.n_theta] = np.conj(self._free_yz * self._free_z).view(float)
+            self._free_z *= self._free_ez
+        x[:, -2] = out[:, -1]
+        x[:, -1] = e
+        self._rows[self._count] = x if self._filter is None else self._filter(x, frequency_hz)
+        self._count += 1
+        if self._count >= self.update_samples:
+            self._update(frequency_hz, *paths())
+        if len(self.harmonics) == 1:
+            rot = complex(math.cos(self.harmonics[0] * phase), math.sin(self.harmonics[0] * phase))
+        else:
+            rot = np.exp(1j * self._h * phase)[:, None]
+        both = (self._YY * rot).real.sum(axis=1)
+        believed = both[1]
+        if self._queue:
+            self._queue.append(believed)
+            believed = self._queue.popleft()
+        self._believed = believed
+        return both[0]
+
+    def _update(self, frequency_hz: float, s_hats, p_hats) -> None:
+        rows = self._rows[:self._count].reshape(-1, self.n_theta + 2)
+        gram = rows.T @ rows
+        n = self.n_theta
+        periods = self._count * frequency_hz * self.sample_period
+        lam = math.exp(-periods / self.memory)
+        self._lam = lam * self._lam + gram[:n, :n]
+        self._beta = lam * self._beta + gram[:n, -1] - gram[:n, -2]
+        # the schedule: the band-passed error against the estimated disturbance, over this block
+        self._elapsed += periods
+        self._count = 0
+        rho = self.source_reg * float(np.trace(self._lam)) / n + 1e-300
+        target = np.linalg.solve(self._lam + rho * np.eye(n), self._beta + rho * self._theta)
+        g = 1.0 - (1.0 - self.gain_now) ** periods
+        self._theta = self._theta + g * (target - self._theta)
+        F = self.source_estimate
+        big = float(np.abs(F).max(initial=0.0))
+        if not big < self.max_source:
+            raise ControllerDiverged("hub-load estimate |F| (N)", big, self.max_source)
+        for i, (S, P) in enumerate(zip(s_hats, p_hats)):
+            beta = self.effort_weight(S)
+            L = np.linalg.solve(S.conj().T @ S + beta * np.eye(self.n_actuators), S.conj().T @ P)
+            self._Y[i] = L @ F[i]
+        if self.force_limit is not None:
+            self._Y[...] = project_amplitude_sum(self._Y, self.force_limit)
+        self._YY[0] = self._Y
+        self._YY[1] = self.path_error * self._Y
+        self.blocks += 1
+
+    @property
+    def gain_now(self) -> float:
+        """The estimate's relaxation gain per period now: g, or from rest g + (g_0 - g) e^(-n / n_0)
+        (``start_gain`` g_0, ``start_periods`` n_0, n the periods since the first sample)."""
+        if self.start_gain is None:
+            return self.gain
+        return self.gain + (self.start_gain - self.gain) * math.exp(-self._elapsed / self.start_periods)
