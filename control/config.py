@@ -58,8 +58,8 @@ class FxlmsParams:
 
     estimator_memory_periods: float = positive("periods", "estimator: memory of the least-squares hub-load "
                                                "estimate (exponential weight, periods of bΩ)", hi=1e4)
-    estimator_band_hz: float = quantity("Hz", 0.01, 50.0, doc="estimator: bandwidth of its band-pass at h x bΩ "
-                                        "on the error and the model's channels")
+    estimator_band_hz: float = quantity("Hz", 0.0, 50.0, doc="estimator: bandwidth of its band-pass at h x bΩ "
+                                        "on the error and the model's channels (0: none)")
     estimator_gain: float = quantity("-", 0.0, 1.0, lo_open=True, doc="estimator: relaxation of the estimate "
                                      "towards the least-squares fit per period of bΩ (1: the fit itself)")
     estimator_start_gain: float = quantity("-", 0.0, 1.0, lo_open=True, doc="estimator: relaxation at the start of "

@@ -76,6 +76,23 @@ class UnitResponseModel:
     step_size: float        # h [s] of the discretisation (the integration step)
     amplifier_gain: float = 1.0
     rigid: tuple | None = None
+    residual: tuple | None = None   # (ez, hub0, hub1, act, yz) of the modes left out, taken quasi-static
+
+    def residual_gains(self, frequency_hz: float, harmonic: int) -> tuple[np.ndarray, np.ndarray]:
+        """(G_hub (E, n), G_act (E, R)) complex: the left-out modes' periodic steady state at h x bΩ, so
+        that a unit load cos(h phi) adds Re(G e^{j h phi}) and sin(h phi) Im(G e^{j h phi}) to the channels,
+        a force Re(U e^{j h phi}) held over each step Re(G_act U e^{j h phi}) (zero without a residual)."""
+        E, n, R = self.yz.shape[0], self.hub0.shape[1], self.act.shape[1]
+        if self.residual is None:
+            return np.zeros((E, n), dtype=complex), np.zeros((E, R), dtype=complex)
+        ez, hub0, hub1, act, yz = self.residual
+        th = 2.0 * math.pi * harmonic * frequency_hz * self.step_size
+        out = []
+        for s in (1.0, -1.0):
+            up = (hub0 + hub1 * np.exp(1j * s * th)) / (np.exp(1j * s * th) - ez)[:, None]
+            ua = act / (1.0 - ez * np.exp(-1j * s * th))[:, None]
+            out.append((yz @ up, yz @ ua))
+        return 0.5 * (out[0][0] + out[1][0].conj()), 0.5 * (out[0][1] + out[1][1].conj())
 
     def steady_state(self, phase: float, frequency_hz: float, harmonics) -> tuple[np.ndarray, np.ndarray | None]:
         """(Z, X_r) of the unit-load columns (m, 2 n H) in the periodic steady state at bΩ =
@@ -218,6 +235,11 @@ class LoadEstimator(TonalCommand):
             self._basis[2 * n * i:2 * n * i + n, 2 * i] = 1.0
             self._basis[2 * n * i + n:2 * n * (i + 1), 2 * i + 1] = 1.0
         self._YY = np.zeros((2, H, R), dtype=complex)      # the command, then the model's belief of it
+        self._res_hub = np.zeros((H, self.n_sensors, n), dtype=complex)   # the left-out modes, scaled columns
+        self._res_u = np.zeros((H, self.n_sensors), dtype=complex)        # ... their response to the command
+        self._res_freq = None
+        self._maps = (None, [])                           # (bΩ, the command map L of each harmonic there)
+        self._weights = np.zeros((H, R, 2))
 
     # ------------------------------------------------------------------ results
     @property
@@ -238,6 +260,7 @@ class LoadEstimator(TonalCommand):
         """The model at the first error read: at rest, or in the periodic steady state of the unit
         loads (``steady_start``: a controller switched on onto a steady tone)."""
         self._phase, self._v = read_phase, self._inputs(read_phase)
+        self._residual(frequency_hz)
         if self.steady_start:
             Z, X = self.model.steady_state(read_phase, frequency_hz, self.harmonics)
             self._Z[:, :-1] = Z * self._scale
@@ -275,7 +298,31 @@ class LoadEstimator(TonalCommand):
         out[:, -1] += m.yu_act @ self._force
         if self._X is not None:
             out += self._rigid[4] @ self._X
+        if m.residual is not None:
+            n = self.n_sources
+            for i, h in enumerate(self.harmonics):
+                rot = complex(math.cos(h * self._phase), math.sin(h * self._phase))
+                r = self._res_hub[i] * rot
+                out[:, 2 * n * i:2 * n * i + n] += r.real
+                out[:, 2 * n * i + n:2 * n * (i + 1)] += r.imag
+                out[:, -1] += (self._res_u[i] * rot).real
         return out
+
+    def _residual(self, frequency_hz: float) -> None:
+        """The left-out modes' gains at bΩ (recomputed when the estimate of bΩ moves by > 1e-4 Hz), and
+        their response to the command the model believes in, through the amplifier's loop."""
+        if self.model.residual is None:
+            return
+        if self._res_freq is None or abs(frequency_hz - self._res_freq) > 1e-4:
+            self._res_freq = frequency_hz
+            self._res_gains = [self.model.residual_gains(frequency_hz, h) for h in self.harmonics]
+            for i, (g_hub, _) in enumerate(self._res_gains):
+                self._res_hub[i] = g_hub * self._scale[:self.n_sources]
+        a = self.model.amplifier_gain
+        for i, (h, (_, g_act)) in enumerate(zip(self.harmonics, self._res_gains)):
+            z1 = np.exp(-2j * math.pi * h * frequency_hz * self.model.step_size)
+            lag = a / (1.0 - (1.0 - a) * z1)
+            self._res_u[i] = g_act @ (lag * self._YY[1, i])
 
     # ------------------------------------------------------------------ the loop
     def step(self, phase: float, frequency_hz: float, error, paths) -> np.ndarray:
@@ -291,7 +338,7 @@ class LoadEstimator(TonalCommand):
             self._advance(read_phase)
         out = self._model_output()
         e = np.asarray(error, dtype=float)
-        if not np.all(np.isfinite(e)):
+        if not math.isfinite(e @ e):
             bad = int(np.flatnonzero(~np.isfinite(e))[0])
             raise ControllerDiverged(f"error[{bad}] (input non-finite)", math.nan, math.inf)
         x = self._x
@@ -304,7 +351,7 @@ class LoadEstimator(TonalCommand):
         self._rows[self._count] = x if self._filter is None else self._filter(x, frequency_hz)
         self._count += 1
         if self._count >= self.update_samples:
-            self._update(frequency_hz, *paths())
+            self._update(frequency_hz, paths)
         if len(self.harmonics) == 1:
             rot = complex(math.cos(self.harmonics[0] * phase), math.sin(self.harmonics[0] * phase))
         else:
@@ -317,7 +364,7 @@ class LoadEstimator(TonalCommand):
         self._believed = believed
         return both[0]
 
-    def _update(self, frequency_hz: float, s_hats, p_hats) -> None:
+    def _update(self, frequency_hz: float, paths) -> None:
         rows = self._rows[:self._count].reshape(-1, self.n_theta + 2)
         gram = rows.T @ rows
         n = self.n_theta
@@ -325,7 +372,6 @@ class LoadEstimator(TonalCommand):
         lam = math.exp(-periods / self.memory)
         self._lam = lam * self._lam + gram[:n, :n]
         self._beta = lam * self._beta + gram[:n, -1] - gram[:n, -2]
-        # the schedule: the band-passed error against the estimated disturbance, over this block
         self._elapsed += periods
         self._count = 0
         rho = self.source_reg * float(np.trace(self._lam)) / n + 1e-300
@@ -336,15 +382,23 @@ class LoadEstimator(TonalCommand):
         big = float(np.abs(F).max(initial=0.0))
         if not big < self.max_source:
             raise ControllerDiverged("hub-load estimate |F| (N)", big, self.max_source)
-        for i, (S, P) in enumerate(zip(s_hats, p_hats)):
-            beta = self.effort_weight(S)
-            L = np.linalg.solve(S.conj().T @ S + beta * np.eye(self.n_actuators), S.conj().T @ P)
+        if self._maps[0] != frequency_hz:          # the command maps at this bΩ (the estimate holds between pulses)
+            self._maps = (frequency_hz, [np.linalg.solve(S.conj().T @ S + self.effort_weight(S) * np.eye(self.n_actuators),
+                                                         S.conj().T @ P) for S, P in zip(*paths())])
+        for i, L in enumerate(self._maps[1]):
             self._Y[i] = L @ F[i]
         if self.force_limit is not None:
             self._Y[...] = project_amplitude_sum(self._Y, self.force_limit)
         self._YY[0] = self._Y
         self._YY[1] = self.path_error * self._Y
+        self._residual(frequency_hz)
+        self._weights = TonalCommand.weights.fget(self)
         self.blocks += 1
+
+    @property
+    def weights(self) -> np.ndarray:
+        """(H, R, 2) the commands as FXLMS weights [N], as of the last update (a new array at each)."""
+        return self._weights
 
     @property
     def gain_now(self) -> float:
