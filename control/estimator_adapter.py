@@ -18,25 +18,30 @@ from davi.control.secondary_path import SecondaryPath
 
 
 def unit_response_model(lp, channels, step_size: float, amplifier_gain: float = 1.0,
-                        dynamic_hz: float | None = 100.0) -> UnitResponseModel:
+                        dynamic_hz: float | None = 100.0, force_hold: str = "foh") -> UnitResponseModel:
     """The controller's time-domain model of the linearised plant ``lp`` on ``channels`` at ``step_size``:
     the elastic modes below ``dynamic_hz`` stepped, the others (and the overdamped ones) in their
-    quasi-static periodic steady state at bΩ (None: every mode stepped)."""
+    quasi-static periodic steady state at bΩ (None: every mode stepped). ``force_hold``: the actuator
+    force between samples as the Exudyn integrator sees it, its step-end values interpolated ("foh":
+    the trapezoidal rule takes the load at both ends of a step), or held ("zoh").
+    """
     from davi.model.engine_linear import HUB_HOLD, channel_rows
     from davi.model.state_space import ModalSystem
     sys = ModalSystem(lp.M, lp.K, lp.D, step_size)
     hub = sys.inputs(lp.B_hub, HUB_HOLD)
-    act = sys.inputs(lp.B_act, "zoh")
+    act = sys.inputs(lp.B_act, force_hold)
     n_hub = lp.B_hub.shape[1]
     rows = sys.outputs(**channel_rows(lp, channels), B=np.hstack([lp.B_hub, lp.B_act]))
     sees_rigid = rows.Yr.size and np.abs(rows.Yr).max() > 0.0
     rigid = (sys.Phi_r, hub.Gr0, hub.Gr1, act.Gr1, rows.Yr) if sees_rigid else None
     f = sys.lam.imag / (2 * np.pi)
     keep = np.ones(len(f), dtype=bool) if dynamic_hz is None else (f > 0) & (f < dynamic_hz)
-    parts = [(sys.Ez[k], hub.Gz0[k], hub.Gz1[k], act.Gz1[k], np.ascontiguousarray(rows.Yz[:, k])) for k in (keep, ~keep)]
+    parts = [(sys.Ez[k], hub.Gz0[k], hub.Gz1[k], act.Gz1[k], np.ascontiguousarray(rows.Yz[:, k]), act.Gz0[k])
+             for k in (keep, ~keep)]
     residual = parts[1] if (~keep).any() else None
     return UnitResponseModel(*parts[0][:4], parts[0][4], rows.Yu[:, :n_hub], rows.Yu[:, n_hub:],
-                             step_size, float(amplifier_gain), rigid, residual)
+                             step_size, float(amplifier_gain), rigid, residual,
+                             None if force_hold == "zoh" else parts[0][5])
 
 
 def free_modes(model: UnitResponseModel, primary: SecondaryPath, low_hz: float = 1.0, factor: float = 2.0) -> np.ndarray:

@@ -2,47 +2,59 @@
 
 Convention of the seed's FXLMS (:mod:`davi.control.fxlms`): commands ``y = Re(Y_h e^{j h phi})`` per
 harmonic h of the reference phase phi, ``e = d - Ŝ Y`` in phasors. The disturbance is the response of
-the hub load ``f(t) = Re(F_h e^{j h phi(t)})`` (n components; F_h, relative to the reference phase,
+the hub load ``f(t) = Re(F_h e^{j h phi(t)})`` (n = 6 components; F_h, relative to the reference phase,
 is constant while the rotor speed sweeps: the load turns with the rotor).
 
 The quasi-static observer (:mod:`davi.control.observer`) reads the error as ``P(f) F`` at each period.
-In a sweep that is not true: the lightly damped modes near bΩ ring for ~0.5 s, so the sensors carry
-the plant's transient response to the chirp and to the controller's own command changes, and the
-estimate of F wanders with them. Here the controller carries a time-domain copy of the model (the
-linearised plant in modal form, stepped exactly like the linear engine, with the amplifier's
-current loop, the hold and the read delay) and runs it on what it knows:
+In a sweep that is not true: the lightly damped modes near bΩ ring for ~0.5 s and the 5-10 Hz
+gearbox modes for 2-4 s, so the sensors carry the plant's transient response to the chirp, to the
+load's onset and to the controller's own command changes, and an estimate of F wanders with them.
+Here the controller carries a time-domain copy of the model (:class:`UnitResponseModel`: the
+linearised plant in modal form, stepped exactly like the linear engine, with the amplifier's current
+loop, the hold and the read delay; the modes above ~100 Hz in their quasi-static periodic steady
+state) and runs it on what it knows:
 
-- the unit-load responses: for each harmonic h, component i and part (cos, sin), the model driven
-  by ``cos(h phî(t))`` or ``sin(h phî(t))`` on component i alone (first-order hold between samples),
-  giving ``c_hi(t), s_hi(t)`` (E,) at the error sensors; the disturbance of a constant F is then
-  exactly ``d(t) = sum_hi Re(F_hi) c_hi(t) - Im(F_hi) s_hi(t) = H(t) theta`` -- chirp, ringing and all;
-- the command's response ``ŷ_u(t)``: the model driven by the controller's own command as it believes
-  the plant receives it, ``Re(c Y_h e^{j h phî})`` with the path error c of its Ŝ (1 without one).
+- the unit-load responses ``c_hi(t), s_hi(t)`` (E,) at the error sensors: the model driven by
+  ``cos(h phî(t))`` or ``sin(h phî(t))`` on component i alone, started in the periodic steady state;
+  the disturbance of a constant F is then exactly ``sum_hi Re(F_hi) c_hi - Im(F_hi) s_hi`` -- chirp,
+  ringing and all;
+- the free decay ``Re(a_m w_m(t))``, ``w_m = yz_m e^{λ_m t}``, of each elastic mode m between 1 Hz and
+  twice the band's top (unknown coefficients a_m: whatever state the structure is in at the start,
+  e.g. ringing from the load's onset, which the steady-state start does not have);
+- the command's response ``ŷ_u(t)``: the model driven by the command as the controller believes the
+  plant receives it, ``Re(c Y_h e^{j h phî})`` with the path error c of its Ŝ (1 without one).
 
-The estimate is exponentially weighted least squares over the measured error e::
+With ``H_k`` the rows of those regressors and ``theta`` = (Re F, Im F, Re a, Im a) (the load's
+columns scaled to unit primary-path norm), the estimate is exponentially weighted least squares::
 
     eps_k  = e_k - ŷ_u,k                              the error less the command's modelled response
     Λ_b    = λ Λ_b-1 + sum_k H_kᵀ H_k,   β_b = λ β_b-1 + sum_k H_kᵀ eps_k     over a block of N samples
-    theta_b = (Λ_b + rho I)^-1 (β_b + rho theta_b-1),  rho = source_reg tr(Λ_b) / (2 n H)
-    Y_h    = L_h F̂_h,   L = (Ŝᴴ Ŝ + beta I)^-1 Ŝᴴ P                   effort-weighted optimum for D = P F
+    theta*_b = (Λ_b + rho I)^-1 (β_b + rho theta_b-1),   rho = source_reg tr(Λ_b) / dim(theta)
+    theta_b = theta_b-1 + g_b (theta*_b - theta_b-1),   g_b = 1 - (1 - g)^(periods of the block)
+    Y_h    = L_h F̂_h,   L = (Ŝᴴ Ŝ + beta I)^-1 Ŝᴴ P                  effort-weighted optimum for D = P F
 
-with ``λ = exp(-N f̂ T_c / memory_periods)`` (the memory is ``memory_periods`` periods of bΩ), theta in
-columns scaled to unit primary-path norm (forces and moments alike), rho keeping the directions of F
-the sensors do not see at this frequency where they were. P and Ŝ are the phasor tables at the
-estimated bΩ (P with the read delay, Ŝ with every known delay and the path error); Y is projected on
-the force limit ``sum_h |Y_hr| <= force_limit``.
+``λ = exp(-(periods of the block) / memory_periods)``; rho keeps the directions the sensors do not
+see at this frequency where they were; P and Ŝ are the phasor tables at the estimated bΩ (P with the
+read delay, Ŝ with every known delay and the path error); Y is projected on the force limit
+``sum_h |Y_hr| <= force_limit``. The relaxation g per period is ``start_gain`` g_0 at the start of a
+controller started with the run (plant at rest, load fading in) and relaxes to ``gain`` as
+``g + (g_0 - g) e^(-n / start_periods)``; a controller switched on onto a steady tone uses ``gain``.
+An optional band-pass at h x bΩ (:class:`BandPass`, ``band_hz``) on the error and every regressor
+alike keeps non-tonal content out of the fit (a linear filter commutes with the regression).
 
 Why it converges: with the true path (c = 1) the regression does not depend on the command at all:
-the loop is open, and a constant F is recovered exactly as soon as the data span it (one period at
-the first block: the estimate starts with no prior data), then held whatever the frequency does --
-no lag in the sweep, no feedback of the ringing. With a path error Ŝ = c S the residual of the
-command's response, ``(1/c - 1) Ŝ Y`` in steady state, enters the estimate: with full control
-(Ŝ L = 1 on the range) the observed disturbance x = P F̂ follows ``x_b+1 = x_b + g (P F - x_b / c)``,
-g ≈ 1 / memory_periods per period (the weight of the newest period), so the loop is stable for
-``g / gamma < 2 cos(theta)`` (c = gamma e^{j theta}), and its fixed point is ``S Y = P F``: the path
-error does not bias the converged command. Where it stops: a path error beyond that margin (the
-test on a synthetic plant shows both sides), a model that is not the plant (the estimate absorbs the
-mismatch as a load: measured in benchmarks/bench_limit.py), loads that are not tonal.
+the loop is open, a constant F is recovered as soon as the data span it, then held whatever the
+frequency does -- no lag in the sweep, no feedback of the ringing (the synthetic-plant test finds
+the load to 1e-3). With a path error Ŝ = c S the residual of the command's response, ``(1/c - 1) Ŝ Y``
+in steady state, enters the estimate. Quasi-statically, with full control (Ŝ L = 1 on the range)
+and a fit that follows the data within a period, the observed disturbance x = P F̂ follows
+``x_b+1 = x_b + g (P F - x_b / c)`` per period: stable for ``g / |c| < 2 cos(arg c)``, with the fixed
+point ``S Y = P F`` (the path error does not bias the converged command). g = 0.15 keeps the margin
+to ±80° at -3 dB; no gain survives beyond ±90° (the synthetic-plant test shows both sides). The
+fit's memory lags the loop, so the bound is indicative: measured on the default plant (17 Hz
+switch-on, benchmarks/bench_limit.py) g = 1 does not converge at -3 dB and ±40°, g = 0.15 does at
+±40° and ±3 dB. Where it stops: beyond that margin, a model that is not the plant (the fit absorbs the
+mismatch as a load: the Exudyn plant agrees with the linear one to 0.5 %), loads that are not tonal.
 """
 from __future__ import annotations
 
@@ -58,11 +70,13 @@ from davi.control.observer import TonalCommand
 
 __all__ = ["UnitResponseModel", "LoadEstimator"]
 
+WARM_UP_PERIODS = 1.0   # periods of bΩ of data before the first fit (fewer equations than parameters before)
+
 
 @dataclass(frozen=True)
 class UnitResponseModel:
     """The controller's time-domain model: z' = ez z + hub0 u_k + hub1 u_k+1 (hub load, first-order
-    hold) + act f (actuator force held over the step); error channels y = Re(yz z) + yr x_r + yu_hub
+    hold) + act f (actuator force held over the step, or interpolated with ``act0``); error channels y = Re(yz z) + yr x_r + yu_hub
     u + yu_act f. ``rigid``: (phi_r, hub_r0, hub_r1, act_r, yr) of the rigid-body block, or None when
     the channels do not see it. ``amplifier_gain``: a of the current loop f_k = f_k-1 + a (f*_k - f_k-1)
     per step (1: no lag)."""
@@ -76,7 +90,9 @@ class UnitResponseModel:
     step_size: float        # h [s] of the discretisation (the integration step)
     amplifier_gain: float = 1.0
     rigid: tuple | None = None
-    residual: tuple | None = None   # (ez, hub0, hub1, act, yz) of the modes left out, taken quasi-static
+    residual: tuple | None = None   # (ez, hub0, hub1, act, yz, act0) of the modes left out, taken quasi-static
+    act0: np.ndarray | None = None  # (m, R) complex: a force interpolated over the step (first-order hold,
+    #                                 z' = ... + act0 f_k + act f_k+1; None: held at its end value)
 
     def residual_gains(self, frequency_hz: float, harmonic: int) -> tuple[np.ndarray, np.ndarray]:
         """(G_hub (E, n), G_act (E, R)) complex: the left-out modes' periodic steady state at h x bΩ, so
@@ -85,12 +101,12 @@ class UnitResponseModel:
         E, n, R = self.yz.shape[0], self.hub0.shape[1], self.act.shape[1]
         if self.residual is None:
             return np.zeros((E, n), dtype=complex), np.zeros((E, R), dtype=complex)
-        ez, hub0, hub1, act, yz = self.residual
+        ez, hub0, hub1, act, yz, act0 = self.residual
         th = 2.0 * math.pi * harmonic * frequency_hz * self.step_size
         out = []
         for s in (1.0, -1.0):
             up = (hub0 + hub1 * np.exp(1j * s * th)) / (np.exp(1j * s * th) - ez)[:, None]
-            ua = act / (1.0 - ez * np.exp(-1j * s * th))[:, None]
+            ua = (act + act0 * np.exp(-1j * s * th)) / (1.0 - ez * np.exp(-1j * s * th))[:, None]
             out.append((yz @ up, yz @ ua))
         return 0.5 * (out[0][0] + out[1][0].conj()), 0.5 * (out[0][1] + out[1][1].conj())
 
@@ -215,6 +231,7 @@ class LoadEstimator(TonalCommand):
         self._filter = (BandPass(self.harmonics, band_hz, self.sample_period, (self.n_sensors, self.n_theta + 2))
                         if band_hz else None)
         self._x = np.zeros((self.n_sensors, self.n_theta + 2))
+        self._x_prev = np.zeros_like(self._x)
         self._force = np.zeros(R)                  # the amplifier replica's delivered force (model's belief)
         self._believed = np.zeros(R)               # the model's command now in effect
         self._queue = deque([np.zeros(R)] * int(delay_samples))
@@ -277,11 +294,11 @@ class LoadEstimator(TonalCommand):
         m, p0, v0, f = self.model, self._phase, self._v, self._force
         for i in range(1, self.steps + 1):
             v1 = self._inputs(read_phase if i == self.steps else p0 + (read_phase - p0) * i / self.steps)
-            f = f + m.amplifier_gain * (self._believed - f)
+            f0, f = f, f + m.amplifier_gain * (self._believed - f)
             Z = self._Z
             Z *= self._ez
             Z[:, :-1] += self._hub0 * v0 + self._hub1 * v1
-            Z[:, -1] += m.act @ f
+            Z[:, -1] += m.act @ f if m.act0 is None else m.act @ f + m.act0 @ f0
             if self._X is not None:
                 phi_r, r0, r1, ract, _ = self._rigid
                 self._X = phi_r @ self._X
@@ -348,7 +365,9 @@ class LoadEstimator(TonalCommand):
             self._free_z *= self._free_ez
         x[:, -2] = out[:, -1]
         x[:, -1] = e
-        self._rows[self._count] = x if self._filter is None else self._filter(x, frequency_hz)
+        pair = 0.5 * (x + self._x_prev)          # the mean of two samples: no Nyquist content (the ρ = 1 trapezoidal
+        self._x_prev[...] = x                      # rule's start-up oscillation of the accelerations) in the fit
+        self._rows[self._count] = pair if self._filter is None else self._filter(pair, frequency_hz)
         self._count += 1
         if self._count >= self.update_samples:
             self._update(frequency_hz, paths)
@@ -374,6 +393,8 @@ class LoadEstimator(TonalCommand):
         self._beta = lam * self._beta + gram[:n, -1] - gram[:n, -2]
         self._elapsed += periods
         self._count = 0
+        if self._elapsed < WARM_UP_PERIODS:      # the first fit waits for a full period of data
+            return
         rho = self.source_reg * float(np.trace(self._lam)) / n + 1e-300
         target = np.linalg.solve(self._lam + rho * np.eye(n), self._beta + rho * self._theta)
         g = 1.0 - (1.0 - self.gain_now) ** periods

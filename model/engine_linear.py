@@ -1,8 +1,12 @@
 """The linear engine: the plant of ``model.linear.linearize`` stepped exactly, same step logic as Exudyn.
 
-The hub load is a continuous function known at the samples (first-order hold); the actuator
-forces are what the controller writes before each step (zero-order hold at the end-of-step
-value, the Exudyn hook's convention). Both are exact discretisations (model/state_space.py).
+The hub load is a continuous function known at the samples and the actuator forces are what the
+controller writes before each step; both are interpolated linearly between their step-end values
+(first-order hold), as Exudyn's implicit trapezoidal rule takes a load at both ends of a step (a
+force held at its end value over the step would lead the samples by half a step, 3 deg or 5 % of
+the command's response at 17 Hz; with it, the model-based estimator's coarse study figures differed
+from Exudyn's by up to 5 points, with the interpolated force by less than 1). Both are exact
+discretisations (model/state_space.py).
 Superposition: the hub load's response on the controller's channels is computed for the whole
 run at once, so the loop steps only the actuator-driven part (one complex multiply per mode);
 after the loop every output (accelerations, struts, stroke velocity, q, q̈) comes in bulk from
@@ -25,7 +29,7 @@ from .state_space import ModalSystem
 from .step_logic import StepLogic, second_moment
 
 ROTATION_LIMIT = 0.01   # rad: the neglected terms of a rotation are O(θ) relative, 1 % here
-HUB_HOLD, ACTUATOR_HOLD = "foh", "zoh"
+HUB_HOLD, ACTUATOR_HOLD = "foh", "foh"
 
 
 def channel_rows(lp: LinearPlant, channels) -> dict:
@@ -108,7 +112,8 @@ class LinearEngine:
         m2 = 2 * self.sys.m
         yc = np.hstack([self.sys.interleaved(rows.Yz), yu])
         # the actuators' modal input, interleaved like z; column-major: the fastest product with f (4,)
-        g1 = np.asfortranarray(np.stack([self.act.Gz1.real, self.act.Gz1.imag], axis=1).reshape(-1, self.act.Gz1.shape[1]))
+        g1, g0 = (np.asfortranarray(np.stack([g.real, g.imag], axis=1).reshape(-1, g.shape[1]))
+                  for g in (self.act.Gz1, self.act.Gz0))
         # actuator forces are internal (equal and opposite at the bob): they move no rigid-body mode
         rigid = np.abs(gr1).max(initial=0.0) > 1e-6 * np.abs(g1).max(initial=1e-300)
         V = np.zeros((len(t), m2 + U.shape[1]))
@@ -126,9 +131,10 @@ class LinearEngine:
             mul(ez, Z[k], out=Z[k + 1])
             zr = V[k + 1, :m2]
             zr += dot(g1, f)              # the same z_{k+1}, updated through its real view
+            zr += dot(g0, U[k])           # the force interpolated from its value at t_k (first-order hold)
             U[k + 1] = f
             if rigid:
-                X[k + 1] = phi_r @ X[k] + gr1 @ f
+                X[k + 1] = phi_r @ X[k] + gr1 @ f + self.act.Gr0 @ U[k]
         signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
         logic.last_signals(float(t[n_steps]), signals[:n_ch])
         return U, (Z, X), n_steps

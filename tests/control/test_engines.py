@@ -1,8 +1,11 @@
 """The linear engine against the Exudyn engine on the coarse plant: study figures, outputs, bad input.
 
-The study is shortened to a 2.5 s sweep 15 -> 19 Hz (the full 10 s one costs minutes with Exudyn);
+The study is shortened to a 5 s sweep 15 -> 19 Hz (the full 10 s one costs minutes with Exudyn);
 with the study's switch-on at t = 0 the controllers still change the zone RMS by tens of percent,
 so a wrong sign, delay or gain in the linear engine's actuator path shows as far more than 2 points.
+Not shorter: the estimator's first fit (its first period) sees the Exudyn integrator's start-up
+transient, which the linear engine has not; over a 2.5 s sweep that start weighs 3 points of
+controller 3's figure (measured), over 5 s 0.9.
 """
 import numpy as np
 import pytest
@@ -16,7 +19,7 @@ from davi.model.simulate import simulate
 
 pytestmark = pytest.mark.slow
 
-DURATION = 2.5
+DURATION = 5.0
 ZONES = ("cockpit", "cabin", "global")
 
 
@@ -54,7 +57,7 @@ def test_study_figures_agree_within_two_points(study_runs, record_property):
 def test_results_carry_the_engine_and_every_output(study_runs):
     a, b = study_runs["linear", "controller_3"], study_runs["exudyn", "controller_3"]
     assert (a.meta["engine"], b.meta["engine"]) == ("linear", "exudyn")
-    assert a.meta["hold"] == {"hub_load": "foh", "actuator": "zoh"} and a.meta["warnings"] == []
+    assert a.meta["hold"] == {"hub_load": "foh", "actuator": "foh"} and a.meta["warnings"] == []
     for name in ("time", "sensor_acc", "strut_force", "actuator_velocity", "actuator_force", "error_signals",
                  "q", "qdd_second_moment", "current", "voltage", "hub_load"):
         assert getattr(a, name).shape == getattr(b, name).shape, name
