@@ -39,8 +39,11 @@ read delay, Ŝ with every known delay and the path error); Y is projected on the
 ``sum_h |Y_hr| <= force_limit``. The relaxation g per period is ``start_gain`` g_0 at the start of a
 controller started with the run (plant at rest, load fading in) and relaxes to ``gain`` as
 ``g + (g_0 - g) e^(-n / start_periods)``; a controller switched on onto a steady tone uses ``gain``.
-An optional band-pass at h x bΩ (:class:`BandPass`, ``band_hz``) on the error and every regressor
-alike keeps non-tonal content out of the fit (a linear filter commutes with the regression).
+The first fit waits for one period of data (fewer equations than parameters before). Every row
+(error and regressors alike: a linear filter commutes with the regression) is the mean of two
+samples, which keeps Nyquist content out of the fit (the ρ = 1 trapezoidal rule's start-up
+oscillation of the accelerations in the Exudyn engine); an optional band-pass at h x bΩ
+(:class:`BandPass`, ``band_hz``) keeps out everything non-tonal.
 
 Why it converges: with the true path (c = 1) the regression does not depend on the command at all:
 the loop is open, a constant F is recovered as soon as the data span it, then held whatever the

@@ -1,8 +1,8 @@
 """Exact discretisation of M q̈ + D q̇ + K q = B u and its modal (diagonal) form (numpy/scipy only).
 
 Holds: over the step t_k -> t_{k+1} an input is either held at its end-of-step value u_{k+1}
-("zoh", the actuator force a controller writes before the step) or interpolated linearly from
-u_k to u_{k+1} ("foh", a continuous load known at the samples). Both are exact for inputs of
+("zoh") or interpolated linearly from u_k to u_{k+1} ("foh": a continuous load known at the
+samples, or the actuator force as the trapezoidal rule of the Exudyn engine takes it). Both are exact for inputs of
 that shape: x_{k+1} = Φ x_k + Γ0 u_k + Γ1 u_{k+1} with Φ = e^{A h} and Γ0, Γ1 from the matrix
 exponential (Van Loan's block form; per mode the functions φ1(x) = (eˣ - 1)/x and
 φ2(x) = (eˣ - 1 - x)/x², x = λ h).
