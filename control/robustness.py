@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from davi.control.robustness_metrics import blocks, largest_growth, path_figures, runaway_parts
+from davi.control.robustness_metrics import HUB_LOAD_LAWS, blocks, largest_growth, path_figures, runaway_parts
 from davi.model.params_base import ParameterError
 
 GROWTH_NP = 1.0  # Np: an e-fold growth along the run (the summary's count of predicted runaways)
@@ -101,15 +101,16 @@ def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:
     model_error = ctrl.path_factor(freq) / k                       # [fxlms] path_error_*: Ŝ only
     s_true = -channel_response(lp, ctrl.channels, freq, lp.B_act) * known[:, None, None]
     s_hat = -channel_response(c["lp"], ctrl.channels, freq, c["lp"].B_act) * (known * model_error)[:, None, None]
-    algorithm, gain = controller_algorithm(c["control"], cid), 1.0 / f.observer_time_constant_periods
+    algorithm = controller_algorithm(c["control"], cid)
+    gain = f.estimator_gain if algorithm == "estimator" else 1.0 / f.observer_time_constant_periods
     mus = None
-    if algorithm != "observer":          # the FXLMS step at each bΩ (normalised by Ŝ's power)
+    if algorithm not in HUB_LOAD_LAWS:   # the FXLMS step at each bΩ (normalised by Ŝ's power)
         mus = []
         for fi, sh in zip(freq, s_hat):
             ctrl.fxlms.mu = ctrl.mu_for(fi)
             mus.append(ctrl.fxlms.cores[0].effective_mu(sh))
     fig = path_figures(s_true, s_hat, algorithm, gain, mus)
-    updates_per_s = freq if algorithm == "observer" else np.full(len(freq), ctrl.sample_rate_hz)
+    updates_per_s = freq if algorithm in HUB_LOAD_LAWS else np.full(len(freq), ctrl.sample_rate_hz)
     return {**fig, "freq_hz": freq, "rate_per_s": fig["log_growth"] * updates_per_s, "s_hat": s_hat, "s_true": s_true}
 
 

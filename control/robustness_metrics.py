@@ -25,12 +25,14 @@ global change > 0) and ``last_second`` (the criterion on the run's last second a
 table frequencies of ``[fxlms] band_hz`` inside the bΩ range the load case sweeps). The mean FXLMS
 update is Y ← Y + μ Ŝᴴ (d - S Y): it converges for a small enough μ iff every non-zero eigenvalue
 of Ŝᴴ S has a positive real part, i.e. |arg λ| < 90° (the known delays K(ω) of Ŝ = K S are common
-scalars and cancel from the phase). The observer (control/observer.py) commands Y = L F with
+scalars and cancel from the phase). The observer (control/observer.py) and the estimator
+(control/load_estimator.py) command Y = L F with
 S L ≈ S Ŝ⁺ on the range: per eigenvalue ν of S Ŝ⁺ its estimate moves by the factor 1 - g ν, stable
 for |1 - g ν| < 1 (the docstring's g/γ < 2 cos θ, with ν = e^{-jθ}/γ). The phase error of a sample
 is the largest |arg λ| over the eigenvalues and the band [deg]; ``margin_deg`` is the largest the
 law tolerates for that eigenvalue: 90° for FXLMS, arccos(g |ν| / 2) for the observer (82.8° at
-g = 1/4, |ν| = 1; g the nominal gain 1 / observer_time_constant_periods, before its schedule);
+g = 1/4, |ν| = 1; g the nominal gain 1 / observer_time_constant_periods, before its schedule) and
+the estimator (g = estimator_gain, 85.7° at 0.15);
 ``beyond_margin_hz`` the width of the band where the phase error exceeds its margin.
 Both are quasi-static criteria: lightly damped modes within the adaptation bandwidth move the
 measured limit a few degrees (data/control.toml: -85° / +95° for controller 1 at 17 Hz).
@@ -55,6 +57,7 @@ BLOCK_S = 0.1
 AT_LIMIT_LEVEL = 0.99
 AT_LIMIT_SHARE = 0.5
 FXLMS_MARGIN_DEG = 90.0
+HUB_LOAD_LAWS = ("observer", "estimator")   # Y = L F̂ with a relaxed hub-load estimate: the margin cos θ > g |ν| / 2
 
 
 def command_amplitude(res, n_actuators: int) -> tuple[np.ndarray, np.ndarray]:
@@ -146,12 +149,13 @@ def path_figures(s_true: np.ndarray, s_hat: np.ndarray, algorithm: str = "fxlms"
     error [deg] (largest |arg λ|), the law's margin for that eigenvalue [deg], and the natural log of the averaged loop's
     largest growth factor per update -- FXLMS: ln|1 - μ_eff λ / 2| per controller sample (``mu_eff``
     (F,); the factor 1/2 of the real error's demodulation: μ = 2 / (τ N) gives τ periods at λ = 1),
-    observer: ln|1 - g ν| per period of bΩ; > 0: the loop runs away at that frequency."""
+    observer and estimator (``HUB_LOAD_LAWS``, g their gain per period): ln|1 - g ν| per period of bΩ;
+    > 0: the loop runs away at that frequency."""
     F = len(s_true)
     phase, margin, growth = np.zeros(F), np.full(F, FXLMS_MARGIN_DEG), np.zeros(F)
     mu_eff = np.zeros(F) if mu_eff is None else np.broadcast_to(np.asarray(mu_eff, dtype=float), (F,))
     for i, (s, sh) in enumerate(zip(s_true, s_hat)):
-        if algorithm == "observer":
+        if algorithm in HUB_LOAD_LAWS:
             lam = _nonzero_eigs(s, np.linalg.pinv(sh))
             growth[i] = float(np.log(np.abs(1.0 - gain * lam)).max())
         else:
@@ -159,7 +163,7 @@ def path_figures(s_true: np.ndarray, s_hat: np.ndarray, algorithm: str = "fxlms"
             growth[i] = float(np.log(np.abs(1.0 - 0.5 * mu_eff[i] * lam)).max())
         k = int(np.argmax(np.abs(np.angle(lam))))
         phase[i] = float(np.degrees(np.abs(np.angle(lam[k]))))
-        if algorithm == "observer":         # the margin of that eigenvalue: cos θ > g |ν| / 2
+        if algorithm in HUB_LOAD_LAWS:      # the margin of that eigenvalue: cos θ > g |ν| / 2
             margin[i] = float(np.degrees(np.arccos(np.clip(gain * np.abs(lam[k]) / 2, -1, 1))))
     return {"phase_error_deg": phase, "margin_deg": margin, "log_growth": growth}
 

@@ -104,6 +104,8 @@ def tone_plant(plant, duration, **load):
 
 
 def with_fxlms(control, **changes):
+    """The seed's FXLMS law (not the shipped default) with ``changes`` to the [fxlms] table."""
+    changes.setdefault("algorithm", "fxlms")
     return dataclasses.replace(control, fxlms=dataclasses.replace(control.fxlms, **changes))
 
 
