@@ -9,11 +9,81 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import multiprocessing
+import os
 import signal
+import sys
 import threading
 import time
 
 CONNECT_TIMEOUT_S = 5.0
+# forking is unsafe once these are loaded (their native thread pools and solver state): spawn then
+NO_FORK_MODULES = ("exudyn", "ngsolve")
+_FORKING = {"on": False}       # True while this process forks the local cluster's workers
+
+
+def start_method() -> str:
+    """How the local cluster starts its worker processes: "fork" where the platform has it and no
+    module of ``NO_FORK_MODULES`` is loaded here, otherwise "spawn". A forked worker starts in
+    about 0.05 s instead of 0.4 s and inherits this process's imports and the models it loaded
+    (:func:`davi.control.study.warm_tasks`), so no worker imports or loads them again."""
+    if "fork" not in multiprocessing.get_all_start_methods() or any(m in sys.modules for m in NO_FORK_MODULES):
+        return "spawn"
+    return "fork"
+
+
+def single_thread_blas() -> None:
+    """Limit the OpenBLAS libraries loaded in this process to one thread (a worker per core; an
+    environment variable set after numpy's import has no effect, and a forked worker inherits the
+    parent's thread count)."""
+    import ctypes
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as fh:
+            libs = {line.split()[-1] for line in fh if "openblas" in line.rsplit("/", 1)[-1] and ".so" in line}
+    except OSError:
+        return
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        for name in ("openblas_set_num_threads", "scipy_openblas_set_num_threads",
+                     "scipy_openblas_set_num_threads64_", "openblas_set_num_threads64_"):
+            if hasattr(lib, name):
+                getattr(lib, name)(1)
+                break
+
+
+def _after_fork_in_worker() -> None:
+    """In a forked worker of the local cluster: default SIGTERM (the nanny's terminate ends it; the
+    command's handlers are the parent's), SIGINT stays ignored, BLAS on one thread."""
+    if not _FORKING["on"]:
+        return
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from davi.model import interrupt
+    interrupt.reset()
+    single_thread_blas()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_worker)
+
+
+def _local_cluster(workers: int):
+    """A LocalCluster of ``workers`` single-threaded worker processes, forked when :func:`start_method` allows."""
+    import dask
+    from distributed import LocalCluster
+    method = start_method()
+    _FORKING["on"] = method == "fork"
+    try:
+        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+            # no dashboard; the scheduler's health endpoint on a free port rather than 8787
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                dashboard_address=None, silence_logs=logging.ERROR,
+                                scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
+    finally:
+        _FORKING["on"] = False
 
 
 @contextlib.contextmanager
@@ -24,7 +94,7 @@ def dask_client(scheduler: str | None = None, workers: int = 1, closing: list | 
     ``closing``: a list that gets the thread closing the local cluster, which then runs in the
     background (stopping the worker processes takes about a second: the caller writes its tables
     and figures meanwhile and joins the thread at the end); None: closed before the exit returns."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
     from davi.model.params_base import ParameterError
     if scheduler:
         try:
@@ -41,10 +111,7 @@ def dask_client(scheduler: str | None = None, workers: int = 1, closing: list | 
     # the workers ignore Ctrl-C (inherited SIG_IGN): the client cancels their tasks and closes them
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        # no dashboard; the scheduler's health endpoint on a free port rather than 8787
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR,
-                               scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
+        cluster = _local_cluster(workers)
     finally:
         signal.signal(signal.SIGINT, previous)
     if closing is None:

@@ -47,9 +47,10 @@ def pyplot():
     return plt
 
 
-def save_figure(fig, path, dpi: int = 110):
-    """Save ``fig`` as PNG (tight bounding box), close it, return the path."""
+def save_figure(fig, path, dpi: int = 110, tight: bool = True):
+    """Save ``fig`` as PNG, close it, return the path. ``tight``: cropped to its bounding box (one
+    more drawing of the figure); False for a figure laid out to fill its canvas."""
     import matplotlib.pyplot as plt
-    fig.savefig(path, dpi=dpi, bbox_inches="tight")
+    fig.savefig(path, dpi=dpi, bbox_inches="tight" if tight else None)
     plt.close(fig)
     return path

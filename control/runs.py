@@ -157,22 +157,23 @@ def linear_plant_of(preset: str, params: str | None, plant_key: str):
 _LINEAR_MODELS: dict = {}     # this process's linear models and engines, by plant tables (a worker runs many tasks)
 
 
-def _linear_entry(scenario) -> tuple:
-    """(LinearModel of ``scenario``'s plant, its engines {step size: LinearEngine}) of this process."""
+def _linear_entry(scenario, log=lambda m: None) -> tuple:
+    """(LinearModel of ``scenario``'s plant, its engines {step size: LinearEngine}) of this process
+    (``log``: the build's progress on a cache miss)."""
     import json
     from davi.model.linear_model import cached_linear_model, plant_inputs
     key = json.dumps(plant_inputs(scenario), sort_keys=True, default=str)
     if key not in _LINEAR_MODELS:
         if len(_LINEAR_MODELS) >= 2:
             _LINEAR_MODELS.pop(next(iter(_LINEAR_MODELS)))
-        _LINEAR_MODELS[key] = (cached_linear_model(scenario), {})
+        _LINEAR_MODELS[key] = (cached_linear_model(scenario, log=log), {})
     return _LINEAR_MODELS[key]
 
 
-def linear_model_of(scenario):
+def linear_model_of(scenario, log=lambda m: None):
     """(:class:`~davi.model.linear_model.LinearModel` of ``scenario``'s plant with that scenario, its
     linearised plant): from the cache (built, linearised and stored on a miss), once per process."""
-    model = _linear_entry(scenario)[0]
+    model = _linear_entry(scenario, log)[0]
     return model.with_scenario(scenario), model.lp
 
 

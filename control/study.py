@@ -227,11 +227,15 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     where = f"the Dask cluster at {scheduler}" if scheduler else f"a local Dask cluster of {jobs} worker(s)"
     log(f"study: {len(specs)} runs on {where}, engine {engine}, results in {out}")
     closing: list = []                       # the local cluster closes while the tables and figures are made
+    if not scheduler:                        # before the local workers start: forked, they inherit it
+        warm_tasks(scenario, engine, control, controllers)
+        clock.mark("plant")
     try:
         with dask_client(scheduler, jobs, closing) as client:       # a scheduler that does not answer fails here, first
             clock.mark("cluster_start")
-            fill_cache(scenario, engine)
-            clock.mark("plant")
+            if scheduler:
+                fill_cache(scenario, engine)
+                clock.mark("plant")
             bounds = {cid: client.submit(bound_entry, preset, params, control_file, duration, run_options, cid,
                                         pure=False)
                       for cid in controllers}
@@ -276,16 +280,40 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
             thread.join()
 
 
+def warm_tasks(scenario, engine: str, control, controllers) -> None:
+    """:func:`fill_cache`, and for the linear engine what every task does first, done once in this
+    process before the local cluster forks its workers (control/cluster.py): the imports, the linear
+    model and its engine, a controller's secondary path (the plant's frequency response over the
+    band, shared by every controller). Nothing here changes a result."""
+    if engine != "linear":
+        fill_cache(scenario, engine)
+        return
+    from davi.control.runs import _linear_engine, linear_model_of, make_controller
+    import davi.model.simulate  # noqa: F401 - the run's imports (scipy.linalg among them)
+    _, lp = linear_model_of(scenario, log=_stderr)
+    _linear_engine(scenario)
+    from davi.control.config import controller_sensors
+    nominal = [c for c in controllers if not controller_sensors(control, c)]
+    if nominal:
+        try:
+            make_controller(lp, scenario, control, nominal[0])
+        except Exception:         # noqa: BLE001 - only a warm-up: the run itself reports what is wrong
+            pass
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
 def fill_cache(scenario, engine: str) -> None:
     """Build what the tasks load, once, before they start (a hit costs little): the plant (Exudyn
     engine) or its linear model (linear engine: the tasks then need no Exudyn model)."""
-    log = lambda m: print(m, file=sys.stderr, flush=True)   # noqa: E731
     if engine == "linear":
         from davi.model.linear_model import cached_linear_model
-        cached_linear_model(scenario, log=log)
+        cached_linear_model(scenario, log=_stderr)
     else:
         from davi.model.build import build
-        build(scenario, log=log)
+        build(scenario, log=_stderr)
 
 
 class PhaseClock:

@@ -154,7 +154,7 @@ def _result(out: Path, results: dict | None, label: str):
 
 def rms_maps(out: Path, study: dict, scene_file: Path, results: dict | None = None) -> Path:
     """Write ``out/rms_maps.png`` (:func:`rms_maps_figure`)."""
-    return save_figure(rms_maps_figure(out, study, scene_file, results), out / "rms_maps.png", dpi=90)
+    return save_figure(rms_maps_figure(out, study, scene_file, results), out / "rms_maps.png", dpi=90, tight=False)
 
 
 def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | None = None):
@@ -171,8 +171,7 @@ def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | No
     norm_abs = LogNorm(max(np.percentile(every, 1), 1e-9), np.percentile(every, 99.5), clip=True)
     limit = _change_limit(list(change.values()))
     norm_change = Normalize(-limit, limit, clip=True)
-    fig, axes = plt.subplots(len(runs), 2, figsize=(15, 2.9 * len(runs) + 1.6), squeeze=False,
-                             layout="constrained")
+    fig, axes, bars = _rms_maps_layout(plt, len(runs))
     abs_coll = change_coll = None
     for row, (lab, entry) in zip(axes, runs):
         acc, strut = _error_points(entry, names, positions)
@@ -187,20 +186,40 @@ def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | No
                                  acc, strut)
             row[1].set_title(f"{title}\nRMS change vs passive: top skin above, bottom skin below", fontsize=10)
     fig.suptitle(f"RMS acceleration over the fuselage surface ({study['preset']} preset)\n{load_case_text(study)}",
-                 fontsize=14)
-    bar = fig.colorbar(abs_coll, ax=axes[:, 0], label="RMS |a| over the run [m/s²] (log scale)",
-                       location="bottom", shrink=0.7, aspect=40)
+                 fontsize=14, y=1.0 - 0.12 / fig.get_figheight(), va="top")
+    bar = fig.colorbar(abs_coll, cax=fig.add_axes(bars[0]), label="RMS |a| over the run [m/s²] (log scale)",
+                       orientation="horizontal")
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
     bar.ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))   # 0.05, 0.1, 0.2, 0.5, ...
     bar.ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
     bar.ax.xaxis.set_minor_formatter(NullFormatter())
     if change_coll is not None:
-        fig.colorbar(change_coll, ax=axes[:, 1], label=f"RMS change vs passive [%] (clipped at ±{limit:g} %)",
-                     location="bottom", shrink=0.7, aspect=40, extend="both")
+        fig.colorbar(change_coll, cax=fig.add_axes(bars[1]), orientation="horizontal", extend="both",
+                     label=f"RMS change vs passive [%] (clipped at ±{limit:g} %)")
     handles = [Line2D([], [], marker="o", ls="", mfc="white", mec="black", label="error accelerometer"),
                Line2D([], [], marker="^", ls="", mfc="white", mec="black", label="strut-force sensor (at its fitting)")]
     fig.legend(handles=handles, loc="upper right", fontsize=10, ncol=1)
     return fig
+
+
+# the rms_maps layout [in]: fixed (a layout engine's text measurements cost as much as the drawing)
+MAP_ROW_IN, MAP_TOP_IN, MAP_TITLE_IN, MAP_GAP_IN, MAP_BOTTOM_IN = 2.9, 0.95, 0.42, 0.78, 1.15
+
+
+def _rms_maps_layout(plt, rows: int):
+    """(figure, axes (rows, 2), the two colour bars' rectangles) of the RMS maps: one row of panels per
+    run, the suptitle above and the colour bars below each column, at fixed distances in inches."""
+    height = MAP_ROW_IN * rows + 1.6
+    top, bottom = 1.0 - (MAP_TOP_IN + MAP_TITLE_IN) / height, MAP_BOTTOM_IN / height
+    panel = (height - MAP_TOP_IN - MAP_TITLE_IN - MAP_BOTTOM_IN - MAP_GAP_IN * (rows - 1)) / rows
+    fig, axes = plt.subplots(rows, 2, figsize=(15, height), squeeze=False,
+                             gridspec_kw=dict(left=0.02, right=0.98, top=top, bottom=bottom, wspace=0.08,
+                                              hspace=MAP_GAP_IN / panel))
+    bars = []
+    for col in range(2):
+        box = axes[-1, col].get_position()
+        bars.append([box.x0 + 0.15 * box.width, 0.5 / height, 0.7 * box.width, 0.7 * box.width * 15 / 40 / height])
+    return fig, axes, bars
 
 
 def _frequency_axis(ax, t: np.ndarray, f: np.ndarray) -> None:
@@ -220,14 +239,17 @@ def _frequency_axis(ax, t: np.ndarray, f: np.ndarray) -> None:
 
 def time_histories(out: Path, study: dict, results: dict | None = None) -> Path:
     """Write ``out/time_histories.png`` (:func:`time_histories_figure`)."""
-    return save_figure(time_histories_figure(out, study, results), out / "time_histories.png", dpi=110)
+    return save_figure(time_histories_figure(out, study, results), out / "time_histories.png", dpi=110, tight=False)
 
 
 def time_histories_figure(out: Path, study: dict, results: dict | None = None):
     """Zone RMS envelopes and the largest actuator force amplitude versus time (and bΩ) for every run."""
     plt = pyplot()
     runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
-    fig, axes = plt.subplots(len(ZONES) + 1, 1, figsize=(12, 13), sharex=True)
+    width, height = 12.0, 13.0      # fixed margins [in] (no layout engine): suptitle, top bΩ axis, titles, labels
+    fig, axes = plt.subplots(len(ZONES) + 1, 1, figsize=(width, height), sharex=True,
+                             gridspec_kw=dict(left=0.75 / width, right=1 - 0.15 / width, top=1 - 1.1 / height,
+                                              bottom=0.55 / height, hspace=0.16))
     t_ref = f_ref = None
     for k, (lab, entry) in enumerate(runs):
         res = _result(out, results, lab)
@@ -253,6 +275,6 @@ def time_histories_figure(out: Path, study: dict, results: dict | None = None):
     axes[0].legend(fontsize=8, ncol=2, loc="upper left")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Sweep time histories ({study['preset']} preset): {load_case_text(study)}", fontsize=12)
-    fig.tight_layout()
+    fig.suptitle(f"Sweep time histories ({study['preset']} preset): {load_case_text(study)}", fontsize=12,
+                 y=1 - 0.12 / height, va="top")
     return fig

@@ -68,10 +68,32 @@ def prepare_figures(preset: str, params=None) -> None:
 
 
 def figures(out: Path, study: dict, preset: str, params=None, log=print, results: dict | None = None) -> list[Path]:
-    """Write the study's figures; ``results``: the runs' results by label (read from ``out`` when not given)."""
+    """Write the study's figures; ``results``: the runs' results by label (read from ``out`` when not given).
+
+    The time histories are drawn in a forked copy of this process while this one draws the RMS
+    maps (a core each); where the platform cannot fork, or the copy fails, one after the other."""
     from davi.control.study_figures import rms_maps, time_histories
     scene = _scene(preset, params)
-    paths = [rms_maps(out, study, scene, results), time_histories(out, study, results)]
+    histories = in_forked_process(lambda: time_histories(out, study, results))
+    paths = [rms_maps(out, study, scene, results)]
+    if histories is None or not histories():
+        time_histories(out, study, results)
+    paths.append(out / "time_histories.png")
     for p in paths:
         log(f"wrote {p}")
     return paths
+
+
+def in_forked_process(work):
+    """Start ``work()`` in a forked child process; returns a function that waits for it and says
+    whether it succeeded (None where the platform has no fork)."""
+    import multiprocessing
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return None
+    child = multiprocessing.get_context("fork").Process(target=work, name="davi-figure", daemon=True)
+    child.start()
+
+    def wait() -> bool:
+        child.join()
+        return child.exitcode == 0
+    return wait

@@ -5,6 +5,7 @@ bracket, along the coil axis), this gives current, voltage and electrical power 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,27 +85,36 @@ class CurrentAmplifier:
         return self.a / (1.0 - (1.0 - self.a) * z1)
 
     def step(self, command: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
-        """(n,) delivered forces [N] for the step from the commanded forces (n,) and coil velocities (n,) [m/s]."""
-        p, h, i0 = self.p, self.h, self.current
-        back_emf = 0.0 if velocity is None else p.back_emf_constant * np.asarray(velocity, dtype=float)
-        ideal = i1 = i0 + self.a * (np.asarray(command, dtype=float) / p.force_constant - i0)
-        u = p.resistance * 0.5 * (i0 + i1) + p.inductance * (i1 - i0) / h + back_emf
-        if not p.amplifier_limits:
-            self.current, self.voltage = i1, u
-            self.steps += 1
-            return p.force_constant * i1
-        over = np.abs(u) > p.supply_voltage_v
-        if over.any():
-            v_s = np.sign(u) * p.supply_voltage_v
-            limited = (h * (v_s - back_emf) + (p.inductance - 0.5 * p.resistance * h) * i0) / (
-                p.inductance + 0.5 * p.resistance * h)
-            i1 = np.where(over, limited, i1)
-        i1 = np.clip(i1, -p.current_limit_a, p.current_limit_a)
-        self.current = i1
-        self.voltage = p.resistance * 0.5 * (i0 + i1) + p.inductance * (i1 - i0) / h + back_emf   # over the step
+        """(n,) delivered forces [N] for the step from the commanded forces (n,) and coil velocities (n,) [m/s].
+
+        Coil by coil in Python floats (a few coils: numpy's per-call cost would be most of the
+        step), the same operations in the same order as the array form in the class docstring."""
+        p, h, a = self.p, self.h, self.a
+        kf, l_a = p.force_constant, p.inductance
+        r_half, limits = p.resistance * 0.5, p.amplifier_limits
+        v_s, i_lim = p.supply_voltage_v, p.current_limit_a
+        keep, gain = l_a - 0.5 * p.resistance * h, l_a + 0.5 * p.resistance * h
+        commands = np.asarray(command, dtype=float).tolist()
+        if velocity is None:
+            back = [0.0] * len(commands)
+        else:
+            back = [p.back_emf_constant * v for v in np.asarray(velocity, dtype=float).tolist()]
+        current, voltage, saturated = [], [], []
+        for i0, c, b in zip(self.current.tolist(), commands, back):
+            ideal = i1 = i0 + a * (c / kf - i0)
+            if limits:
+                u = r_half * (i0 + i1) + l_a * (i1 - i0) / h + b
+                if abs(u) > v_s:
+                    i1 = (h * (math.copysign(v_s, u) - b) + keep * i0) / gain
+                i1 = min(max(i1, -i_lim), i_lim)
+                saturated.append(abs(i1 - ideal) > SATURATION_TOLERANCE * abs(ideal))
+            current.append(i1)
+            voltage.append(r_half * (i0 + i1) + l_a * (i1 - i0) / h + b)     # over the step
+        self.current, self.voltage = np.array(current), np.array(voltage)
         self.steps += 1
-        self.saturated += np.abs(i1 - ideal) > SATURATION_TOLERANCE * np.abs(ideal)
-        return p.force_constant * i1
+        if any(saturated):
+            self.saturated += np.array(saturated)
+        return kf * self.current
 
     def saturation_fraction(self) -> np.ndarray:
         """(n,) fraction of the controller's steps in which each coil saturated."""

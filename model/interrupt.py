@@ -38,13 +38,18 @@ def handle_signals():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    _state.update(deferred=0, signum=None)
+    reset()
     old = {s: signal.signal(s, _handler) for s in SIGNALS}
     try:
         yield
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+def reset() -> None:
+    """No signal received, no protected section (a new command, or a process forked from one)."""
+    _state.update(deferred=0, signum=None)
 
 
 @contextlib.contextmanager

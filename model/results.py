@@ -13,7 +13,8 @@ Two ways of storing a run (meta "store"):
 - "full": every solver step (h = 1 ms by default), float64 (q float32), uncompressed.
 - "compact" (default): every time history, q included, kept at every k-th step so that the
   stored rate is COMPACT_RATE_HZ (250 Hz at h = 1 ms: every 4th step), plain samples (no
-  filtering), float32, zip-compressed. What the tables need is exact all the same: the
+  filtering), float32, uncompressed (deflate saved 9 % of the size for 15 times the writing
+  time of a linear-engine run's file). What the tables need is exact all the same: the
   statistics are computed from every step before thinning, and qdd_second_moment (float64)
   is the mean over every step.
 """
@@ -127,8 +128,7 @@ class SimulationResult:
                 arrays[f.name] = value
         arrays["format"] = np.array(FORMAT)
         from .cache import write_atomic      # unique temporary name, removed if interrupted
-        write = np.savez_compressed if store == "compact" else np.savez
-        return write_atomic(path, lambda fh: write(fh, allow_pickle=False, **arrays))
+        return write_atomic(path, lambda fh: np.savez(fh, allow_pickle=False, **arrays))
 
     @classmethod
     def load(cls, path: str | Path) -> "SimulationResult":
