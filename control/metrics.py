@@ -42,8 +42,13 @@ def actuator_figures(res: SimulationResult, p: ActuatorParams) -> dict[str, dict
     return {k: {name: float(v[i]) for i, name in enumerate(res.actuator_names)} for k, v in figures.items()}
 
 
-def vertex_rms(fuselage_c: np.ndarray, qdd_second_moment: np.ndarray) -> np.ndarray:
-    """(Nv,) RMS acceleration magnitude per mesh vertex [m/s²] from C (3 Nv, n) and E[q̈ q̈ᵀ]."""
+def vertex_rms(fuselage_c: np.ndarray, qdd_second_moment: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
+    """(Nv,) RMS acceleration magnitude per mesh vertex [m/s²] from C (3 Nv, n) and E[q̈ q̈ᵀ] (n, n).
+
+    ``columns``: the coordinates C's columns stand for, when C holds only those (the fuselage's
+    own; the others' columns are zeros): the same RMS at a fraction of the products."""
+    if columns is not None:
+        qdd_second_moment = qdd_second_moment[np.ix_(columns, columns)]
     per_row = np.einsum("ij,jk,ik->i", fuselage_c, qdd_second_moment, fuselage_c, optimize=True)
     return np.sqrt(np.maximum(per_row.reshape(-1, 3).sum(axis=1), 0.0))
 

@@ -84,16 +84,18 @@ class SkinGeometry:
 _SCENES: dict = {}
 
 
-def scene_skins(scene_file: Path) -> tuple[SkinGeometry, np.ndarray, list[str], np.ndarray]:
-    """(skin geometry, fuselage_C, sensor names, sensor positions) of a scene file, read once per
-    process and file version (a study prepares it while its runs are computed)."""
+def scene_skins(scene_file: Path) -> tuple[SkinGeometry, tuple, list[str], np.ndarray]:
+    """(skin geometry, (fuselage_C's columns that are not all zero, their indices), sensor names,
+    sensor positions) of a scene file, read once per process and file version (a study prepares it
+    while its runs are computed)."""
     key = (str(scene_file), Path(scene_file).stat().st_mtime_ns)
     if key not in _SCENES:
         with np.load(scene_file) as z:
-            verts, faces, c = z["fuselage_vertices"], z["fuselage_faces"], z["fuselage_C"].astype(float)
+            verts, faces, c = z["fuselage_vertices"], z["fuselage_faces"], z["fuselage_C"]
             names, positions = [str(s) for s in z["sensor_names"]], z["sensor_positions"]
+        columns = np.flatnonzero(np.any(c != 0.0, axis=0))
         _SCENES.clear()
-        _SCENES[key] = (SkinGeometry(verts, faces), c, names, positions)
+        _SCENES[key] = (SkinGeometry(verts, faces), (c[:, columns].astype(float), columns), names, positions)
     return _SCENES[key]
 
 
@@ -165,7 +167,8 @@ def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | No
     from matplotlib.lines import Line2D
     skins, c, names, positions = scene_skins(scene_file)
     runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
-    rms = {lab: vertex_rms(c, _result(out, results, lab).qdd_second_moment) for lab, _ in runs}
+    c_rows, columns = c
+    rms = {lab: vertex_rms(c_rows, _result(out, results, lab).qdd_second_moment, columns) for lab, _ in runs}
     change = {lab: 100.0 * (rms[lab] / rms["passive"] - 1.0) for lab, entry in runs if entry is not None}
     every = np.concatenate(list(rms.values()))
     norm_abs = LogNorm(max(np.percentile(every, 1), 1e-9), np.percentile(every, 99.5), clip=True)

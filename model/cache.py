@@ -54,11 +54,33 @@ def versions() -> dict[str, str]:
     return out
 
 
+_IMPORTS: dict = {}      # (module, path, mtime, size) -> its davi.model imports, once per process and file version
+
+
+def _statements(nodes):
+    """Every statement of ``nodes`` and of the blocks nested in them (an import is a statement:
+    walking statements alone finds every import, at a fraction of a walk over every node)."""
+    for node in nodes:
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            block = getattr(node, field, None)
+            if isinstance(block, list):
+                yield from _statements(block)
+
+
 def _imports(module: str, path: Path) -> set[str]:
     """``davi.model`` modules imported anywhere in ``path`` (top level and inside functions)."""
+    stat = path.stat()
+    key = (module, str(path), stat.st_mtime_ns, stat.st_size)
+    if key not in _IMPORTS:
+        _IMPORTS[key] = _parse_imports(module, path)
+    return _IMPORTS[key]
+
+
+def _parse_imports(module: str, path: Path) -> set[str]:
     package = module.rsplit(".", 1)[0]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    for node in _statements(ast.parse(path.read_text(encoding="utf-8")).body):
         if isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:

@@ -137,6 +137,42 @@ def test_key_follows_the_sources_but_not_the_time_stepper(tmp_path):
     assert set(material["versions"]) == {"exudyn", "ngsolve", "numpy", "scipy"}
 
 
+def test_imports_found_in_every_nested_block_and_rescanned_after_an_edit(tmp_path):
+    """The import scan walks statements only: imports inside functions, classes, if/else, try/except/
+    finally, with, for/while and match blocks are found; a nested expression cannot hold one. An edit
+    of the file is seen (the per-process memo is keyed on its modification time and size)."""
+    src = tmp_path / "mod.py"
+    src.write_text(textwrap.dedent("""
+        from davi.model import params
+        def f():
+            from .linear import LinearPlant
+            class C:
+                import davi.model.loads
+            if True:
+                pass
+            else:
+                from davi.model.build import build
+            try:
+                from davi.model import modes
+            except ImportError:
+                from davi.model import results
+            finally:
+                from davi.model.cache import entry_key
+            with open("x"):
+                for _ in ():
+                    while False:
+                        from davi.model.sarib import x
+            match 1:
+                case 1:
+                    from davi.model.travel import y
+    """))
+    found = cache._imports("davi.model.mod", src)
+    assert found == {f"davi.model.{m}" for m in ("params", "linear", "loads", "build", "modes", "results", "cache",
+                                                 "sarib", "travel")}
+    src.write_text("import davi.model.equilibrium\n# longer than before\n")
+    assert cache._imports("davi.model.mod", src) == {"davi.model.equilibrium"}
+
+
 def test_two_processes_compute_once(tmp_path):
     script = textwrap.dedent(f"""
         import sys, time, numpy as np
