@@ -240,7 +240,7 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
                                         pure=False)
                       for cid in controllers}
             infos, interrupted = run_tasks(client, specs, log=log,
-                                           meanwhile=(lambda: study_report.prepare_figures(preset, params)) if figures else None)
+                                           meanwhile=(lambda: study_report.prepare_figures(preset, params, len(specs))) if figures else None)
             clock.mark("runs")
             bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
             clock.mark("bounds")

@@ -63,6 +63,7 @@ class SkinGeometry:
     def __init__(self, verts: np.ndarray, faces: np.ndarray):
         self.verts, self.faces = verts, faces
         self.panels: dict[tuple, list] = {}
+        self.images: dict[tuple, np.ndarray] = {}
 
     def panel(self, views: tuple) -> list[dict]:
         """[{view, order, paths, shift, xy} per view] of a panel stacking ``views``."""
@@ -79,6 +80,42 @@ class SkinGeometry:
             out[-1]["end"] = offset
             self.panels[views] = out
         return self.panels[views]
+
+    def limits(self, views: tuple) -> tuple[tuple, tuple]:
+        """(x limits, y limits) [m] of a panel stacking ``views``: the skins, their names on the right."""
+        panel = self.panel(views)
+        xy = panel[0]["xy"]
+        return (xy[:, 0].min() - 0.2, xy[:, 0].max() + 2.2), (panel[-1]["end"] + SKIN_GAP_M - 0.1, 0.1)
+
+    def face_image(self, views: tuple, width: int, height: int) -> np.ndarray:
+        """(height, width) index of the face seen at each pixel of the panel (-1: none), over its
+        :meth:`limits`: the panel's polygons drawn once, far to near, without antialiasing, each in a
+        colour that encodes its index (so a run's map is a look-up of its face colours, and the
+        polygons are filled once per scene and panel size instead of once per panel)."""
+        key = (views, width, height)
+        if key not in self.images:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.collections import Collection, PolyCollection
+            from matplotlib.figure import Figure
+            fig = Figure(figsize=(width, height), dpi=1, facecolor=(0, 0, 0, 0))
+            FigureCanvasAgg(fig)
+            ax = fig.add_axes((0, 0, 1, 1))
+            ax.set_axis_off()
+            xlim, ylim = self.limits(views)
+            ax.set_xlim(*xlim)
+            ax.set_ylim(*ylim)
+            for part in self.panel(views):
+                code = part["order"] + 1                    # 24 bits: R + 256 G + 65536 B
+                rgb = np.stack([code & 255, (code >> 8) & 255, (code >> 16) & 255], axis=1)
+                coll = PolyCollection([], facecolors=np.column_stack([(rgb + 0.5) / 256, np.ones(len(code))]),
+                                      linewidths=0, antialiased=False)
+                Collection.set_paths(coll, part["paths"])
+                ax.add_collection(coll, autolim=False)
+            fig.canvas.draw()
+            rgba = np.asarray(fig.canvas.buffer_rgba()).astype(np.int64)
+            ids = rgba[..., 0] + 256 * rgba[..., 1] + 65536 * rgba[..., 2] - 1
+            self.images[key] = np.where(rgba[..., 3] == 255, ids, -1).astype(np.int32)
+        return self.images[key]
 
 
 _SCENES: dict = {}
@@ -99,28 +136,46 @@ def scene_skins(scene_file: Path) -> tuple[SkinGeometry, tuple, list[str], np.nd
     return _SCENES[key]
 
 
-def prepare(scene_file: Path) -> None:
-    """Do the figures' run-independent work ahead (matplotlib, the scene, the skins' polygons)."""
-    pyplot()
+def prepare(scene_file: Path, rows: int | None = None) -> None:
+    """Do the figures' run-independent work ahead (matplotlib, the scene, the skins' polygons and,
+    for an RMS-maps figure of ``rows`` runs, the panels' face images)."""
+    plt = pyplot()
     skins = scene_skins(scene_file)[0]
     for views in (("top", "bottom"), ("left", "right")):
         skins.panel(views)
+    if rows:
+        fig, axes, _ = _rms_maps_layout(plt, rows)
+        for views in (("top", "bottom"), ("left", "right")):
+            skins.face_image(views, *_panel_pixels(axes[0, 0], skins, views))
+        plt.close(fig)
+
+
+def _panel_pixels(ax, skins: SkinGeometry, views: tuple) -> tuple[int, int]:
+    """(width, height) in pixels of the panel ``ax`` with the limits of ``views`` at equal aspect."""
+    xlim, ylim = skins.limits(views)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
+    ax.set_aspect("equal")
+    ax.apply_aspect()
+    box, fig = ax.get_position(), ax.figure
+    return tuple(max(int(round(v * fig.dpi)), 1) for v in (box.width * fig.get_figwidth(),
+                                                            box.height * fig.get_figheight()))
 
 
 def _skins(ax, skins: SkinGeometry, values, views, norm, cmap, acc, strut):
     """Two orthographic views of the fuselage stacked in one panel (e.g. top skin above the bottom skin),
-    faces turned away from the eye culled, near faces drawn last; error sensors marked on both."""
-    from matplotlib.collections import Collection, PolyCollection
-    coll, faces = None, skins.faces
-    panel = skins.panel(tuple(views))
-    for part in panel:
+    faces turned away from the eye culled, near faces drawn over far ones, each face in the colour of
+    the mean of its vertices' values; error sensors marked on both. Returns the colour scale."""
+    from matplotlib.cm import ScalarMappable
+    views = tuple(views)
+    xlim, ylim = skins.limits(views)
+    ids = skins.face_image(views, *_panel_pixels(ax, skins, views))
+    scale = ScalarMappable(norm=norm, cmap=cmap)
+    colours = scale.to_rgba(values[skins.faces].mean(axis=1), bytes=True)
+    image = np.where((ids >= 0)[..., None], colours[np.maximum(ids, 0)], np.uint8(0))
+    ax.imshow(image, extent=(*xlim, *ylim), origin="upper", interpolation="nearest", resample=False)
+    for part in skins.panel(views):
         view, shift, xy, offset = part["view"], part["shift"], part["xy"], part["offset"]
-        # no edges and no antialiasing: adjacent faces meet without seams, and the fill alone is
-        # half the drawing time; the limits are set below, so no data limits from 10^4 polygons
-        coll = PolyCollection([], array=values[faces[part["order"]]].mean(axis=1), cmap=cmap, norm=norm,
-                              linewidths=0, antialiased=False)
-        Collection.set_paths(coll, part["paths"])        # the panel's shared polygons, made once
-        ax.add_collection(coll, autolim=False)
         for points, marker in ((acc, "o"), (strut, "^")):
             if len(points):
                 p = project(points, view) + shift
@@ -128,16 +183,14 @@ def _skins(ax, skins: SkinGeometry, values, views, norm, cmap, acc, strut):
                            linewidths=1.1, zorder=5)
         ax.text(xy[:, 0].max() + 0.3, offset - 0.5 * np.ptp(xy[:, 1]), VIEWS[view][0].split("(")[-1].rstrip(")"),
                 fontsize=8, va="center", ha="left")
-    xy = panel[0]["xy"]
-    ax.set_xlim(xy[:, 0].min() - 0.2, xy[:, 0].max() + 2.2)
-    ax.set_ylim(panel[-1]["end"] + SKIN_GAP_M - 0.1, 0.1)
-    ax.set_aspect("equal")
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
     ax.set_yticks([])
     ax.tick_params(labelsize=7)
     ax.set_xlabel("x [m] (nose at 0)", fontsize=8, labelpad=1)
     for side in ("left", "right", "top"):
         ax.spines[side].set_visible(False)
-    return coll
+    return scale
 
 
 def _change_limit(changes) -> float:
@@ -156,7 +209,7 @@ def _result(out: Path, results: dict | None, label: str):
 
 def rms_maps(out: Path, study: dict, scene_file: Path, results: dict | None = None) -> Path:
     """Write ``out/rms_maps.png`` (:func:`rms_maps_figure`)."""
-    return save_figure(rms_maps_figure(out, study, scene_file, results), out / "rms_maps.png", dpi=90, tight=False)
+    return save_figure(rms_maps_figure(out, study, scene_file, results), out / "rms_maps.png", dpi=MAP_DPI, tight=False)
 
 
 def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | None = None):
@@ -206,6 +259,7 @@ def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | No
 
 
 # the rms_maps layout [in]: fixed (a layout engine's text measurements cost as much as the drawing)
+MAP_DPI = 90                  # the saved resolution, also the figure's: a panel's pixels are known when drawn
 MAP_ROW_IN, MAP_TOP_IN, MAP_TITLE_IN, MAP_GAP_IN, MAP_BOTTOM_IN = 2.9, 0.95, 0.42, 0.78, 1.15
 
 
@@ -215,7 +269,7 @@ def _rms_maps_layout(plt, rows: int):
     height = MAP_ROW_IN * rows + 1.6
     top, bottom = 1.0 - (MAP_TOP_IN + MAP_TITLE_IN) / height, MAP_BOTTOM_IN / height
     panel = (height - MAP_TOP_IN - MAP_TITLE_IN - MAP_BOTTOM_IN - MAP_GAP_IN * (rows - 1)) / rows
-    fig, axes = plt.subplots(rows, 2, figsize=(15, height), squeeze=False,
+    fig, axes = plt.subplots(rows, 2, figsize=(15, height), squeeze=False, dpi=MAP_DPI,
                              gridspec_kw=dict(left=0.02, right=0.98, top=top, bottom=bottom, wspace=0.08,
                                               hspace=MAP_GAP_IN / panel))
     bars = []

@@ -61,10 +61,11 @@ def _scene(preset: str, params=None) -> Path:
     return ensure_scene(load_scenario(preset, params), log=lambda m: print(m, file=sys.stderr, flush=True))
 
 
-def prepare_figures(preset: str, params=None) -> None:
-    """The figures' work that needs no result (the scene, matplotlib, the skins), done ahead."""
+def prepare_figures(preset: str, params=None, runs: int | None = None) -> None:
+    """The figures' work that needs no result (the scene, matplotlib, the skins, for ``runs`` runs
+    the RMS maps' face images), done ahead."""
     from davi.control.study_figures import prepare
-    prepare(_scene(preset, params))
+    prepare(_scene(preset, params), runs)
 
 
 def figures(out: Path, study: dict, preset: str, params=None, log=print, results: dict | None = None) -> list[Path]:

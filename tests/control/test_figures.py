@@ -51,8 +51,10 @@ def test_rms_maps_show_every_run_with_sensor_sets_and_load_case(study):
     assert "RMS change vs passive" in text and "error accelerometer" in text and "strut-force sensor" in text
     # the passive row's second panel is coloured by its RMS (not a blank change map)
     passive_change_panel = fig.axes[1]
-    assert len(passive_change_panel.collections) >= 2
-    assert np.ptp(passive_change_panel.collections[0].get_array()) > 0
+    skin = np.asarray(passive_change_panel.images[0].get_array())
+    drawn = skin[..., 3] > 0
+    assert 0.2 < drawn.mean() < 0.9                      # the skins, not the whole panel
+    assert len(np.unique(skin[drawn][:, :3], axis=0)) > 2     # coloured by the RMS, not flat
     # error sensors are drawn: controller 1's row has white markers
     marks = [c for c in fig.axes[2].collections if c.get_offsets().shape[0] == 2]
     assert marks, "controller 1's two error sensors are not marked"
