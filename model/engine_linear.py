@@ -120,19 +120,21 @@ class LinearEngine:
         Z, U = V[:, :m2].view(complex), V[:, m2:]
         X = np.zeros((len(t), 2 * self.sys.r))
         logic.schedule(t)
-        control, dot, mul = logic.control_at, np.dot, np.multiply
+        control, dot, mul, add = logic.control_at, np.dot, np.multiply, np.add
+        # each step's rows as views made once (indexing an array costs more than the small products)
+        v_rows, z_rows, zr_rows, u_rows, hub_rows = list(V), list(Z), list(V[:, :m2]), list(U), list(e_hub)
         for k in range(n_steps):
-            signals = e_hub[k] + dot(yc, V[k])
+            signals = hub_rows[k] + dot(yc, v_rows[k])
             if rigid:
                 signals += yr @ X[k]
             f = control(k + 1, signals[:n_ch], signals[n_ch:])
             if f is None:
                 return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
-            mul(ez, Z[k], out=Z[k + 1])
-            zr = V[k + 1, :m2]
-            zr += dot(g1, f)              # the same z_{k+1}, updated through its real view
-            zr += dot(g0, U[k])           # the force interpolated from its value at t_k (first-order hold)
-            U[k + 1] = f
+            mul(ez, z_rows[k], out=z_rows[k + 1])
+            zr = zr_rows[k + 1]
+            add(zr, dot(g1, f), out=zr)   # the same z_{k+1}, updated through its real view
+            add(zr, dot(g0, u_rows[k]), out=zr)   # the force interpolated from its value at t_k (first-order hold)
+            u_rows[k + 1][:] = f
             if rigid:
                 X[k + 1] = phi_r @ X[k] + gr1 @ f + self.act.Gr0 @ U[k]
         signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
