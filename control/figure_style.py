@@ -51,6 +51,7 @@ def save_figure(fig, path, dpi: int = 110, tight: bool = True):
     """Save ``fig`` as PNG, close it, return the path. ``tight``: cropped to its bounding box (one
     more drawing of the figure); False for a figure laid out to fill its canvas."""
     import matplotlib.pyplot as plt
-    fig.savefig(path, dpi=dpi, bbox_inches="tight" if tight else None)
+    # zlib level 1: a third of the default's encoding time for a file about 1.3 times larger
+    fig.savefig(path, dpi=dpi, bbox_inches="tight" if tight else None, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     return path

@@ -173,7 +173,7 @@ def _skins(ax, skins: SkinGeometry, values, views, norm, cmap, acc, strut):
     scale = ScalarMappable(norm=norm, cmap=cmap)
     colours = scale.to_rgba(values[skins.faces].mean(axis=1), bytes=True)
     image = np.where((ids >= 0)[..., None], colours[np.maximum(ids, 0)], np.uint8(0))
-    ax.imshow(image, extent=(*xlim, *ylim), origin="upper", interpolation="nearest", resample=False)
+    ax.imshow(image, extent=(*xlim, *ylim), origin="upper", interpolation="none")
     for part in skins.panel(views):
         view, shift, xy, offset = part["view"], part["shift"], part["xy"], part["offset"]
         for points, marker in ((acc, "o"), (strut, "^")):
