@@ -78,9 +78,11 @@ def _local_cluster(workers: int):
     _FORKING["on"] = method == "fork"
     try:
         with dask.config.set({"distributed.worker.multiprocessing-method": method}):
-            # no dashboard; the scheduler's health endpoint on a free port rather than 8787
+            # no dashboard; the scheduler's health endpoint on a free port rather than 8787. Workers log
+            # only critical errors: a task's failure comes back through its future, and a heartbeat that
+            # meets the scheduler closing (a study interrupted by Ctrl-C) is no error of the study
             return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                dashboard_address=None, silence_logs=logging.ERROR,
+                                dashboard_address=None, silence_logs=logging.CRITICAL,
                                 scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"})
     finally:
         _FORKING["on"] = False
