@@ -172,8 +172,9 @@ class Entry:
         self.arrays, self.manifest, self.lock = (folder / f"{stem}.npz", folder / f"{stem}.json",
                                                  folder / f"{stem}.lock")
 
-    def load(self, material: dict) -> dict[str, np.ndarray]:
-        """The arrays, or ValueError saying why the entry cannot be used."""
+    def load(self, material: dict, arrays: bool = True) -> dict[str, np.ndarray] | None:
+        """The arrays, or ValueError saying why the entry cannot be used. ``arrays``: False checks the
+        manifest and the file's size and SHA-256 only (None: a reader in another process loads it)."""
         try:
             manifest = json.loads(self.manifest.read_text(encoding="utf-8"))
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -187,6 +188,8 @@ class Entry:
         if size != manifest.get("size") or digest != manifest.get("sha256"):
             raise ValueError(f"array file damaged (size {size} B, expected {manifest.get('size')} B, "
                              "or its SHA-256 differs)")
+        if not arrays:
+            return None
         try:
             with np.load(self.arrays, allow_pickle=False) as z:
                 return {k: z[k] for k in z.files}
@@ -217,7 +220,8 @@ def _locked(path: Path, log, what: str):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _ensure(name: str, inputs, sources, compute: Callable[[], dict], log, folder) -> tuple[Path, dict | None]:
+def _ensure(name: str, inputs, sources, compute: Callable[[], dict], log, folder,
+            arrays: bool = True) -> tuple[Path, dict | None]:
     folder = private_folder(Path(folder)) if folder is not None else cache_dir()
     key, material = entry_key(name, inputs, sources)
     entry = Entry(folder, name, key)
@@ -225,7 +229,7 @@ def _ensure(name: str, inputs, sources, compute: Callable[[], dict], log, folder
     with _locked(entry.lock, log, name):
         if entry.manifest.exists() or entry.arrays.exists():
             try:
-                return entry.arrays, entry.load(material)
+                return entry.arrays, entry.load(material, arrays)
             except ValueError as why:
                 log(f"cache: {entry.arrays}: {why}; rebuilding it")
         arrays = _plain(compute())
@@ -244,4 +248,4 @@ def ensure_file(name: str, inputs, sources, compute: Callable[[], dict], log=pri
                 folder: Path | None = None) -> Path:
     """Like :func:`get_or_compute`, but returns the path of the entry's (verified) NPZ file, for
     readers in another process (the viewer's scene)."""
-    return _ensure(name, inputs, sources, compute, log, folder)[0]
+    return _ensure(name, inputs, sources, compute, log, folder, arrays=False)[0]
