@@ -91,10 +91,20 @@ def in_forked_process(work):
     import multiprocessing
     if "fork" not in multiprocessing.get_all_start_methods():
         return None
-    child = multiprocessing.get_context("fork").Process(target=work, name="davi-figure", daemon=True)
+    child = multiprocessing.get_context("fork").Process(target=_quiet_child, args=(work,), name="davi-figure",
+                                                        daemon=True)
     child.start()
 
     def wait() -> bool:
         child.join()
         return child.exitcode == 0
     return wait
+
+
+def _quiet_child(work) -> None:
+    """``work()`` in a forked child: Ctrl-C or SIGTERM end it at once (the command's handlers, which
+    save what was computed, are the parent's)."""
+    import signal
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_DFL)
+    work()

@@ -82,6 +82,37 @@ def test_remote_cluster_gives_the_local_results_and_reports_a_failing_run(remote
             assert np.array_equal(getattr(ra, name), getattr(rb, name)), (a["label"], name)
 
 
+FORKED_WORKER_PROBE = """
+import os, signal, sys
+import numpy
+from davi.control import cluster
+import davi.model.step_logic     # loaded here: a forked worker has it (and PARENT) without importing anything
+assert cluster.start_method() == "fork", cluster.start_method()
+
+def probe():
+    return (os.getpid() != PARENT, signal.getsignal(signal.SIGTERM) == signal.SIG_DFL,
+            signal.getsignal(signal.SIGINT) == signal.SIG_IGN, "davi.model.step_logic" in sys.modules)
+
+if __name__ == "__main__":
+    PARENT = os.getpid()
+    with cluster.dask_client(None, 1) as client:
+        print(client.submit(probe, pure=False).result())
+    import exudyn  # noqa: F401
+    print(cluster.start_method())
+"""
+
+
+def test_local_workers_are_forked_with_default_sigterm_and_ignored_sigint(tmp_path):
+    """Without Exudyn or NGsolve loaded the local cluster forks its workers: they have this process's
+    modules, SIGTERM ends them (the command's handler is not theirs), Ctrl-C is left to the command;
+    once Exudyn is loaded the workers are spawned."""
+    script = tmp_path / "probe.py"
+    script.write_text(FORKED_WORKER_PROBE)
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.splitlines() == ["(True, True, True, True)", "spawn"], proc.stdout + proc.stderr[-2000:]
+
+
 def test_unreachable_scheduler_fails_within_seconds(tmp_path, capsys):
     from davi.control.cli import main
     start = time.monotonic()
