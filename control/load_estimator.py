@@ -176,7 +176,7 @@ class LoadEstimator(TonalCommand):
 
     def __init__(self, model: UnitResponseModel, harmonics, n_sensors, memory_periods=8.0, update_samples=8,
                  source_reg=1e-4, effort_reg=0.05, force_limit=None, max_source=1e12, path_error=1.0,
-                 steps_per_sample=1, delay_samples=0, column_scale=None, steady_start=True, band_hz=16.0,
+                 steps_per_sample=1, delay_samples=0, column_scale=None, steady_start=True, band_hz=0.0,
                  free_modes=(), gain=0.15, start_gain=None, start_periods=15.0):
         self.model = model
         self.harmonics = tuple(_check_positive_int("harmonic", h) for h in harmonics)
@@ -277,8 +277,9 @@ class LoadEstimator(TonalCommand):
         return self._basis @ cs
 
     def _start(self, read_phase: float, frequency_hz: float) -> None:
-        """The model at the first error read: at rest, or in the periodic steady state of the unit
-        loads (``steady_start``: a controller switched on onto a steady tone)."""
+        """The model at the first error read: the unit loads in their periodic steady state
+        (``steady_start``, the default: whatever the structure does besides is the free-decay
+        columns' part) or at rest; the command's column at rest."""
         self._phase, self._v = read_phase, self._inputs(read_phase)
         self._residual(frequency_hz)
         if self.steady_start:
