@@ -92,6 +92,9 @@ class FxlmsController:
         self.zero = np.zeros(self.fxlms.n_actuators)
         self._queue = deque([self.zero] * self.delay)
         self._held = self.zero
+        self._pending = None                # (t, estimate) read by commands_ahead for a later update()
+        self._on = False                    # whether the last sample was on (switched on, with an estimate)
+        self._ahead = (False, [])           # the last commands_ahead: on, its times
         # (bΩ estimate, its mu, its Ŝ list): the tachometer's estimate holds between pulses, so the
         # samples in between share them (the Ŝ arrays are read, never written, by the steps)
         self._at = (None, None, None)
@@ -117,20 +120,88 @@ class FxlmsController:
         return [leak_effort_weight(m, self.fxlms.cores[0].leak) for m in mus]
 
     def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
-        estimate = self.reference(t, phase, frequency_hz)       # the sensor sees every step
+        estimate = self._estimate(t, phase, frequency_hz)       # the sensor sees every step
         if self.m > 1 and int(round(t / self.h)) % self.m:
             return self._held                                    # zero-order hold between samples
-        if t < self.switch_on_time or estimate is None:
+        if not self._is_on(t, estimate):
             y = self.zero
         else:
             y = self.control_step(*estimate, signals)
             self.log_t.append(t)
             self.log_w.append(self.fxlms.weights)
         if self.delay:
-            self._queue.append(y)
-            y = self._queue.popleft()
+            y = self._delayed(y)
         self._held = y
         return y
+
+    def _estimate(self, t: float, phase: float, frequency_hz: float):
+        """The reference's (φ̂, f̂) at t (None: none yet); each step's once, also when
+        :meth:`commands_ahead` read it first."""
+        if self._pending is not None and self._pending[0] == t:
+            estimate, self._pending = self._pending[1], None
+            return estimate
+        return self.reference(t, phase, frequency_hz)
+
+    def _is_on(self, t: float, estimate) -> bool:
+        self._on = not (t < self.switch_on_time or estimate is None)
+        return self._on
+
+    def plannable(self) -> bool:
+        """Whether :meth:`commands_ahead` can give two or more steps now, without reading the reference:
+        one integration step per sample, and off or between two updates of a law with ``free_samples``."""
+        if self.m != 1:
+            return False
+        free = getattr(self.fxlms, "free_samples", None)
+        return not self._on or (free is not None and free() >= 2)
+
+    def commands_ahead(self, t: np.ndarray, phase: np.ndarray, frequency_hz: np.ndarray) -> np.ndarray | None:
+        """(P, R) the outputs of the next P <= len(t) :meth:`update` calls, at the times ``t`` with the true
+        ``phase`` and bΩ, when they do not depend on the signals those calls read: off (before the
+        switch-on or the reference's first estimate) or between two updates of a law that says how many
+        samples it commands without their error (``free_samples``, e.g. the hub-load estimator). The
+        signals follow with :meth:`read_ahead`. None (nothing changed): call :meth:`update`."""
+        law = self.fxlms
+        if self.m != 1:
+            return None
+        ts = np.asarray(t, dtype=float).tolist()
+        first = self._estimate(ts[0], float(phase[0]), float(frequency_hz[0]))
+        on = self._is_on(ts[0], first)
+        if not on:
+            cap = len(ts)
+        else:
+            cap = min(len(ts), law.free_samples()) if hasattr(law, "free_samples") else 0
+        if cap < 2:
+            self._pending = (ts[0], first)
+            return None
+        estimates = [first]
+        for j in range(1, cap):
+            estimate = self.reference(ts[j], float(phase[j]), float(frequency_hz[j]))
+            if self._is_on(ts[j], estimate) != on:
+                self._pending = (ts[j], estimate)
+                break
+            estimates.append(estimate)
+        P = len(estimates)
+        if on:
+            y = law.commands_ahead([e[0] for e in estimates], [e[1] for e in estimates])
+        else:
+            y = np.zeros((P, len(self.zero)))
+        if self.delay:
+            y = np.array([self._delayed(row) for row in y])
+        self._held = y[-1]
+        self._ahead = (on, ts[:P])
+        return y
+
+    def _delayed(self, y: np.ndarray) -> np.ndarray:
+        self._queue.append(y)
+        return self._queue.popleft()
+
+    def read_ahead(self, signals: np.ndarray) -> None:
+        """The signals (P', E) read by the first P' calls of the last :meth:`commands_ahead`."""
+        on, ts = self._ahead
+        if on and len(signals):
+            self.fxlms.read_ahead(signals)
+            self.log_t.extend(ts[:len(signals)])
+            self.log_w.extend([self.fxlms.weights] * len(signals))
 
     def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
         """One controller sample with the estimated phase and bΩ: the commands (R,) [N]."""

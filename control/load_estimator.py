@@ -226,6 +226,7 @@ class LoadEstimator(TonalCommand):
         self._Y = np.zeros((H, R), dtype=complex)
         self._theta = np.zeros(self.n_theta)
         self._lam = np.zeros((self.n_theta, self.n_theta))
+        self._eye = np.eye(self.n_theta)
         self._beta = np.zeros(self.n_theta)
         self._free_ez = model.ez[self._free] ** self.steps
         self._free_yz = np.ascontiguousarray(model.yz[:, self._free])
@@ -260,6 +261,7 @@ class LoadEstimator(TonalCommand):
         self._res_freq = None
         self._maps = (None, [])                           # (bΩ, the command map L of each harmonic there)
         self._weights = np.zeros((H, R, 2))
+        self._block = None                                # the block kernels (control.estimator_block), when used
 
     # ------------------------------------------------------------------ results
     @property
@@ -387,6 +389,31 @@ class LoadEstimator(TonalCommand):
         self._believed = believed
         return both[0]
 
+    # ------------------------------------------------------------------ blocks (control.estimator_block)
+    def free_samples(self) -> int:
+        """How many of the next samples command without their error (none of them updates): 0 before
+        the first sample, with the band-pass or several steps per sample."""
+        if self._phase is None or self._filter is not None or self.steps != 1:
+            return 0
+        return self.update_samples - self._count - 1
+
+    def commands_ahead(self, phases, freqs) -> np.ndarray:
+        """(P, R) the commands of the next P <= :meth:`free_samples` samples at the estimated ``phases``
+        [rad] and bΩ ``freqs`` [Hz]; their errors follow with :meth:`read_ahead`."""
+        if len(phases) > self.free_samples():
+            raise ValueError(f"{len(phases)} samples ahead, only {self.free_samples()} before the next update")
+        if self._block is None:
+            from davi.control.estimator_block import EstimatorBlock
+            self._block = EstimatorBlock(self, self.update_samples)
+        return self._block.commands(self, np.asarray(phases, dtype=float), np.asarray(freqs, dtype=float))
+
+    def read_ahead(self, errors) -> None:
+        """The errors (P', E) read at the first P' samples of the last :meth:`commands_ahead`."""
+        e = np.asarray(errors, dtype=float)
+        if not np.isfinite(e).all():
+            raise ControllerDiverged("error (input non-finite)", math.nan, math.inf)
+        self._block.read(self, e)
+
     def _update(self, frequency_hz: float, paths) -> None:
         rows = self._rows[:self._count].reshape(-1, self.n_theta + 2)
         gram = rows.T @ rows
@@ -400,7 +427,7 @@ class LoadEstimator(TonalCommand):
         if self._elapsed < WARM_UP_PERIODS:      # the first fit waits for a full period of data
             return
         rho = self.source_reg * float(np.trace(self._lam)) / n + 1e-300
-        target = np.linalg.solve(self._lam + rho * np.eye(n), self._beta + rho * self._theta)
+        target = np.linalg.solve(self._lam + rho * self._eye, self._beta + rho * self._theta)
         g = 1.0 - (1.0 - self.gain_now) ** periods
         self._theta = self._theta + g * (target - self._theta)
         F = self.source_estimate

@@ -65,7 +65,7 @@ import math
 
 import numpy as np
 
-from davi.control.fxlms import ControllerDiverged, _check_positive_int, amplitudes_to_weights
+from davi.control.fxlms import ControllerDiverged, _check_positive_int
 from davi.control.fxlms_harmonics import project_amplitude_sum
 from davi.control.gain_schedule import ErrorGainSchedule
 
@@ -96,7 +96,7 @@ class TonalCommand:
     @property
     def weights(self) -> np.ndarray:
         """(H, R, 2) the commands as FXLMS weights [N] (``y = w0 cos + w1 sin``)."""
-        return np.array([amplitudes_to_weights(y) for y in self._Y])
+        return np.stack([self._Y.real, -self._Y.imag], axis=-1)     # amplitudes_to_weights of each harmonic
 
     def effort_weight(self, s_hat) -> float:
         """beta = effort_reg tr(Ŝ^H Ŝ) / R of one harmonic's Ŝ (E, R)."""

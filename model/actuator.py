@@ -78,6 +78,7 @@ class CurrentAmplifier:
         self.voltage = np.zeros(n)            # the coil voltage over the last step [V]
         self.steps = 0
         self.saturated = np.zeros(n, dtype=int)
+        self._ahead = (np.zeros((0, 0)), np.zeros(0))     # the tables of :meth:`unlimited`
 
     def lag(self, freq_hz) -> np.ndarray:
         """Delivered over commanded force of the unlimited loop at ``freq_hz`` (its z-transform at e^{jωh})."""
@@ -115,6 +116,32 @@ class CurrentAmplifier:
         if any(saturated):
             self.saturated += np.array(saturated)
         return kf * self.current
+
+    def unlimited(self, commands: np.ndarray) -> np.ndarray:
+        """(P, n) currents [A] of the next P steps under the commanded forces (P, n) if no limit acts,
+        the state unchanged (:meth:`commit` takes them): the recursion of :meth:`step` summed in closed form."""
+        P = len(commands)
+        if P > len(self._ahead[0]):           # I_j = (1 - a)^j I_0 + sum_l a (1 - a)^(j - l) I*_l, j, l = 1 .. P
+            d = np.arange(2 * P)
+            lag = d[:, None] - d[None, :]
+            self._ahead = (np.where(lag >= 0, self.a * (1.0 - self.a) ** np.maximum(lag, 0), 0.0), (1.0 - self.a) ** (d + 1))
+        gain, decay = self._ahead
+        return gain[:P, :P] @ (commands / self.p.force_constant) + decay[:P, None] * self.current
+
+    def commit(self, currents: np.ndarray, velocity: np.ndarray) -> np.ndarray | None:
+        """Take the P steps of :meth:`unlimited`'s ``currents`` with the coils' velocities (P, n) read before
+        each: their coil voltages (P, n) [V], or None, the state unchanged, when a limit would act in one
+        of them (step them one by one then)."""
+        p, h = self.p, self.h
+        previous = np.vstack([self.current[None], currents[:-1]])
+        voltage = 0.5 * p.resistance * (previous + currents) + p.inductance * (currents - previous) / h \
+            + p.back_emf_constant * velocity
+        if p.amplifier_limits and (np.abs(voltage).max(initial=0.0) > p.supply_voltage_v
+                                   or np.abs(currents).max(initial=0.0) > p.current_limit_a):
+            return None
+        self.current, self.voltage = currents[-1].copy(), voltage[-1].copy()
+        self.steps += len(currents)
+        return voltage
 
     def saturation_fraction(self) -> np.ndarray:
         """(n,) fraction of the controller's steps in which each coil saturated."""

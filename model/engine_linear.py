@@ -26,6 +26,7 @@ import numpy as np
 
 from .linear import LinearPlant
 from .state_space import ModalSystem
+from .engine_block import MAX_BLOCK, BlockStepper
 from .step_logic import StepLogic, second_moment
 
 ROTATION_LIMIT = 0.01   # rad: the neglected terms of a rotation are O(θ) relative, 1 % here
@@ -56,6 +57,7 @@ class LinearEngine:
         self.hub = self.sys.inputs(lp.B_hub, HUB_HOLD)
         self.act = self.sys.inputs(lp.B_act, ACTUATOR_HOLD)
         self.rotation_index = rotation_index
+        self.block_steps = True      # step the stretches a controller commands in advance as blocks (engine_block)
         self._hub_cache = None
         self._B = B = np.hstack([lp.B_hub, lp.B_act])
         ks, cs = lp.strut_stiffness, lp.strut_damping
@@ -123,13 +125,10 @@ class LinearEngine:
         control, dot, mul, add = logic.control_at, np.dot, np.multiply, np.add
         # each step's rows as views made once (indexing an array costs more than the small products)
         v_rows, z_rows, zr_rows, u_rows, hub_rows = list(V), list(Z), list(V[:, :m2]), list(U), list(e_hub)
-        for k in range(n_steps):
-            signals = hub_rows[k] + dot(yc, v_rows[k])
-            if rigid:
-                signals += yr @ X[k]
-            f = control(k + 1, signals[:n_ch], signals[n_ch:])
-            if f is None:
-                return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
+        blocks = BlockStepper(ez, self.act.Gz1, self.act.Gz0, MAX_BLOCK,
+                              (phi_r, gr1, self.act.Gr0) if rigid else None) if self.block_steps else None
+
+        def step(k, f):                          # z_k+1 from z_k, u_k and the step's force f
             mul(ez, z_rows[k], out=z_rows[k + 1])
             zr = zr_rows[k + 1]
             add(zr, dot(g1, f), out=zr)   # the same z_{k+1}, updated through its real view
@@ -137,6 +136,44 @@ class LinearEngine:
             u_rows[k + 1][:] = f
             if rigid:
                 X[k + 1] = phi_r @ X[k] + gr1 @ f + self.act.Gr0 @ U[k]
+
+        k = 0
+        while k < n_steps:
+            commands = logic.plan(k + 1, min(MAX_BLOCK, n_steps - k)) if blocks is not None else None
+            if commands is None and logic.stop:
+                return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
+            if commands is not None:             # P steps whose commands do not depend on their signals
+                P = len(commands)
+                F = logic.block_forces(commands)
+                Z[k + 1:k + P + 1] = blocks.states(Z[k], U[k], F)
+                U[k + 1:k + P + 1] = F
+                S = e_hub[k:k + P] + V[k:k + P] @ yc.T      # the signals read before each of the P steps
+                if rigid:
+                    X[k + 1:k + P + 1] = blocks.rigid_states(X[k], U[k], F)
+                    S += X[k:k + P] @ yr.T
+                taken = logic.take_block(F, S[:, :n_ch], S[:, n_ch:])
+                if taken < 0:                    # the amplifier's limits act: the same steps one by one
+                    for j in range(P):
+                        S[j] = hub_rows[k + j] + dot(yc, v_rows[k + j]) + (yr @ X[k + j] if rigid else 0.0)
+                        f = logic.take_planned(j, S[j, :n_ch], S[j, n_ch:])
+                        if f is None:
+                            logic.end_block(S[:j, :n_ch])
+                            return U[:k + j + 1], (Z[:k + j + 1], X[:k + j + 1]), k + j
+                        step(k + j, f)
+                    taken = P
+                logic.end_block(S[:taken, :n_ch])
+                if taken < P:
+                    return U[:k + taken + 1], (Z[:k + taken + 1], X[:k + taken + 1]), k + taken
+                k += P
+                continue
+            signals = hub_rows[k] + dot(yc, v_rows[k])
+            if rigid:
+                signals += yr @ X[k]
+            f = control(k + 1, signals[:n_ch], signals[n_ch:])
+            if f is None:
+                return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
+            step(k, f)
+            k += 1
         signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
         logic.last_signals(float(t[n_steps]), signals[:n_ch])
         return U, (Z, X), n_steps

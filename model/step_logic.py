@@ -142,6 +142,10 @@ class StepLogic:
         except Exception as exc:          # the controller's own message says why
             self.stop.append(f"controller stopped at t = {t:.4f} s: {exc}")
             return None
+        return self._deliver(t, forces, velocity)
+
+    def _deliver(self, t: float, forces: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
+        """The commanded ``forces`` through the amplifier, logged: the delivered forces of the step ending at t."""
         if self.amplifier is not None:
             self.commands.append(forces)
             forces = self.amplifier.step(forces, velocity)
@@ -149,6 +153,82 @@ class StepLogic:
         self.force_t.append(t)
         self.forces.append(forces)
         return forces
+
+    # ------------------------------------------------------------------ blocks (the linear engine)
+    def plan(self, k: int, limit: int) -> np.ndarray | None:
+        """The commanded forces (P, n) of the P steps ending at the grid times k .. k + P - 1 (2 <= P <= limit)
+        when the controller can give them without those steps' signals (its ``commands_ahead``: e.g. the
+        hub-load estimator between two updates); None: step one by one (:meth:`control_at`), or stop
+        when :attr:`stop` says why. The signals follow with :meth:`take_block` or :meth:`take_planned`
+        and :meth:`end_block`, in this order."""
+        ahead = getattr(self.controller, "commands_ahead", None)
+        if ahead is None or limit < 2 or not self.controller.plannable() or interrupt.requested() is not None:
+            return None
+        t, phase, freq = (g[k:k + limit] for g in self._grid)
+        self.bar.update(t[0])
+        try:
+            commands = ahead(t, phase, freq)
+            if commands is None or len(commands) < 1:
+                return None
+            commands = np.asarray(commands, dtype=float)
+            if commands.ndim != 2 or commands.shape[1] != self.n_act or not np.isfinite(commands).all():
+                raise ValueError(f"commands_ahead() must return (P, {self.n_act}) finite forces [N], got {commands!r}")
+        except Exception as exc:
+            self.stop.append(f"controller stopped at t = {t[0]:.4f} s: {exc}")
+            return None
+        self._block = (k, commands)
+        return commands
+
+    def block_forces(self, commands: np.ndarray) -> np.ndarray:
+        """(P, n) delivered forces of a planned block if the amplifier's limits do not act in it."""
+        if self.amplifier is None:
+            return commands
+        self._currents = self.amplifier.unlimited(commands)
+        return self.amplifier.p.force_constant * self._currents
+
+    def take_block(self, forces: np.ndarray, signals: np.ndarray, velocity: np.ndarray) -> int:
+        """The planned block of :meth:`plan` with the ``forces`` of :meth:`block_forces`, its ``signals``
+        (P, E) and coil ``velocity`` (P, n) read one step before each of its steps: the number of steps
+        taken (P; fewer when a signal was out of bounds: :attr:`stop` says where), or -1 (nothing taken)
+        when the amplifier's limits would act: then take the steps one by one with :meth:`take_planned`."""
+        k, commands = self._block
+        times = self._grid[0]
+        bad = ~(np.abs(signals) <= ACC_LIMIT).all(axis=1)        # NaN fails it too
+        n_ok = int(np.argmax(bad)) if bad.any() else len(signals)
+        voltage = None
+        if self.amplifier is not None and n_ok:
+            voltage = self.amplifier.commit(self._currents[:n_ok], velocity[:n_ok])
+            if voltage is None:
+                return -1
+        n_read = min(n_ok + 1, len(signals))       # a signal out of bounds is logged, as by a single step
+        self.signal_t.extend(t - self.h for t in times[k:k + n_read])
+        self.signals.extend(signals[:n_read])
+        if voltage is not None:
+            self.commands.extend(commands[:n_ok])
+            self.voltages.extend(voltage)
+        self.force_t.extend(times[k:k + n_ok])
+        self.forces.extend(forces[:n_ok])
+        if n_ok < len(signals):
+            peak = np.abs(signals[n_ok]).max(initial=0.0)
+            self.stop.append(f"error signals out of bounds ({peak:.3g}) at t = {times[k + n_ok] - self.h:.4f} s")
+        return n_ok
+
+    def take_planned(self, j: int, signals: np.ndarray, velocity: np.ndarray | None) -> np.ndarray | None:
+        """Step j of the planned block taken alone (the amplifier's limits act in the block): as
+        :meth:`control_at` with the planned command; None: stop (:attr:`stop` says why)."""
+        k, commands = self._block
+        t = self._grid[0][k + j]
+        self.signal_t.append(t - self.h)
+        self.signals.append(signals)
+        if not np.abs(signals).max(initial=0.0) <= ACC_LIMIT:
+            self.stop.append(f"error signals out of bounds ({np.abs(signals).max():.3g}) at t = {t - self.h:.4f} s")
+            return None
+        return self._deliver(t, commands[j], velocity)
+
+    def end_block(self, signals: np.ndarray) -> None:
+        """The signals (P', E) read for the block's first P' steps, to the controller (``read_ahead``)."""
+        if len(signals):
+            self.controller.read_ahead(signals)
 
     def last_signals(self, t: float, signals: np.ndarray) -> None:
         """The channels at the end of the run (read by no controller step), so the log covers every time."""

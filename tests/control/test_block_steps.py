@@ -1,0 +1,157 @@
+"""Block stepping of the linear engine (model/engine_block.py, control/estimator_block.py) against the
+same runs taken one step at a time: the closed forms against their recursions, whole runs (the
+hub-load estimator between its updates, the off stretch before a switch-on), the amplifier's
+limits (the block falls back to single steps) and a run that diverges inside a block."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from davi.control.config import load_control
+from davi.control.runs import make_controller
+from davi.model.actuator import CurrentAmplifier
+from davi.model.engine_block import BlockStepper
+from davi.model.engine_linear import LinearEngine
+from davi.model.simulate import simulate
+from davi.model.step_logic import SimulationError, StepLogic
+
+KEYS = ("sensor_acc", "actuator_force", "voltage", "current", "error_signals", "strut_force")
+
+
+def test_block_states_are_the_recursion():
+    """z_k+1 = ez z_k + g1 f_k+1 + g0 f_k and x_k+1 = phi x_k + gr1 f_k+1 + gr0 f_k, P steps at once."""
+    rng = np.random.default_rng(1)
+    m, R, r2 = 7, 3, 4
+    ez = 0.97 * np.exp(1j * rng.uniform(0, np.pi, m)) * rng.uniform(0.5, 1.0, m)
+    g1, g0 = (rng.normal(size=(m, R)) + 1j * rng.normal(size=(m, R)) for _ in range(2))
+    phi = 0.9 * np.linalg.qr(rng.normal(size=(r2, r2)))[0]
+    gr1, gr0 = rng.normal(size=(r2, R)), rng.normal(size=(r2, R))
+    stepper = BlockStepper(ez, g1, g0, 16, (phi, gr1, gr0))
+    z0, x0, f0 = rng.normal(size=m) + 1j * rng.normal(size=m), rng.normal(size=r2), rng.normal(size=R)
+    for P in (1, 2, 9, 16):
+        F = rng.normal(size=(P, R))
+        z, x, prev, zs, xs = z0, x0, f0, [], []
+        for f in F:
+            z, x = ez * z + g1 @ f + g0 @ prev, phi @ x + gr1 @ f + gr0 @ prev
+            prev = f
+            zs.append(z)
+            xs.append(x)
+        np.testing.assert_allclose(stepper.states(z0, f0, F), zs, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(stepper.rigid_states(x0, f0, F), xs, rtol=1e-12, atol=1e-12)
+
+
+def test_amplifier_block_is_its_steps(coarse_scenario):
+    """unlimited + commit = step after step while no limit acts; a limit in the block: None, state kept."""
+    p, h = coarse_scenario.actuator, coarse_scenario.solver.step_size
+    rng = np.random.default_rng(2)
+    commands, velocity = 30.0 * rng.normal(size=(12, 4)), 0.01 * rng.normal(size=(12, 4))
+    one, block = CurrentAmplifier(p, h), CurrentAmplifier(p, h)
+    one.step(commands[0], velocity[0])
+    block.step(commands[0], velocity[0])
+    forces, voltages = [], []
+    for c, v in zip(commands[1:], velocity[1:]):
+        forces.append(one.step(c, v))
+        voltages.append(one.voltage)
+    currents = block.unlimited(commands[1:])
+    np.testing.assert_allclose(p.force_constant * currents, forces, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(block.commit(currents, velocity[1:]), voltages, rtol=1e-12, atol=1e-9)
+    assert block.steps == one.steps and np.allclose(block.current, one.current, rtol=1e-12)
+    low = CurrentAmplifier(dataclasses.replace(p, supply_voltage_v=1e-3, amplifier_limits=True), h)
+    before = low.current.copy()
+    assert low.commit(low.unlimited(commands), velocity) is None
+    assert low.steps == 0 and np.array_equal(low.current, before)
+
+
+def _both(plant, make, engine: LinearEngine, **kw):
+    """The run with and without blocks: (single-step result or error, block result or error, blocks taken)."""
+    out, taken = [], []
+    original = StepLogic.take_block
+
+    def counted(self, *args):
+        n = original(self, *args)
+        taken.append(n)
+        return n
+
+    for blocks in (False, True):
+        engine.block_steps = blocks
+        StepLogic.take_block = counted
+        try:
+            out.append(simulate(plant, make(), label="block", engine="linear", linear_model=engine, **kw))
+        except SimulationError as exc:
+            out.append(exc)
+        finally:
+            StepLogic.take_block = original
+    return out[0], out[1], taken
+
+
+def _assert_same(a, b, rtol=1e-9):
+    for key in KEYS:
+        x, y = getattr(a, key), getattr(b, key)
+        assert x.shape == y.shape, key
+        np.testing.assert_allclose(y, x, rtol=rtol, atol=rtol * max(np.abs(x).max(), 1e-300), err_msg=key)
+
+
+def _short(plant, duration=2.5, **actuator):
+    s = plant.scenario
+    sc = dataclasses.replace(s, rotor_load=dataclasses.replace(s.rotor_load, duration=duration),
+                             solver=dataclasses.replace(s.solver, progress=False),
+                             actuator=dataclasses.replace(s.actuator, **actuator))
+    return dataclasses.replace(plant, scenario=sc), sc
+
+
+@pytest.mark.parametrize("controller, algorithm, switch_on", [("3", "estimator", 0.0), ("1", "fxlms", 1.0)])
+def test_runs_in_blocks_equal_single_steps(coarse_plant, coarse_linear, controller, algorithm, switch_on):
+    """The estimator between its updates (most steps in blocks) and an FXLMS off before its switch-on
+    (the first second in blocks): the same run to round-off, the controller's history included."""
+    plant, sc = _short(coarse_plant)
+    base = load_control()
+    control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, algorithm=algorithm))
+    engine = LinearEngine.for_plant(plant, coarse_linear)
+    single, block, taken = _both(plant, lambda: make_controller(coarse_linear, sc, control, controller,
+                                                                switch_on=switch_on), engine)
+    _assert_same(single, block)
+    np.testing.assert_allclose(block.controller_state, single.controller_state, rtol=1e-9,
+                               atol=1e-9 * np.abs(single.controller_state).max())
+    steps = len(single.time) - 1
+    share = sum(taken) / steps
+    assert share > (0.8 if algorithm == "estimator" else 0.35), share
+
+
+def test_amplifier_limits_fall_back_to_single_steps(coarse_plant, coarse_linear):
+    """A 3 V supply: the blocks where the voltage would pass it are stepped one by one, the same run."""
+    plant, sc = _short(coarse_plant, supply_voltage_v=3.0, amplifier_limits=True)
+    engine = LinearEngine.for_plant(plant, coarse_linear)
+    single, block, taken = _both(plant, lambda: make_controller(coarse_linear, sc, load_control(), "3"), engine)
+    _assert_same(single, block)
+    assert -1 in taken and max(block.meta["saturation_fraction"].values()) > 0.01
+    assert block.meta["saturation_fraction"] == pytest.approx(single.meta["saturation_fraction"])
+
+
+class _Runaway:
+    """Commands 1 GN from the start, in blocks or not: the plant's signals leave their bounds."""
+
+    def __init__(self, channels):
+        self.channels = list(channels)
+
+    def update(self, t, phase, frequency_hz, signals):
+        return np.full(4, 1e9)
+
+    def plannable(self):
+        return True
+
+    def commands_ahead(self, t, phase, frequency_hz):
+        return np.full((len(t), 4), 1e9)
+
+    def read_ahead(self, signals):
+        pass
+
+
+def test_a_run_that_diverges_in_a_block_stops_where_single_steps_stop(coarse_plant, coarse_linear):
+    plant, sc = _short(coarse_plant, 0.5, amplifier_limits=False)
+    engine = LinearEngine.for_plant(plant, coarse_linear)
+    channels = make_controller(coarse_linear, sc, load_control(), "3").channels
+    single, block, taken = _both(plant, lambda: _Runaway(channels), engine)
+    assert isinstance(single, SimulationError) and isinstance(block, SimulationError)
+    assert str(block) == str(single) and "out of bounds" in str(single)
+    assert block.t_reached == single.t_reached < 0.5
+    _assert_same(single.partial, block.partial)
