@@ -173,16 +173,17 @@ class FxlmsController:
         if cap < 2:
             self._pending = (ts[0], first)
             return None
-        estimates = [first]
-        for j in range(1, cap):
+        estimates, peek = [first], None
+        for j in range(1, min(cap + 1, len(ts))):        # and the sample after them (the peek), when there is one
             estimate = self.reference(ts[j], float(phase[j]), float(frequency_hz[j]))
-            if self._is_on(ts[j], estimate) != on:
+            if j == cap or self._is_on(ts[j], estimate) != on:
                 self._pending = (ts[j], estimate)
+                peek = estimate if on and self._is_on(ts[j], estimate) else None
                 break
             estimates.append(estimate)
         P = len(estimates)
         if on:
-            y = law.commands_ahead([e[0] for e in estimates], [e[1] for e in estimates])
+            y = law.commands_ahead([e[0] for e in estimates], [e[1] for e in estimates], peek)
         else:
             y = np.zeros((P, len(self.zero)))
         if self.delay:
@@ -196,12 +197,14 @@ class FxlmsController:
         return self._queue.popleft()
 
     def read_ahead(self, signals: np.ndarray) -> None:
-        """The signals (P', E) read by the first P' calls of the last :meth:`commands_ahead`."""
+        """The signals (P', E) read by the first P' calls of the last :meth:`commands_ahead`, and
+        by the call after them (P + 1 rows: the law may update on it and make that call's output)."""
         on, ts = self._ahead
         if on and len(signals):
-            self.fxlms.read_ahead(signals)
-            self.log_t.extend(ts[:len(signals)])
-            self.log_w.extend([self.fxlms.weights] * len(signals))
+            n = min(len(signals), len(ts))
+            self.log_t.extend(ts[:n])
+            self.log_w.extend([self.fxlms.weights] * n)
+            self.fxlms.read_ahead(signals, getattr(self, "paths_at", None))
 
     def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
         """One controller sample with the estimated phase and bΩ: the commands (R,) [N]."""

@@ -81,6 +81,9 @@ class EstimatorController(FxlmsController):
         """β_h of each harmonic at bΩ = ``frequency_hz`` (the estimator's effort weight)."""
         return [self.fxlms.effort_weight(s) for s in self.s_hats(frequency_hz)]
 
+    def paths_at(self, f_hat: float) -> tuple[list, list]:
+        """(Ŝ, P) of each harmonic at bΩ = ``f_hat``: what the estimator's update reads."""
+        return self.s_hats(f_hat), [self.primary(f_hat, k) for k in self.harmonics]
+
     def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
-        return self.fxlms.step(phase_hat, f_hat, signals, lambda: (
-            self.s_hats(f_hat), [self.primary(f_hat, k) for k in self.harmonics]))
+        return self.fxlms.step(phase_hat, f_hat, signals, lambda: self.paths_at(f_hat))

@@ -52,6 +52,9 @@ class EstimatorBlock:
         self.kernel = lower_toeplitz(np.concatenate(kernel, axis=2))          # (P, P, E, columns)
         self.n_load, self.n_act = est.n_load, m.act.shape[1]
         self.pending = None
+        # the amplifier replica f_j = f_j-1 + a (b_j-1 - f_j-1), j = 0 .. P: f = L b + c^j f_0, c = 1 - a
+        a, lag = m.amplifier_gain, d[:, None] - d[None, :] - 1
+        self.replica = (np.where(lag >= 0, a * (1.0 - a) ** np.maximum(lag, 0), 0.0), (1.0 - a) ** d)
 
     def commands(self, est, phases: np.ndarray, freqs: np.ndarray) -> np.ndarray:
         """(P, R) commands of the next P samples (phases [rad] and bΩ estimates), no update among them."""
@@ -69,6 +72,11 @@ class EstimatorBlock:
         self.pending = (np.asarray(phases, dtype=float), np.asarray(freqs, dtype=float), believed[:-1])
         return both[0]
 
+    def extend(self, est, phase: float, freq: float) -> None:
+        """One sample more in the pending block (after its planned ones, with the belief now in effect)."""
+        phases, freqs, believed = self.pending if self.pending is not None else (np.zeros(0), np.zeros(0), [])
+        self.pending = (np.append(phases, phase), np.append(freqs, freq), believed + [est._believed])
+
     def read(self, est, errors: np.ndarray) -> None:
         """The errors (P', E) read at the first P' samples of the last :meth:`commands`."""
         phases, freqs, believed = self.pending
@@ -78,10 +86,7 @@ class EstimatorBlock:
         m = est.model
         read = phases[:P] - 2.0 * math.pi * freqs[:P] * m.step_size     # the reads: one step before
         v = self._inputs(est, read)                                      # (P + 1, 2 n H)
-        f = [est._force]                                                 # the amplifier replica
-        for b in believed[:P]:
-            f.append(f[-1] + m.amplifier_gain * (b - f[-1]))
-        f = np.array(f)                                                  # (P + 1, R)
+        f = self.replica[0][:P + 1, :P] @ np.array(believed[:P]) + self.replica[1][:P + 1, None] * est._force
         Z0 = est._Z
         out = (self.yd[:P].reshape(-1, Z0.shape[0]) @ Z0).real.reshape(P, -1, Z0.shape[1])   # (P, E, cols)
         if self.rigid is not None:

@@ -1,4 +1,5 @@
-"""Tonal control by hub-load estimation on the plant model's own time responses (numpy only).
+"""Tonal control by hub-load estimation on the plant model's own time responses (numpy, and LAPACK's
+Cholesky solve through scipy).
 
 Convention of the seed's FXLMS (:mod:`davi.control.fxlms`): commands ``y = Re(Y_h e^{j h phi})`` per
 harmonic h of the reference phase phi, ``e = d - Ŝ Y`` in phasors. The disturbance is the response of
@@ -66,6 +67,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dposv
 
 from davi.control.fxlms import ControllerDiverged, _check_positive_int
 from davi.control.fxlms_harmonics import project_amplitude_sum
@@ -262,6 +264,8 @@ class LoadEstimator(TonalCommand):
         self._maps = (None, [])                           # (bΩ, the command map L of each harmonic there)
         self._weights = np.zeros((H, R, 2))
         self._block = None                                # the block kernels (control.estimator_block), when used
+        self._ahead = (0, None)                           # the last commands_ahead: samples read before, peek
+        self._due = None                                  # the command of a sample read with the last block
 
     # ------------------------------------------------------------------ results
     @property
@@ -352,6 +356,9 @@ class LoadEstimator(TonalCommand):
         """One controller sample: the error (E,) read one integration step before this sample at
         ``phase`` [rad] and bΩ estimate ``frequency_hz``; ``paths()`` -> (Ŝ (E, R) of each harmonic,
         P (E, n) of each harmonic) at that bΩ, called at the block updates. Returns the commands (R,)."""
+        if self._due is not None:          # this sample was read with the last block (read_ahead), its command made
+            command, self._due = self._due, None
+            return command
         if not math.isfinite(phase):
             raise ValueError(f"phase must be a finite float [rad], got {phase!r}")
         read_phase = phase - 2.0 * math.pi * frequency_hz * self.model.step_size   # the read: one step before
@@ -377,6 +384,10 @@ class LoadEstimator(TonalCommand):
         self._count += 1
         if self._count >= self.update_samples:
             self._update(frequency_hz, paths)
+        return self._command(phase)
+
+    def _command(self, phase: float) -> np.ndarray:
+        """The command (R,) at ``phase`` and the model's belief of it (after the delay)."""
         if len(self.harmonics) == 1:
             rot = complex(math.cos(self.harmonics[0] * phase), math.sin(self.harmonics[0] * phase))
         else:
@@ -391,28 +402,48 @@ class LoadEstimator(TonalCommand):
 
     # ------------------------------------------------------------------ blocks (control.estimator_block)
     def free_samples(self) -> int:
-        """How many of the next samples command without their error (none of them updates): 0 before
-        the first sample, with the band-pass or several steps per sample."""
+        """How many of the next samples command without their error: up to the next update (its
+        command made already when the last block read it), none before the first sample, with the
+        band-pass or with several integration steps per sample."""
         if self._phase is None or self._filter is not None or self.steps != 1:
             return 0
-        return self.update_samples - self._count - 1
+        return self.update_samples - self._count - 1 + (self._due is not None)
 
-    def commands_ahead(self, phases, freqs) -> np.ndarray:
+    def commands_ahead(self, phases, freqs, peek=None) -> np.ndarray:
         """(P, R) the commands of the next P <= :meth:`free_samples` samples at the estimated ``phases``
-        [rad] and bΩ ``freqs`` [Hz]; their errors follow with :meth:`read_ahead`."""
+        [rad] and bΩ ``freqs`` [Hz]; their errors follow with :meth:`read_ahead`. ``peek``: (phase, bΩ)
+        of the sample after them, when known: if it is the next update's, :meth:`read_ahead` may
+        take its error too, update and make its command."""
         if len(phases) > self.free_samples():
             raise ValueError(f"{len(phases)} samples ahead, only {self.free_samples()} before the next update")
         if self._block is None:
             from davi.control.estimator_block import EstimatorBlock
             self._block = EstimatorBlock(self, self.update_samples)
-        return self._block.commands(self, np.asarray(phases, dtype=float), np.asarray(freqs, dtype=float))
+        due, self._due = self._due, None
+        first = [] if due is None else [due]
+        phases, freqs = np.asarray(phases, dtype=float)[len(first):], np.asarray(freqs, dtype=float)[len(first):]
+        commands = self._block.commands(self, phases, freqs) if len(phases) else np.zeros((0, self.n_actuators))
+        last = self._count + len(phases) == self.update_samples - 1
+        self._ahead = (len(first), peek if last else None)
+        return np.vstack(first + [commands]) if first else commands
 
-    def read_ahead(self, errors) -> None:
-        """The errors (P', E) read at the first P' samples of the last :meth:`commands_ahead`."""
+    def read_ahead(self, errors, paths=None) -> None:
+        """The errors read at the samples of the last :meth:`commands_ahead` (P rows), and at its peek
+        (one row more): then the update, and the peek's command for :meth:`step` (``paths``: bΩ ->
+        what ``step`` calls ``paths()``)."""
         e = np.asarray(errors, dtype=float)
         if not np.isfinite(e).all():
             raise ControllerDiverged("error (input non-finite)", math.nan, math.inf)
-        self._block.read(self, e)
+        skip, peek = self._ahead
+        e = e[skip:]
+        n = 0 if self._block.pending is None else len(self._block.pending[0])
+        if peek is not None and len(e) > n and paths is not None:
+            self._block.extend(self, *peek)
+            self._block.read(self, e[:n + 1])
+            self._update(peek[1], lambda: paths(peek[1]))
+            self._due = self._command(peek[0])
+        elif n:
+            self._block.read(self, e[:n])
 
     def _update(self, frequency_hz: float, paths) -> None:
         rows = self._rows[:self._count].reshape(-1, self.n_theta + 2)
@@ -427,7 +458,10 @@ class LoadEstimator(TonalCommand):
         if self._elapsed < WARM_UP_PERIODS:      # the first fit waits for a full period of data
             return
         rho = self.source_reg * float(np.trace(self._lam)) / n + 1e-300
-        target = np.linalg.solve(self._lam + rho * self._eye, self._beta + rho * self._theta)
+        normal, rhs = self._lam + rho * self._eye, self._beta + rho * self._theta
+        _, target, info = dposv(normal, rhs)       # symmetric positive definite: Cholesky (LAPACK)
+        if info:                                   # not positive definite to round-off: LU
+            target = np.linalg.solve(normal, rhs)
         g = 1.0 - (1.0 - self.gain_now) ** periods
         self._theta = self._theta + g * (target - self._theta)
         F = self.source_estimate

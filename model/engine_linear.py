@@ -26,7 +26,7 @@ import numpy as np
 
 from .linear import LinearPlant
 from .state_space import ModalSystem
-from .engine_block import MAX_BLOCK, BlockStepper
+from .engine_block import MAX_BLOCK, BlockSignals
 from .step_logic import StepLogic, second_moment
 
 ROTATION_LIMIT = 0.01   # rad: the neglected terms of a rotation are O(θ) relative, 1 % here
@@ -125,8 +125,13 @@ class LinearEngine:
         control, dot, mul, add = logic.control_at, np.dot, np.multiply, np.add
         # each step's rows as views made once (indexing an array costs more than the small products)
         v_rows, z_rows, zr_rows, u_rows, hub_rows = list(V), list(Z), list(V[:, :m2]), list(U), list(e_hub)
-        blocks = BlockStepper(ez, self.act.Gz1, self.act.Gz0, MAX_BLOCK,
-                              (phi_r, gr1, self.act.Gr0) if rigid else None) if self.block_steps else None
+        blocks = BlockSignals(ez, rows.Yz, yu, self.act.Gz1, self.act.Gz0, MAX_BLOCK,
+                              (phi_r, gr1, self.act.Gr0, yr) if rigid else None) if self.block_steps else None
+        used = False
+
+        def signals_at(k):                       # the channels of the state at t_k
+            signals = hub_rows[k] + dot(yc, v_rows[k])
+            return signals + yr @ X[k] if rigid else signals
 
         def step(k, f):                          # z_k+1 from z_k, u_k and the step's force f
             mul(ez, z_rows[k], out=z_rows[k + 1])
@@ -137,46 +142,58 @@ class LinearEngine:
             if rigid:
                 X[k + 1] = phi_r @ X[k] + gr1 @ f + self.act.Gr0 @ U[k]
 
+        def block(k, commands):                  # P steps at once: the steps taken, and whether to go on
+            P = len(commands)
+            F = logic.block_forces(commands)
+            S, z_end, x_end = blocks.signals(Z[k], X[k] if rigid else None, U[k], F)
+            S += e_hub[k:k + P + 1]              # the channels before each step, and after the last
+            taken = logic.take_block(F, S[:P, :n_ch], S[:P, n_ch:])
+            if taken < 0:                        # the amplifier's limits act: the same steps one by one
+                for j in range(P):
+                    S[j] = signals_at(k + j)
+                    f = logic.take_planned(j, S[j, :n_ch], S[j, n_ch:])
+                    if f is None:
+                        logic.end_block(S[:j, :n_ch])
+                        return j, False
+                    step(k + j, f)
+                S[P] = signals_at(k + P)
+                taken = P
+            else:
+                U[k + 1:k + taken + 1] = F[:taken]
+                if taken == P:
+                    Z[k + P] = z_end
+                    if rigid:
+                        X[k + P] = x_end
+            return taken, logic.end_block(S[:taken, :n_ch], S[P, :n_ch] if taken == P else None) and taken == P
+
         k = 0
         while k < n_steps:
             commands = logic.plan(k + 1, min(MAX_BLOCK, n_steps - k)) if blocks is not None else None
-            if commands is None and logic.stop:
-                return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
-            if commands is not None:             # P steps whose commands do not depend on their signals
-                P = len(commands)
-                F = logic.block_forces(commands)
-                Z[k + 1:k + P + 1] = blocks.states(Z[k], U[k], F)
-                U[k + 1:k + P + 1] = F
-                S = e_hub[k:k + P] + V[k:k + P] @ yc.T      # the signals read before each of the P steps
-                if rigid:
-                    X[k + 1:k + P + 1] = blocks.rigid_states(X[k], U[k], F)
-                    S += X[k:k + P] @ yr.T
-                taken = logic.take_block(F, S[:, :n_ch], S[:, n_ch:])
-                if taken < 0:                    # the amplifier's limits act: the same steps one by one
-                    for j in range(P):
-                        S[j] = hub_rows[k + j] + dot(yc, v_rows[k + j]) + (yr @ X[k + j] if rigid else 0.0)
-                        f = logic.take_planned(j, S[j, :n_ch], S[j, n_ch:])
-                        if f is None:
-                            logic.end_block(S[:j, :n_ch])
-                            return U[:k + j + 1], (Z[:k + j + 1], X[:k + j + 1]), k + j
-                        step(k + j, f)
-                    taken = P
-                logic.end_block(S[:taken, :n_ch])
-                if taken < P:
-                    return U[:k + taken + 1], (Z[:k + taken + 1], X[:k + taken + 1]), k + taken
-                k += P
+            if commands is not None:             # steps whose commands do not depend on their signals
+                used = True
+                taken, go_on = block(k, commands)
+                k += taken
+                if not go_on:
+                    break
                 continue
-            signals = hub_rows[k] + dot(yc, v_rows[k])
-            if rigid:
-                signals += yr @ X[k]
+            if logic.stop:
+                break
+            signals = signals_at(k)
             f = control(k + 1, signals[:n_ch], signals[n_ch:])
             if f is None:
-                return U[:k + 1], (Z[:k + 1], X[:k + 1]), k
+                break
             step(k, f)
             k += 1
+        if k < n_steps:
+            return U[:k + 1], self._trajectory(U[:k + 1], Z[:k + 1], X[:k + 1], used), k
         signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
         logic.last_signals(float(t[n_steps]), signals[:n_ch])
-        return U, (Z, X), n_steps
+        return U, self._trajectory(U, Z, X, used), n_steps
+
+    def _trajectory(self, U: np.ndarray, Z: np.ndarray, X: np.ndarray, blocks_used: bool):
+        """The actuators' modal trajectory (Z, X_r): the loop's own, or rebuilt from the forces U when
+        blocks left the states inside them out."""
+        return self.sys.trajectory([(self.act, U)]) if blocks_used else (Z, X)
 
     def run(self, logic: StepLogic, duration: float) -> dict:
         """The run of ``duration`` [s]: the result's arrays, ``meta`` (hold, warnings) and ``wall_time_s``."""

@@ -225,10 +225,25 @@ class StepLogic:
             return None
         return self._deliver(t, commands[j], velocity)
 
-    def end_block(self, signals: np.ndarray) -> None:
-        """The signals (P', E) read for the block's first P' steps, to the controller (``read_ahead``)."""
-        if len(signals):
+    def end_block(self, signals: np.ndarray, after: np.ndarray | None = None) -> bool:
+        """The signals (P', E) read for the block's first P' steps, and ``after`` (E,) those read at its
+        end for the step after it (when the block was taken whole), to the controller (``read_ahead``):
+        it may make that step's output with them. False: stop (:attr:`stop` says why)."""
+        k, commands = self._block
+        if after is not None and np.abs(after).max(initial=0.0) <= ACC_LIMIT:
+            signals = np.vstack([signals, after])
+        elif not len(signals):
+            return True
+        try:
             self.controller.read_ahead(signals)
+        except Exception as exc:          # as a single step would say it, at the step that read the last signals
+            t = self._grid[0][k + len(signals) - 1]
+            if len(signals) > len(commands):
+                self.signal_t.append(t - self.h)
+                self.signals.append(signals[-1])
+            self.stop.append(f"controller stopped at t = {t:.4f} s: {exc}")
+            return False
+        return True
 
     def last_signals(self, t: float, signals: np.ndarray) -> None:
         """The channels at the end of the run (read by no controller step), so the log covers every time."""

@@ -10,7 +10,7 @@ import pytest
 from davi.control.config import load_control
 from davi.control.runs import make_controller
 from davi.model.actuator import CurrentAmplifier
-from davi.model.engine_block import BlockStepper
+from davi.model.engine_block import BlockSignals
 from davi.model.engine_linear import LinearEngine
 from davi.model.simulate import simulate
 from davi.model.step_logic import SimulationError, StepLogic
@@ -18,26 +18,29 @@ from davi.model.step_logic import SimulationError, StepLogic
 KEYS = ("sensor_acc", "actuator_force", "voltage", "current", "error_signals", "strut_force")
 
 
-def test_block_states_are_the_recursion():
-    """z_k+1 = ez z_k + g1 f_k+1 + g0 f_k and x_k+1 = phi x_k + gr1 f_k+1 + gr0 f_k, P steps at once."""
+def test_block_signals_are_the_recursion():
+    """z_k+1 = ez z_k + g1 f_k+1 + g0 f_k and x_k+1 = phi x_k + gr1 f_k+1 + gr0 f_k, read as
+    y = Re(yz z) + yu f + yr x: P steps at once give the same channels and end state."""
     rng = np.random.default_rng(1)
-    m, R, r2 = 7, 3, 4
+    m, R, r2, E = 7, 3, 4, 5
     ez = 0.97 * np.exp(1j * rng.uniform(0, np.pi, m)) * rng.uniform(0.5, 1.0, m)
-    g1, g0 = (rng.normal(size=(m, R)) + 1j * rng.normal(size=(m, R)) for _ in range(2))
+    g1, g0, yz = (rng.normal(size=s) + 1j * rng.normal(size=s) for s in ((m, R), (m, R), (E, m)))
+    yu, yr = rng.normal(size=(E, R)), rng.normal(size=(E, r2))
     phi = 0.9 * np.linalg.qr(rng.normal(size=(r2, r2)))[0]
     gr1, gr0 = rng.normal(size=(r2, R)), rng.normal(size=(r2, R))
-    stepper = BlockStepper(ez, g1, g0, 16, (phi, gr1, gr0))
+    blocks = BlockSignals(ez, yz, yu, g1, g0, 16, (phi, gr1, gr0, yr))
     z0, x0, f0 = rng.normal(size=m) + 1j * rng.normal(size=m), rng.normal(size=r2), rng.normal(size=R)
     for P in (1, 2, 9, 16):
         F = rng.normal(size=(P, R))
-        z, x, prev, zs, xs = z0, x0, f0, [], []
-        for f in F:
-            z, x = ez * z + g1 @ f + g0 @ prev, phi @ x + gr1 @ f + gr0 @ prev
-            prev = f
-            zs.append(z)
-            xs.append(x)
-        np.testing.assert_allclose(stepper.states(z0, f0, F), zs, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(stepper.rigid_states(x0, f0, F), xs, rtol=1e-12, atol=1e-12)
+        z, x, f, ys = z0, x0, f0, [(yz @ z0).real + yu @ f0 + yr @ x0]
+        for f_next in F:
+            z, x = ez * z + g1 @ f_next + g0 @ f, phi @ x + gr1 @ f_next + gr0 @ f
+            f = f_next
+            ys.append((yz @ z).real + yu @ f + yr @ x)
+        S, z_end, x_end = blocks.signals(z0, x0, f0, F)
+        np.testing.assert_allclose(S, ys, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(z_end, z, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(x_end, x, rtol=1e-12, atol=1e-12)
 
 
 def test_amplifier_block_is_its_steps(coarse_scenario):

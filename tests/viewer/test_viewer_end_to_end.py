@@ -37,11 +37,17 @@ def test_a_damaged_cached_scene_is_rebuilt(coarse_plant, session_cache):
     ok = subprocess.run([_davi_view(), "--preset", "coarse", "--port", "0", "--plain", "--duration", "0.2"],
                         capture_output=True, text=True, timeout=600)
     assert ok.returncode == 0, ok.stderr
-    scene = next(p for p in session_cache.glob("scene-*.npz"))
-    data = scene.read_bytes()
-    scene.write_bytes(data[:100] + b"\x00" * 8 + data[108:])
+    # earlier tests may have cached other scenes: damage them all, the command names the one it reads
+    original = {p: p.read_bytes() for p in session_cache.glob("scene-*.npz")}
+    for p, data in original.items():
+        p.write_bytes(data[:100] + b"\x00" * 8 + data[108:])
     proc = subprocess.run([_davi_view(), "--preset", "coarse", "--port", "0", "--plain", "--duration", "0.2"],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    assert f"cache: {scene}: array file damaged" in proc.stderr and "rebuilding it" in proc.stderr
-    assert scene.read_bytes() != data[:100] + b"\x00" * 8 + data[108:]
+    named = [p for p in original if f"cache: {p}: array file damaged" in proc.stderr]
+    assert len(named) == 1 and "rebuilding it" in proc.stderr, proc.stderr
+    scene = named[0]
+    assert scene.read_bytes() != original[scene][:100] + b"\x00" * 8 + original[scene][108:]
+    for p, data in original.items():        # the others as they were
+        if p != scene:
+            p.write_bytes(data)
