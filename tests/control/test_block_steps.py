@@ -102,13 +102,17 @@ def _short(plant, duration=2.5, **actuator):
     return dataclasses.replace(plant, scenario=sc), sc
 
 
-@pytest.mark.parametrize("controller, algorithm, switch_on", [("3", "estimator", 0.0), ("1", "fxlms", 1.0)])
-def test_runs_in_blocks_equal_single_steps(coarse_plant, coarse_linear, controller, algorithm, switch_on):
-    """The estimator between its updates (most steps in blocks) and an FXLMS off before its switch-on
-    (the first second in blocks): the same run to round-off, the controller's history included."""
+@pytest.mark.parametrize("controller, algorithm, switch_on, changes", [
+    ("3", "estimator", 0.0, {}),
+    ("1", "estimator", 0.5, {"harmonics": (1, 2), "computation_delay_samples": 2}),
+    ("1", "fxlms", 1.0, {})])
+def test_runs_in_blocks_equal_single_steps(coarse_plant, coarse_linear, controller, algorithm, switch_on, changes):
+    """The estimator between its updates (most steps in blocks; also with two harmonics and a
+    computation delay, switched on later) and an FXLMS off before its switch-on (the first second in
+    blocks): the same run to round-off, the controller's history included."""
     plant, sc = _short(coarse_plant)
     base = load_control()
-    control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, algorithm=algorithm))
+    control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, algorithm=algorithm, **changes))
     engine = LinearEngine.for_plant(plant, coarse_linear)
     single, block, taken = _both(plant, lambda: make_controller(coarse_linear, sc, control, controller,
                                                                 switch_on=switch_on), engine)
@@ -118,6 +122,17 @@ def test_runs_in_blocks_equal_single_steps(coarse_plant, coarse_linear, controll
     steps = len(single.time) - 1
     share = sum(taken) / steps
     assert share > (0.8 if algorithm == "estimator" else 0.35), share
+
+
+def test_a_slower_controller_steps_one_by_one(coarse_plant, coarse_linear):
+    """Two integration steps per controller sample: no blocks once on (its hold), the same run."""
+    plant, sc = _short(coarse_plant, 1.0)
+    base = load_control()
+    control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, sample_rate_hz=500.0))
+    engine = LinearEngine.for_plant(plant, coarse_linear)
+    single, block, taken = _both(plant, lambda: make_controller(coarse_linear, sc, control, "3"), engine)
+    _assert_same(single, block)
+    assert sum(taken) < 0.2 * (len(single.time) - 1)
 
 
 def test_amplifier_limits_fall_back_to_single_steps(coarse_plant, coarse_linear):
