@@ -75,6 +75,7 @@ class CurrentAmplifier:
         self.p, self.h = p, step_size
         self.a = 1.0 - np.exp(-2.0 * np.pi * p.current_loop_bandwidth_hz * step_size)
         self.current = np.zeros(n)
+        self._current = [0.0] * n               # the same, as floats (the step's own copy)
         self.voltage = np.zeros(n)            # the coil voltage over the last step [V]
         self.steps = 0
         self.saturated = np.zeros(n, dtype=int)
@@ -94,26 +95,31 @@ class CurrentAmplifier:
         kf, l_a = p.force_constant, p.inductance
         r_half, limits = p.resistance * 0.5, p.amplifier_limits
         v_s, i_lim = p.supply_voltage_v, p.current_limit_a
-        keep, gain = l_a - 0.5 * p.resistance * h, l_a + 0.5 * p.resistance * h
         commands = np.asarray(command, dtype=float).tolist()
         if velocity is None:
             back = [0.0] * len(commands)
         else:
-            back = [p.back_emf_constant * v for v in np.asarray(velocity, dtype=float).tolist()]
-        current, voltage, saturated = [], [], []
-        for i0, c, b in zip(self.current.tolist(), commands, back):
+            ks = p.back_emf_constant
+            back = [ks * v for v in np.asarray(velocity, dtype=float).tolist()]
+        current, voltage, saturated = [], [], None
+        for r, (i0, c, b) in enumerate(zip(self._current, commands, back)):
             ideal = i1 = i0 + a * (c / kf - i0)
-            if limits:
-                u = r_half * (i0 + i1) + l_a * (i1 - i0) / h + b
+            u = r_half * (i0 + i1) + l_a * (i1 - i0) / h + b
+            if limits and (abs(u) > v_s or abs(i1) > i_lim):       # a limit acts: the current the supply allows
                 if abs(u) > v_s:
+                    keep, gain = l_a - 0.5 * p.resistance * h, l_a + 0.5 * p.resistance * h
                     i1 = (h * (math.copysign(v_s, u) - b) + keep * i0) / gain
                 i1 = min(max(i1, -i_lim), i_lim)
-                saturated.append(abs(i1 - ideal) > SATURATION_TOLERANCE * abs(ideal))
+                u = r_half * (i0 + i1) + l_a * (i1 - i0) / h + b        # over the step
+                if abs(i1 - ideal) > SATURATION_TOLERANCE * abs(ideal):
+                    saturated = saturated or [False] * len(commands)
+                    saturated[r] = True
             current.append(i1)
-            voltage.append(r_half * (i0 + i1) + l_a * (i1 - i0) / h + b)     # over the step
+            voltage.append(u)
+        self._current = current
         self.current, self.voltage = np.array(current), np.array(voltage)
         self.steps += 1
-        if any(saturated):
+        if saturated:
             self.saturated += np.array(saturated)
         return kf * self.current
 
@@ -140,6 +146,7 @@ class CurrentAmplifier:
                                    or np.abs(currents).max(initial=0.0) > p.current_limit_a):
             return None
         self.current, self.voltage = currents[-1].copy(), voltage[-1].copy()
+        self._current = self.current.tolist()
         self.steps += len(currents)
         return voltage
 

@@ -143,8 +143,11 @@ class LinearEngine:
                 X[k + 1] = phi_r @ X[k] + gr1 @ f + self.act.Gr0 @ U[k]
 
         def block(k, commands):                  # P steps at once: the steps taken, and whether to go on
+            nonlocal used
             P = len(commands)
             F = logic.block_forces(commands)
+            # a block from rest under no force leaves the zero states in place: no trajectory to rebuild
+            used = used or F.any() or U[k].any() or Z[k].any() or (rigid and X[k].any())
             S, z_end, x_end = blocks.signals(Z[k], X[k] if rigid else None, U[k], F)
             S += e_hub[k:k + P + 1]              # the channels before each step, and after the last
             taken = logic.take_block(F, S[:P, :n_ch], S[:P, n_ch:])
@@ -170,7 +173,6 @@ class LinearEngine:
         while k < n_steps:
             commands = logic.plan(k + 1, min(MAX_BLOCK, n_steps - k)) if blocks is not None else None
             if commands is not None:             # steps whose commands do not depend on their signals
-                used = True
                 taken, go_on = block(k, commands)
                 k += taken
                 if not go_on:
