@@ -95,7 +95,9 @@ class HarmonicsFxlms:
 
     @property
     def weights(self) -> np.ndarray:
-        """(H, R, 2) weights [N]."""
+        """(H, R, 2) weights [N], a new array."""
+        if len(self.cores) == 1:                     # logged at every sample: one copy, no list
+            return self.cores[0]._w[None].copy()
         return np.array([c.weights for c in self.cores])
 
     def effective_mus(self, s_hats) -> np.ndarray:
