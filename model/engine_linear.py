@@ -11,6 +11,14 @@ Superposition: the hub load's response on the controller's channels is computed 
 run at once, so the loop steps only the actuator-driven part (one complex multiply per mode);
 after the loop every output (accelerations, struts, stroke velocity, q, q̈) comes in bulk from
 both inputs.
+Blocks: where the controller can give the commands of the next steps without their signals (its
+``commands_ahead``: the hub-load estimator between two updates, any controller before its switch-on),
+those steps are taken at once in closed form (model/engine_block.py: the channels from tabulated
+kernels, the state at the block's end), the signals handed over afterwards (``read_ahead``, with
+those read at the block's end: the estimator updates on them). The amplifier's limits are checked
+on the whole block, and a block in which one acts is stepped one by one. The same run as single
+steps to round-off (tests/control/test_block_steps.py); the trajectory inside the blocks is rebuilt
+from the force history after the run.
 
 What the linear engine leaves out: large motion (rotations where the small-angle model stops
 being true, see ``ROTATION_LIMIT``) and the arm stops (a run whose travel passes the stop clearance,
