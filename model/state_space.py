@@ -144,16 +144,15 @@ class ModalSystem:
         """(Z (T, m) complex, X_r (T, 2 r)) from rest at t_0 under the input histories U (T, n_u) of
         each group; trajectories of the same system add (superposition)."""
         T = len(groups[0][1])
-        force = np.zeros((self.m, T), dtype=complex)       # force[:, k] drives the step t_{k-1} -> t_k
+        force = np.zeros((T, self.m), dtype=complex)       # force[k] drives the step t_{k-1} -> t_k
         force_r = np.zeros((T, 2 * self.r))
         for d, u in groups:
-            force[:, 1:] += d.Gz1 @ u[1:].T
+            force[1:] += u[1:] @ d.Gz1.T
             force_r[1:] += u[1:] @ d.Gr1.T
             if d.hold == "foh":
-                force[:, 1:] += d.Gz0 @ u[:-1].T
+                force[1:] += u[:-1] @ d.Gz0.T
                 force_r[1:] += u[:-1] @ d.Gr0.T
         z = np.empty((T, self.m), dtype=complex)
-        force = np.ascontiguousarray(force.T)
         zk, ez = np.zeros(self.m, dtype=complex), self.Ez
         for k in range(T):               # z_k = Ez z_{k-1} + force_k, every mode at once
             zk = ez * zk
