@@ -1,4 +1,5 @@
-"""The hub-load estimator's samples between two updates, taken as a block (numpy, and the Toeplitz tables of davi.model.engine_block).
+"""The hub-load estimator's samples between two updates, taken as a block (numpy, and the Toeplitz
+tables of davi.model.engine_block).
 
 Between two updates of :class:`~davi.control.load_estimator.LoadEstimator` its command
 ``Re(Y e^{j h phî})`` does not depend on the error it reads, so the P samples before the next
@@ -10,14 +11,16 @@ the same numbers up to round-off. Its model (one integration step per sample)::
     z_j = ez z_j-1 + act f_j + act0 f_j-1           the command's column, f_j the amplifier replica's force
 
 is linear in (Z_0, v, f) (and so is the rigid-body block ``x_j = phi_r x_j-1 + r0 v_j-1 + r1 v_j``,
-``+ ract f_j``, read through ``yr``), so the model's channels at the P samples are::
+``+ ract f_j``, read through ``yr``), so the model's channels at the samples j = 1 .. P are::
 
-    out_j = Re(Yd_j Z_0) + sum_{i<=j} (K0_j-i v_i-1 + K1_j-i v_i)   (and the same with the forces),
-    Yd_d = yz ez^d,   K0_d = Re(Yd_d hub0),   K1_d = Re(Yd_d hub1)
+    out_j = Re(Yd_j Z_0) + sum_{i=0..j} G_j-1,i u_i,      u_i = [v_i, f_i]  (v_0, f_0: before the block)
+    G_j',i = K0_j'-i (i <= j') + K1_j'+1-i (1 <= i <= j' + 1),   Yd_d = yz ez^d,
+    K0_d = Re(Yd_d [hub0, act0]),   K1_d = Re(Yd_d [hub1, act]) + [yu_hub, yu_act] (d = 0)
 
-with the kernels tabulated once per estimator, and Z_P = ez^P Z_0 + hub0 (E_P v_0..P-1) + hub1
-(E_P v_1..P), E_P[:, i] = ez^(P-i). Only for one integration step per sample and without the
-band-pass (:meth:`LoadEstimator.free_samples` says 0 otherwise).
+(column by column; the command's columns summed), with the kernels tabulated once per estimator,
+and the state at the block's end Z_P = ez^P Z_0 + [hub0, act0] (C0 u) + [hub1, act] (C1 u) with
+C0[:, i] = ez^(P-1-i) (i < P), C1[:, i] = ez^(P-i) (i >= 1). Only for one integration step per
+sample and without the band-pass (:meth:`LoadEstimator.free_samples` says 0 otherwise).
 """
 from __future__ import annotations
 
@@ -25,7 +28,16 @@ import math
 
 import numpy as np
 
-from davi.model.engine_block import lower_toeplitz, matrix_powers
+from davi.model.engine_block import matrix_powers
+
+
+def _pair_kernel(k0: np.ndarray, k1: np.ndarray) -> np.ndarray:
+    """(P, P + 1, ...) G[j, i] = k0[j - i] (i <= j) + k1[j + 1 - i] (1 <= i <= j + 1) for k0, k1 (P, ...)."""
+    P = len(k0)
+    j, i = np.arange(P)[:, None], np.arange(P + 1)[None, :]
+    shape = (P, P + 1) + (1,) * (k0.ndim - 1)
+    first = np.where((i <= j).reshape(shape), k0[np.clip(j - i, 0, P - 1)], 0.0)
+    return first + np.where(((i >= 1) & (i <= j + 1)).reshape(shape), k1[np.clip(j + 1 - i, 0, P - 1)], 0.0)
 
 
 class EstimatorBlock:
@@ -37,24 +49,40 @@ class EstimatorBlock:
         self.powers = m.ez[None, :] ** d[:, None]                        # ez^d (P + 1, m)
         yd = m.yz[None, :, :] * self.powers[:, None, :]                  # yz ez^d (P + 1, E, m)
         self.yd = yd[1:]
-        # one kernel for the inputs [v_i-1, v_i, f_i, f_i-1]: (P, E, 2 (2 n H) + 2 R)
         act0 = np.zeros_like(m.act) if m.act0 is None else m.act0
-        kernel = [(yd[:max_block] @ g).real for g in (est._hub0, est._hub1, m.act, act0)]
+        self.in0, self.in1 = np.hstack([est._hub0, act0]), np.hstack([est._hub1, m.act])   # (m, 2 n H + R)
+        k0, k1 = (yd[:max_block] @ self.in0).real, (yd[:max_block] @ self.in1).real        # (P, E, columns)
+        k1[0] += np.hstack([est._yu_hub, m.yu_act])                      # the feedthrough
         self.free_powers = est._free_ez[None, :] ** d[:max_block, None]  # (P, modes)
         self.rigid = None
         if est._rigid is not None:        # the same with the rigid-body block: x_j = phi_r x_j-1 + r0 v_j-1 + r1 v_j
             phi_r, r0, r1, ract, yr = est._rigid
             pw = matrix_powers(phi_r, max_block)                         # phi_r^d (P + 1, 2r, 2r)
-            q0, q1, qa = pw[:max_block] @ r0, pw[:max_block] @ r1, pw[:max_block] @ ract
-            for i, q in enumerate((q0, q1, qa)):
-                kernel[i] = kernel[i] + yr @ q
-            self.rigid = (pw, yr @ pw[1:], q0, q1, qa)
-        self.kernel = lower_toeplitz(np.concatenate(kernel, axis=2))          # (P, P, E, columns)
-        self.n_load, self.n_act = est.n_load, m.act.shape[1]
+            q0 = pw[:max_block] @ np.hstack([r0, np.zeros_like(ract)])
+            q1 = pw[:max_block] @ np.hstack([r1, ract])
+            k0, k1 = k0 + yr @ q0, k1 + yr @ q1
+            self.rigid = (pw, yr @ pw[1:], q0, q1)
+        self.kernel = _pair_kernel(k0, k1)                               # (P, P + 1, E, columns)
+        self.n_load = est.n_load
+        self.ends = {}                                                   # P -> the tables of the end state
         self.pending = None
         # the amplifier replica f_j = f_j-1 + a (b_j-1 - f_j-1), j = 0 .. P: f = L b + c^j f_0, c = 1 - a
         a, lag = m.amplifier_gain, d[:, None] - d[None, :] - 1
         self.replica = (np.where(lag >= 0, a * (1.0 - a) ** np.maximum(lag, 0), 0.0), (1.0 - a) ** d)
+
+    def _end(self, P: int):
+        """(C0, C1 (m, P + 1), Q (P + 1, 2r, columns) or None) of a block of P samples."""
+        if P not in self.ends:
+            i = np.arange(P + 1)
+            c0 = np.where((i < P)[:, None], self.powers[np.clip(P - 1 - i, 0, P)], 0.0).T
+            c1 = np.where((i >= 1)[:, None], self.powers[np.clip(P - i, 0, P)], 0.0).T
+            q = None
+            if self.rigid is not None:
+                _, _, q0, q1 = self.rigid
+                z = np.zeros_like(q0[0])
+                q = np.array([(q0[P - 1 - k] if k < P else z) + (q1[P - k] if k >= 1 else z) for k in i])
+            self.ends[P] = (np.ascontiguousarray(c0), np.ascontiguousarray(c1), q)
+        return self.ends[P]
 
     def commands(self, est, phases: np.ndarray, freqs: np.ndarray) -> np.ndarray:
         """(P, R) commands of the next P samples (phases [rad] and bΩ estimates), no update among them."""
@@ -85,18 +113,19 @@ class EstimatorBlock:
             return
         m = est.model
         read = phases[:P] - 2.0 * math.pi * freqs[:P] * m.step_size     # the reads: one step before
-        v = self._inputs(est, read)                                      # (P + 1, 2 n H)
-        f = self.replica[0][:P + 1, :P] @ np.array(believed[:P]) + self.replica[1][:P + 1, None] * est._force
+        u = np.empty((P + 1, self.kernel.shape[3]))                     # [v_i, f_i], i = 0 .. P
+        nl = self.n_load
+        self._inputs(est, read, u[:, :nl])
+        u[:, nl:] = self.replica[0][:P + 1, :P] @ np.array(believed[:P]) + self.replica[1][:P + 1, None] * est._force
         Z0 = est._Z
         out = (self.yd[:P].reshape(-1, Z0.shape[0]) @ Z0).real.reshape(P, -1, Z0.shape[1])   # (P, E, cols)
         if self.rigid is not None:
             out += self.rigid[1][:P] @ est._X
-        parts = np.einsum("jiec,ic->jec", self.kernel[:P, :P], np.hstack([v[:P], v[1:], f[1:], f[:P]]))
-        nl, na = self.n_load, self.n_act
+        parts = np.einsum("jiec,ic->jec", self.kernel[:P, :P + 1], u)
         load = out[:, :, :-1]
-        load += parts[:, :, :nl] + parts[:, :, nl:2 * nl] + est._yu_hub[None] * v[1:, None, :]
+        load += parts[:, :, :nl]
         cmd = out[:, :, -1]
-        cmd += parts[:, :, 2 * nl:].sum(axis=2) + f[1:] @ m.yu_act.T
+        cmd += parts[:, :, nl:].sum(axis=2)
         if m.residual is not None:
             n = est.n_sources
             for i, h in enumerate(est.harmonics):
@@ -117,26 +146,26 @@ class EstimatorBlock:
         est._rows[est._count:est._count + P] = 0.5 * (x[1:] + x[:-1])
         est._x_prev[...] = x[-1]
         est._count += P
-        back = self.powers[P - 1::-1].T                                  # ez^(P - i), i = 1 .. P: (m, P)
+        c0, c1, q = self._end(P)
+        w = self.in0 * (c0 @ u) + self.in1 * (c1 @ u)                    # (m, columns)
         Z = self.powers[P][:, None] * Z0
-        Z[:, :-1] += est._hub0 * (back @ v[:P]) + est._hub1 * (back @ v[1:])
-        Z[:, -1] += (m.act * (back @ f[1:])).sum(axis=1)
-        if m.act0 is not None:
-            Z[:, -1] += (m.act0 * (back @ f[:P])).sum(axis=1)
+        Z[:, :-1] += w[:, :nl]
+        Z[:, -1] += w[:, nl:].sum(axis=1)
         est._Z = Z
-        if self.rigid is not None:
-            pw, _, q0, q1, qa = self.rigid
-            X = pw[P] @ est._X
-            X[:, :-1] += np.einsum("iac,ic->ac", q0[P - 1::-1], v[:P]) + np.einsum("iac,ic->ac", q1[P - 1::-1], v[1:])
-            X[:, -1] += np.einsum("iar,ir->a", qa[P - 1::-1], f[1:])
+        if q is not None:
+            xw = np.einsum("iac,ic->ac", q, u)
+            X = self.rigid[0][P] @ est._X
+            X[:, :-1] += xw[:, :nl]
+            X[:, -1] += xw[:, nl:].sum(axis=1)
             est._X = X
-        est._force, est._phase, est._v = f[-1], float(read[-1]), v[-1]
+        est._force, est._phase, est._v = u[-1, nl:].copy(), float(read[-1]), u[-1, :nl].copy()
         self.pending = None
 
     @staticmethod
-    def _inputs(est, read: np.ndarray) -> np.ndarray:
-        """(P + 1, 2 n H) the unit-load inputs at the last read, then at each of the P reads."""
-        cs = np.empty((len(read), 2 * len(est.harmonics)))
-        for i, h in enumerate(est.harmonics):
-            cs[:, 2 * i], cs[:, 2 * i + 1] = np.cos(h * read), np.sin(h * read)
-        return np.vstack([est._v[None], cs @ est._basis.T])
+    def _inputs(est, read: np.ndarray, out: np.ndarray) -> None:
+        """Into ``out`` (P + 1, 2 n H): the unit-load inputs at the last read, then at each of the P reads."""
+        out[0] = est._v
+        n = est.n_sources
+        for i, h in enumerate(est.harmonics):                 # basis: cos h phi on the harmonic's first n, sin on the next
+            out[1:, 2 * n * i:2 * n * i + n] = np.cos(h * read)[:, None]
+            out[1:, 2 * n * i + n:2 * n * (i + 1)] = np.sin(h * read)[:, None]

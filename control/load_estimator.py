@@ -260,7 +260,7 @@ class LoadEstimator(TonalCommand):
         self._YY = np.zeros((2, H, R), dtype=complex)      # the command, then the model's belief of it
         self._res_hub = np.zeros((H, self.n_sensors, n), dtype=complex)   # the left-out modes, scaled columns
         self._res_u = np.zeros((H, self.n_sensors), dtype=complex)        # ... their response to the command
-        self._res_freq = None
+        self._res_freq = self._res_lag_freq = None
         self._maps = (None, [])                           # (bΩ, the command map L of each harmonic there)
         self._weights = np.zeros((H, R, 2))
         self._block = None                                # the block kernels (control.estimator_block), when used
@@ -345,11 +345,14 @@ class LoadEstimator(TonalCommand):
             self._res_gains = [self.model.residual_gains(frequency_hz, h) for h in self.harmonics]
             for i, (g_hub, _) in enumerate(self._res_gains):
                 self._res_hub[i] = g_hub * self._scale[:self.n_sources]
-        a = self.model.amplifier_gain
-        for i, (h, (_, g_act)) in enumerate(zip(self.harmonics, self._res_gains)):
-            z1 = np.exp(-2j * math.pi * h * frequency_hz * self.model.step_size)
-            lag = a / (1.0 - (1.0 - a) * z1)
-            self._res_u[i] = g_act @ (lag * self._YY[1, i])
+        if self._res_lag_freq != frequency_hz:     # the left-out modes' gain to the command, through the loop's lag
+            a, self._res_lag_freq = self.model.amplifier_gain, frequency_hz
+            self._res_act = []
+            for h, (_, g_act) in zip(self.harmonics, self._res_gains):
+                z1 = np.exp(-2j * math.pi * h * frequency_hz * self.model.step_size)
+                self._res_act.append(g_act * (a / (1.0 - (1.0 - a) * z1)))
+        for i, g in enumerate(self._res_act):
+            self._res_u[i] = g @ self._YY[1, i]
 
     # ------------------------------------------------------------------ the loop
     def step(self, phase: float, frequency_hz: float, error, paths) -> np.ndarray:
@@ -457,7 +460,7 @@ class LoadEstimator(TonalCommand):
         self._count = 0
         if self._elapsed < WARM_UP_PERIODS:      # the first fit waits for a full period of data
             return
-        rho = self.source_reg * float(np.trace(self._lam)) / n + 1e-300
+        rho = self.source_reg * float(self._lam.trace()) / n + 1e-300
         normal, rhs = self._lam + rho * self._eye, self._beta + rho * self._theta
         _, target, info = dposv(normal, rhs)       # symmetric positive definite: Cholesky (LAPACK)
         if info:                                   # not positive definite to round-off: LU
@@ -473,17 +476,19 @@ class LoadEstimator(TonalCommand):
                                                          S.conj().T @ P) for S, P in zip(*paths())])
         for i, L in enumerate(self._maps[1]):
             self._Y[i] = L @ F[i]
-        if self.force_limit is not None:
+        if self.force_limit is not None and (len(self.harmonics) > 1 or np.abs(self._Y).max() > self.force_limit):
             self._Y[...] = project_amplitude_sum(self._Y, self.force_limit)
         self._YY[0] = self._Y
         self._YY[1] = self.path_error * self._Y
         self._residual(frequency_hz)
-        self._weights = TonalCommand.weights.fget(self)
+        self._weights = None
         self.blocks += 1
 
     @property
     def weights(self) -> np.ndarray:
         """(H, R, 2) the commands as FXLMS weights [N], as of the last update (a new array at each)."""
+        if self._weights is None:
+            self._weights = TonalCommand.weights.fget(self)
         return self._weights
 
     @property
