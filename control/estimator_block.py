@@ -28,16 +28,7 @@ import math
 
 import numpy as np
 
-from davi.model.engine_block import matrix_powers
-
-
-def _pair_kernel(k0: np.ndarray, k1: np.ndarray) -> np.ndarray:
-    """(P, P + 1, ...) G[j, i] = k0[j - i] (i <= j) + k1[j + 1 - i] (1 <= i <= j + 1) for k0, k1 (P, ...)."""
-    P = len(k0)
-    j, i = np.arange(P)[:, None], np.arange(P + 1)[None, :]
-    shape = (P, P + 1) + (1,) * (k0.ndim - 1)
-    first = np.where((i <= j).reshape(shape), k0[np.clip(j - i, 0, P - 1)], 0.0)
-    return first + np.where(((i >= 1) & (i <= j + 1)).reshape(shape), k1[np.clip(j + 1 - i, 0, P - 1)], 0.0)
+from davi.model.engine_block import end_rigid, end_weights, matrix_powers, pair_kernel
 
 
 class EstimatorBlock:
@@ -62,7 +53,7 @@ class EstimatorBlock:
             q1 = pw[:max_block] @ np.hstack([r1, ract])
             k0, k1 = k0 + yr @ q0, k1 + yr @ q1
             self.rigid = (pw, yr @ pw[1:], q0, q1)
-        self.kernel = _pair_kernel(k0, k1)                               # (P, P + 1, E, columns)
+        self.kernel = pair_kernel(k0, k1)                               # (P, P + 1, E, columns)
         self.n_load = est.n_load
         self.ends = {}                                                   # P -> the tables of the end state
         self.pending = None
@@ -73,15 +64,8 @@ class EstimatorBlock:
     def _end(self, P: int):
         """(C0, C1 (m, P + 1), Q (P + 1, 2r, columns) or None) of a block of P samples."""
         if P not in self.ends:
-            i = np.arange(P + 1)
-            c0 = np.where((i < P)[:, None], self.powers[np.clip(P - 1 - i, 0, P)], 0.0).T
-            c1 = np.where((i >= 1)[:, None], self.powers[np.clip(P - i, 0, P)], 0.0).T
-            q = None
-            if self.rigid is not None:
-                _, _, q0, q1 = self.rigid
-                z = np.zeros_like(q0[0])
-                q = np.array([(q0[P - 1 - k] if k < P else z) + (q1[P - k] if k >= 1 else z) for k in i])
-            self.ends[P] = (np.ascontiguousarray(c0), np.ascontiguousarray(c1), q)
+            q = None if self.rigid is None else end_rigid(self.rigid[2], self.rigid[3], P)
+            self.ends[P] = end_weights(self.powers, P) + (q,)
         return self.ends[P]
 
     def commands(self, est, phases: np.ndarray, freqs: np.ndarray) -> np.ndarray:
