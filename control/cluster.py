@@ -77,7 +77,8 @@ def _local_cluster(workers: int):
     method = start_method()
     _FORKING["on"] = method == "fork"
     try:
-        with dask.config.set({"distributed.worker.multiprocessing-method": method}):
+        with dask.config.set({"distributed.worker.multiprocessing-method": method,
+                              "distributed.scheduler.worker-saturation": 1.0}):
             # no dashboard; the scheduler's health endpoint on a free port rather than 8787. Workers log
             # only critical errors: a task's failure comes back through its future, and a heartbeat that
             # meets the scheduler closing (a study interrupted by Ctrl-C) is no error of the study
@@ -134,6 +135,17 @@ def _failed(spec, exc: BaseException) -> dict:
             "parameters": spec.parameters(), "wall_time_s": 0.0}
 
 
+# Task order: Dask starts the queued tasks of a group highest priority first, one per worker thread
+# at a time (the local cluster's worker-saturation 1.0), so the long tasks do not end the study alone
+LONG_RUN_PRIORITY, RUN_PRIORITY, SHORT_TASK_PRIORITY = 2, 1, 0
+
+
+def task_key(label: str) -> str:
+    """A unique task key in the group "davi-study" (one group: Dask queues its tasks on the
+    scheduler and hands them out by priority as the workers free up)."""
+    return f"davi-study-{time.time_ns()}-{label}"
+
+
 def run_tasks(client, specs: list, log=print, meanwhile=None) -> tuple[list[dict], bool]:
     """Run ``specs`` as tasks on ``client``; (one summary per spec in the order given, interrupted by Ctrl-C?).
 
@@ -147,8 +159,12 @@ def run_tasks(client, specs: list, log=print, meanwhile=None) -> tuple[list[dict
     done: dict[str, dict] = {}
     interrupted = False
     t0 = time.perf_counter()
-    futures = {client.submit(run_one, s, key=f"davi-run-{s.label}-{time.time_ns():x}", pure=False): s
-               for s in specs}
+    # controlled runs (the long ones) first, submitted first too (a group's first few tasks are not
+    # queued but sent at once): the short ones then fill the workers' last gaps
+    def priority(spec) -> int:
+        return RUN_PRIORITY if spec.controller_id is None else LONG_RUN_PRIORITY
+    futures = {client.submit(run_one, s, key=task_key(s.label), pure=False, priority=priority(s)): s
+               for s in sorted(specs, key=priority, reverse=True)}
     try:
         if meanwhile is not None:
             try:

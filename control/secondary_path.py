@@ -32,6 +32,16 @@ def expand_channels(channels, sensor_names) -> list[str]:
 
 
 _RESPONSES: dict = {}       # the last few (plant, frequencies, inputs) -> q: the bounds ask for the same ones
+_PERSIST = {"on": False}    # True: a response this process computes is also read from / written to the cache
+
+
+def persist_responses(on: bool = True) -> None:
+    """From now on (in this process and the processes it forks), a frequency response not yet in
+    memory is looked up in the on-disk cache ($DAVI_CACHE, entry ``frequency-response``, keyed by
+    the plant's matrices, the inputs and the frequencies) and stored there once computed. For a
+    study's nominal plant, whose few responses every command recomputes; not for many perturbed
+    plants (each would leave its own entries)."""
+    _PERSIST["on"] = on
 
 
 def _response(lp: LinearPlant, freq_hz: np.ndarray, inputs: np.ndarray) -> np.ndarray:
@@ -39,8 +49,32 @@ def _response(lp: LinearPlant, freq_hz: np.ndarray, inputs: np.ndarray) -> np.nd
     if key not in _RESPONSES:
         if len(_RESPONSES) >= 8:
             _RESPONSES.pop(next(iter(_RESPONSES)))
-        _RESPONSES[key] = (lp, inputs, frequency_response(lp, freq_hz, inputs))   # lp, inputs: keep the ids alive
+        q = _cached_response(lp, freq_hz, inputs) if _PERSIST["on"] else frequency_response(lp, freq_hz, inputs)
+        _RESPONSES[key] = (lp, inputs, q)   # lp, inputs: keep the ids alive
     return _RESPONSES[key][2]
+
+
+def _stderr(message: str) -> None:
+    import sys
+    print(message, file=sys.stderr, flush=True)
+
+
+def _cached_response(lp: LinearPlant, freq_hz: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """:func:`frequency_response` through the on-disk cache (the same arrays, bit for bit)."""
+    import hashlib
+    from davi.model.cache import get_or_compute, source_files
+
+    def digest(*arrays) -> str:
+        h = hashlib.sha256()
+        for a in arrays:
+            a = np.ascontiguousarray(a)
+            h.update(f"{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+        return h.hexdigest()
+    inputs_key = {"plant": digest(lp.M, lp.K, lp.D), "inputs": digest(inputs), "freq_hz": digest(freq_hz)}
+    entry = get_or_compute("frequency-response", inputs_key, source_files("davi.model.linear"),
+                           lambda: {"q": frequency_response(lp, freq_hz, inputs)}, log=_stderr)
+    return entry["q"]
 
 
 def channel_response(lp: LinearPlant, channels, freq_hz, inputs: np.ndarray) -> np.ndarray:

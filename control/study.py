@@ -204,7 +204,7 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
     """
     from davi.control import study_report
-    from davi.control.cluster import dask_client, run_tasks
+    from davi.control.cluster import SHORT_TASK_PRIORITY, dask_client, run_tasks, task_key
     from davi.control.config import controller_config
     from davi.model.provenance import record_provenance
     from davi.model.step_logic import check_engine
@@ -236,11 +236,15 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
             if scheduler:
                 fill_cache(scenario, engine)
                 clock.mark("plant")
-            bounds = {cid: client.submit(bound_entry, preset, params, control_file, duration, run_options, cid,
-                                        pure=False)
-                      for cid in controllers}
-            infos, interrupted = run_tasks(client, specs, log=log,
-                                           meanwhile=(lambda: study_report.prepare_figures(preset, params, len(specs))) if figures else None)
+            bounds = {}
+
+            def meanwhile():            # the bounds after the runs (short tasks: they fill the end), then the figures' set-up
+                bounds.update({cid: client.submit(bound_entry, preset, params, control_file, duration, run_options,
+                                                  cid, pure=False, key=task_key(f"bound-{cid}"),
+                                                  priority=SHORT_TASK_PRIORITY) for cid in controllers})
+                if figures:
+                    study_report.prepare_figures(preset, params, len(specs))
+            infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile)
             clock.mark("runs")
             bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
             clock.mark("bounds")
@@ -276,6 +280,8 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
         log(format_timing(study["timing_s"]))
         return study
     finally:
+        from davi.control.secondary_path import persist_responses
+        persist_responses(False)             # warm_tasks' switch: for this study's plant only
         for thread in closing:
             thread.join()
 
@@ -289,7 +295,9 @@ def warm_tasks(scenario, engine: str, control, controllers) -> None:
         fill_cache(scenario, engine)
         return
     from davi.control.runs import _linear_engine, linear_model_of, make_controller
+    from davi.control.secondary_path import persist_responses
     import davi.model.simulate  # noqa: F401 - the run's imports (scipy.linalg among them)
+    persist_responses()          # the nominal plant's responses from the cache, here and in the forked workers
     _, lp = linear_model_of(scenario, log=_stderr)
     _linear_engine(scenario)
     from davi.control.config import controller_sensors
