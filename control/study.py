@@ -98,8 +98,7 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
     the runs' results by label, as :func:`load_results` reads them (read here when not given).
     """
     from davi.control.config import controller_config
-    from davi.control.metrics import (actuator_figures, harmonic_zone_rms, rms_change_pct, worst_window_change_db,
-                                      zone_points, zone_rms)
+    from davi.control.metrics import actuator_figures, harmonic_zone_rms, rms_change_pct, worst_window_change_db, zone_rms
     from davi.model.loads import HARMONICS, RotorLoad
     control = load_control(control_file)
     if results is None:
@@ -108,20 +107,13 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
         return {"preset": scenario.preset, "controllers": {i["label"].removeprefix("controller_"): _bare(i)
                                                            for i in infos}}
     passive = results["passive"]
-    zones = zone_points(control.zones, passive.sensor_names)
+    header = study_header(scenario, control, passive.sensor_names)
+    zones = header["zones"]
     rms_passive = zone_rms(passive, zones)
-    load = scenario.rotor_load
-    rotor = RotorLoad(load)
+    rotor = RotorLoad(scenario.rotor_load)
     present = [h for h in HARMONICS if np.any(rotor.harmonic_phasor(h) != 0)]
     harm_passive = {h: harmonic_zone_rms(passive, zones, h) for h in present}
-    case = {"case": load.case, "bomega_range_hz": list(rotor.frequency_range()), "duration_s": load.duration,
-            "hub_amplitudes": list(load.amplitudes), "hub_amplitudes_2": list(load.amplitudes_2)}
-    if load.case == "sweep":
-        case["sweep_hz"] = [load.sweep_start_hz, load.sweep_end_hz]
-    if load.case == "profile":
-        case["speed_profile"] = [list(p) for p in load.speed_profile]
-    study = {"preset": scenario.preset, "zones": zones, "load_case": case,
-             "engine": passive.meta.get("engine", "exudyn"),
+    study = {**header, "engine": passive.meta.get("engine", "exudyn"),
              "controllers": {"passive": {"rms_m_s2": rms_passive, "status": passive.meta["status"],
                                          "wall_time_s": passive.meta["wall_time_s"], **travel_statistics(passive)}}}
     for info in infos:
@@ -135,8 +127,7 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
         rms = zone_rms(res, zones)
         measured = {str(h): (rms_change_pct(harmonic_zone_rms(res, zones, h), harm_passive[h]) if h in present
                              else None) for h in HARMONICS}
-        entry = {"label": cfg.label, "error_sensors": b["error_sensors"], "status": res.meta["status"],
-                 "reference": b["reference"], "harmonics": b["harmonics"], "algorithm": b.get("algorithm"),
+        entry = {**figure_fields(cfg, b), "status": res.meta["status"], "reference": b["reference"], "harmonics": b["harmonics"], "algorithm": b.get("algorithm"),
                  "rms_m_s2": rms, "rms_change_pct": rms_change_pct(rms, rms_passive),
                  "worst_window_change_db": worst_window_change_db(res, passive, zones),
                  "optimal_rms_change_pct": b["optimal_rms_change_pct"],
@@ -149,6 +140,49 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
         entry.update(travel_statistics(res))
         study["controllers"][cid] = entry
     return study
+
+
+def study_header(scenario, control, sensor_names) -> dict:
+    """study.json's preset, zones (their points among ``sensor_names``) and load case."""
+    from davi.control.metrics import zone_points
+    from davi.model.loads import RotorLoad
+    load = scenario.rotor_load
+    case = {"case": load.case, "bomega_range_hz": list(RotorLoad(load).frequency_range()), "duration_s": load.duration,
+            "hub_amplitudes": list(load.amplitudes), "hub_amplitudes_2": list(load.amplitudes_2)}
+    if load.case == "sweep":
+        case["sweep_hz"] = [load.sweep_start_hz, load.sweep_end_hz]
+    if load.case == "profile":
+        case["speed_profile"] = [list(p) for p in load.speed_profile]
+    return {"preset": scenario.preset, "zones": zone_points(control.zones, sensor_names), "load_case": case}
+
+
+def figure_fields(cfg, bound: dict) -> dict:
+    """What the figures show of a controller besides its results: its label and error sensors."""
+    return {"label": cfg.label, "error_sensors": bound["error_sensors"]}
+
+
+def figure_study(scenario, control, sensor_names, bounds: dict, completed) -> dict:
+    """The part of study.json the figures read (:func:`study_header`, :func:`figure_fields`) for the
+    controllers ``completed`` that have a bound, before the tables exist (complete_entries keeps
+    the same ones)."""
+    from davi.control.config import controller_config
+    return {**study_header(scenario, control, sensor_names),
+            "controllers": {"passive": {}, **{cid: figure_fields(controller_config(control, cid), bounds[cid])
+                                              for cid in completed if cid in bounds}}}
+
+
+def expected_figures(scenario, control, sensor_names, controllers) -> dict:
+    """:func:`figure_study` as the study will probably end: every controller completed, its error
+    sensors those of the nominal plant (placed sensors differ: their maps are then drawn in one go)."""
+    from davi.control.config import controller_config
+    from davi.control.secondary_path import expand_channels
+    bounds = {}
+    for cid in controllers:
+        try:
+            bounds[cid] = {"error_sensors": expand_channels(controller_config(control, cid).channels, sensor_names)}
+        except Exception:        # noqa: BLE001 - only a guess: the bound task reports what is wrong
+            pass
+    return figure_study(scenario, control, sensor_names, bounds, controllers)
 
 
 def load_results(infos: list[dict]) -> dict:
@@ -224,13 +258,16 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
                         store=store, run_options=run_options)
     t0 = time.perf_counter()
     clock = PhaseClock()
+    drawer = study_report.FigureProcess.start(preset, params, len(specs)) if figures else None
     where = f"the Dask cluster at {scheduler}" if scheduler else f"a local Dask cluster of {jobs} worker(s)"
     log(f"study: {len(specs)} runs on {where}, engine {engine}, results in {out}")
     closing: list = []                       # the local cluster closes while the tables and figures are made
-    if not scheduler:                        # before the local workers start: forked, they inherit it
-        warm_tasks(scenario, engine, control, controllers)
-        clock.mark("plant")
     try:
+        if not scheduler:                    # before the local workers start: forked, they inherit it
+            sensor_names = warm_tasks(scenario, engine, control, controllers)
+            if drawer is not None and sensor_names is not None:
+                drawer.expect(expected_figures(scenario, control, sensor_names, controllers))
+            clock.mark("plant")
         with dask_client(scheduler, jobs, closing) as client:       # a scheduler that does not answer fails here, first
             clock.mark("cluster_start")
             if scheduler:
@@ -242,7 +279,7 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
                 bounds.update({cid: client.submit(bound_entry, preset, params, control_file, duration, run_options,
                                                   cid, pure=False, key=task_key(f"bound-{cid}"),
                                                   priority=SHORT_TASK_PRIORITY) for cid in controllers})
-                if figures:
+                if figures and drawer is None:
                     study_report.prepare_figures(preset, params, len(specs))
             infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile)
             clock.mark("runs")
@@ -250,6 +287,10 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
             clock.mark("bounds")
         clock.mark("cluster_close")
         results = load_results(infos)              # once, for the tables and the figures
+        if drawer is not None and "passive" in results and not interrupted:     # drawn while the tables are made
+            drawer.request(out, figure_study(scenario, control, results["passive"].sensor_names, bounds,
+                                             [i["label"].removeprefix("controller_") for i in infos
+                                              if i["label"] in results and i["label"] != "passive"]))
         study = tables(out, infos, scenario, bounds, control_file, log, results)
         clock.mark("tables")
         study["engine"] = engine
@@ -273,13 +314,21 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
         if "rms_m_s2" in shown["controllers"].get("passive", {}):
             log(study_report.format_tables(shown))
             if figures:
-                study_report.figures(out, shown, preset, params, log, results)
+                written, why = drawer.result() if drawer is not None else (None, "")
+                if written is None:
+                    if why:
+                        log(f"figures: {why}; drawing them here")
+                    written = study_report.figures(out, shown, preset, params, lambda m: None, results)
+                for path in written:
+                    log(f"wrote {path}")
                 clock.mark("figures")
                 study["timing_s"] = clock.summary()
                 write_study(out, study)        # again, with the figures' time
         log(format_timing(study["timing_s"]))
         return study
     finally:
+        if drawer is not None:
+            drawer.close()
         from davi.control.secondary_path import persist_responses
         persist_responses(False)             # warm_tasks' switch: for this study's plant only
         for thread in closing:
@@ -290,10 +339,11 @@ def warm_tasks(scenario, engine: str, control, controllers) -> None:
     """:func:`fill_cache`, and for the linear engine what every task does first, done once in this
     process before the local cluster forks its workers (control/cluster.py): the imports, the linear
     model and its engine, a controller's secondary path (the plant's frequency response over the
-    band, shared by every controller). Nothing here changes a result."""
+    band, shared by every controller). Nothing here changes a result. Returns the linear model's
+    sensor names (None for the Exudyn engine)."""
     if engine != "linear":
         fill_cache(scenario, engine)
-        return
+        return None
     from davi.control.runs import _linear_engine, linear_model_of, make_controller
     from davi.control.secondary_path import persist_responses
     import davi.model.simulate  # noqa: F401 - the run's imports (scipy.linalg among them)
@@ -307,6 +357,7 @@ def warm_tasks(scenario, engine: str, control, controllers) -> None:
             make_controller(lp, scenario, control, nominal[0])
         except Exception:         # noqa: BLE001 - only a warm-up: the run itself reports what is wrong
             pass
+    return list(lp.sensor_names)
 
 
 def _stderr(message: str) -> None:

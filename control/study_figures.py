@@ -162,25 +162,21 @@ def _panel_pixels(ax, skins: SkinGeometry, views: tuple) -> tuple[int, int]:
                                                             box.height * fig.get_figheight()))
 
 
-def _skins(ax, skins: SkinGeometry, values, views, norm, cmap, acc, strut):
-    """Two orthographic views of the fuselage stacked in one panel (e.g. top skin above the bottom skin),
-    faces turned away from the eye culled, near faces drawn over far ones, each face in the colour of
-    the mean of its vertices' values; error sensors marked on both. Returns the colour scale."""
-    from matplotlib.cm import ScalarMappable
+def _skin_frame(ax, skins: SkinGeometry, views, acc, strut) -> list:
+    """The run-independent part of a panel of two orthographic views of the fuselage stacked (e.g.
+    top skin above the bottom skin): limits at equal aspect, the error sensors' markers (returned),
+    the views' names, the x axis. :func:`_skin_image` draws the skins themselves."""
     views = tuple(views)
     xlim, ylim = skins.limits(views)
-    ids = skins.face_image(views, *_panel_pixels(ax, skins, views))
-    scale = ScalarMappable(norm=norm, cmap=cmap)
-    colours = scale.to_rgba(values[skins.faces].mean(axis=1), bytes=True)
-    image = np.where((ids >= 0)[..., None], colours[np.maximum(ids, 0)], np.uint8(0))
-    ax.imshow(image, extent=(*xlim, *ylim), origin="upper", interpolation="none")
+    _panel_pixels(ax, skins, views)
+    markers = []
     for part in skins.panel(views):
         view, shift, xy, offset = part["view"], part["shift"], part["xy"], part["offset"]
         for points, marker in ((acc, "o"), (strut, "^")):
             if len(points):
                 p = project(points, view) + shift
-                ax.scatter(p[:, 0], p[:, 1], s=36, marker=marker, facecolor="white", edgecolor="black",
-                           linewidths=1.1, zorder=5)
+                markers.append(ax.scatter(p[:, 0], p[:, 1], s=36, marker=marker, facecolor="white",
+                                          edgecolor="black", linewidths=1.1, zorder=5))
         ax.text(xy[:, 0].max() + 0.3, offset - 0.5 * np.ptp(xy[:, 1]), VIEWS[view][0].split("(")[-1].rstrip(")"),
                 fontsize=8, va="center", ha="left")
     ax.set_xlim(*xlim)
@@ -190,7 +186,21 @@ def _skins(ax, skins: SkinGeometry, values, views, norm, cmap, acc, strut):
     ax.set_xlabel("x [m] (nose at 0)", fontsize=8, labelpad=1)
     for side in ("left", "right", "top"):
         ax.spines[side].set_visible(False)
-    return scale
+    return markers
+
+
+def _skin_image(ax, skins: SkinGeometry, values, views, norm, cmap):
+    """The skins of a :func:`_skin_frame` panel, faces turned away from the eye culled, near faces over
+    far ones, each face in the colour of the mean of its vertices' values (an image under the
+    markers). Returns (the colour scale, the image)."""
+    from matplotlib.cm import ScalarMappable
+    views = tuple(views)
+    xlim, ylim = skins.limits(views)
+    ids = skins.face_image(views, *_panel_pixels(ax, skins, views))
+    scale = ScalarMappable(norm=norm, cmap=cmap)
+    colours = scale.to_rgba(values[skins.faces].mean(axis=1), bytes=True)
+    image = np.where((ids >= 0)[..., None], colours[np.maximum(ids, 0)], np.uint8(0))
+    return scale, ax.imshow(image, extent=(*xlim, *ylim), origin="upper", interpolation="none")
 
 
 def _change_limit(changes) -> float:
@@ -215,11 +225,57 @@ def rms_maps(out: Path, study: dict, scene_file: Path, results: dict | None = No
 def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | None = None):
     """Fig. 9 over every fuselage vertex, one row per run: RMS |a| (top skin above the bottom skin) and its
     change vs passive; the passive row shows its RMS seen from both sides instead; error sensors marked."""
+    frame = rms_maps_frame(study, scene_file)
+    rms_maps_fill(frame, out, study, scene_file, results)
+    return frame["figure"]
+
+
+def _map_runs(study: dict) -> list[tuple[str, dict | None]]:
+    return [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
+
+
+def map_inputs(study: dict) -> tuple:
+    """What :func:`rms_maps_frame` draws of ``study`` (two studies with the same share its frame)."""
+    return (study["preset"], load_case_text(study),
+            tuple((lab, run_title(lab, entry)) for lab, entry in _map_runs(study)))
+
+
+def rms_maps_frame(study: dict, scene_file: Path) -> dict:
+    """The RMS maps' figure without what depends on the results (the skins' images and the colour
+    bars, :func:`rms_maps_fill`): {"figure", "axes", "bars" (the colour bars' rectangles), "markers"
+    (the error sensors' marker collections, drawn over the images)}."""
     plt = pyplot()
-    from matplotlib.colors import LogNorm, Normalize
     from matplotlib.lines import Line2D
-    skins, c, names, positions = scene_skins(scene_file)
-    runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
+    skins, _, names, positions = scene_skins(scene_file)
+    runs = _map_runs(study)
+    fig, axes, bars = _rms_maps_layout(plt, len(runs))
+    markers = []
+    for row, (lab, entry) in zip(axes, runs):
+        acc, strut = _error_points(entry, names, positions)
+        title = run_title(lab, entry)
+        markers += _skin_frame(row[0], skins, ("top", "bottom"), acc, strut)
+        row[0].set_title(f"{title}\nRMS |a|: top skin seen from above, bottom skin seen from below", fontsize=10)
+        if entry is None:
+            markers += _skin_frame(row[1], skins, ("left", "right"), acc, strut)
+            row[1].set_title(f"{title}\nRMS |a|: left (port) side above, right (starboard) side below", fontsize=10)
+        else:
+            markers += _skin_frame(row[1], skins, ("top", "bottom"), acc, strut)
+            row[1].set_title(f"{title}\nRMS change vs passive: top skin above, bottom skin below", fontsize=10)
+    fig.suptitle(f"RMS acceleration over the fuselage surface ({study['preset']} preset)\n{load_case_text(study)}",
+                 fontsize=14, y=1.0 - 0.12 / fig.get_figheight(), va="top")
+    handles = [Line2D([], [], marker="o", ls="", mfc="white", mec="black", label="error accelerometer"),
+               Line2D([], [], marker="^", ls="", mfc="white", mec="black", label="strut-force sensor (at its fitting)")]
+    fig.legend(handles=handles, loc="upper right", fontsize=10, ncol=1)
+    return {"figure": fig, "axes": axes, "bars": bars, "markers": markers}
+
+
+def rms_maps_fill(frame: dict, out: Path, study: dict, scene_file: Path, results: dict | None = None) -> tuple:
+    """Add to an :func:`rms_maps_frame` of ``study`` the runs' skins and the colour bars; returns the
+    artists added: (the images, the colour bars' axes)."""
+    from matplotlib.colors import LogNorm, Normalize
+    skins, c, _, _ = scene_skins(scene_file)
+    fig, axes, bars = frame["figure"], frame["axes"], frame["bars"]
+    runs = _map_runs(study)
     c_rows, columns = c
     rms = {lab: vertex_rms(c_rows, _result(out, results, lab).qdd_second_moment, columns) for lab, _ in runs}
     change = {lab: 100.0 * (rms[lab] / rms["passive"] - 1.0) for lab, entry in runs if entry is not None}
@@ -227,35 +283,27 @@ def rms_maps_figure(out: Path, study: dict, scene_file: Path, results: dict | No
     norm_abs = LogNorm(max(np.percentile(every, 1), 1e-9), np.percentile(every, 99.5), clip=True)
     limit = _change_limit(list(change.values()))
     norm_change = Normalize(-limit, limit, clip=True)
-    fig, axes, bars = _rms_maps_layout(plt, len(runs))
     abs_coll = change_coll = None
+    added, bar_axes = [], []
     for row, (lab, entry) in zip(axes, runs):
-        acc, strut = _error_points(entry, names, positions)
-        title = run_title(lab, entry)
-        abs_coll = _skins(row[0], skins, rms[lab], ("top", "bottom"), norm_abs, "viridis", acc, strut)
-        row[0].set_title(f"{title}\nRMS |a|: top skin seen from above, bottom skin seen from below", fontsize=10)
+        abs_coll, image = _skin_image(row[0], skins, rms[lab], ("top", "bottom"), norm_abs, "viridis")
+        added.append(image)
         if entry is None:
-            _skins(row[1], skins, rms[lab], ("left", "right"), norm_abs, "viridis", acc, strut)
-            row[1].set_title(f"{title}\nRMS |a|: left (port) side above, right (starboard) side below", fontsize=10)
+            added.append(_skin_image(row[1], skins, rms[lab], ("left", "right"), norm_abs, "viridis")[1])
         else:
-            change_coll = _skins(row[1], skins, change[lab], ("top", "bottom"), norm_change, "RdBu_r",
-                                 acc, strut)
-            row[1].set_title(f"{title}\nRMS change vs passive: top skin above, bottom skin below", fontsize=10)
-    fig.suptitle(f"RMS acceleration over the fuselage surface ({study['preset']} preset)\n{load_case_text(study)}",
-                 fontsize=14, y=1.0 - 0.12 / fig.get_figheight(), va="top")
+            change_coll, image = _skin_image(row[1], skins, change[lab], ("top", "bottom"), norm_change, "RdBu_r")
+            added.append(image)
     bar = fig.colorbar(abs_coll, cax=fig.add_axes(bars[0]), label="RMS |a| over the run [m/s²] (log scale)",
                        orientation="horizontal")
     from matplotlib.ticker import FormatStrFormatter, LogLocator, NullFormatter
     bar.ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))   # 0.05, 0.1, 0.2, 0.5, ...
     bar.ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
     bar.ax.xaxis.set_minor_formatter(NullFormatter())
+    bar_axes.append(bar.ax)
     if change_coll is not None:
-        fig.colorbar(change_coll, cax=fig.add_axes(bars[1]), orientation="horizontal", extend="both",
-                     label=f"RMS change vs passive [%] (clipped at ±{limit:g} %)")
-    handles = [Line2D([], [], marker="o", ls="", mfc="white", mec="black", label="error accelerometer"),
-               Line2D([], [], marker="^", ls="", mfc="white", mec="black", label="strut-force sensor (at its fitting)")]
-    fig.legend(handles=handles, loc="upper right", fontsize=10, ncol=1)
-    return fig
+        bar_axes.append(fig.colorbar(change_coll, cax=fig.add_axes(bars[1]), orientation="horizontal", extend="both",
+                                     label=f"RMS change vs passive [%] (clipped at ±{limit:g} %)").ax)
+    return added, bar_axes
 
 
 # the rms_maps layout [in]: fixed (a layout engine's text measurements cost as much as the drawing)

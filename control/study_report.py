@@ -68,21 +68,114 @@ def prepare_figures(preset: str, params=None, runs: int | None = None) -> None:
     prepare(_scene(preset, params), runs)
 
 
-def figures(out: Path, study: dict, preset: str, params=None, log=print, results: dict | None = None) -> list[Path]:
-    """Write the study's figures; ``results``: the runs' results by label (read from ``out`` when not given).
+def figures(out: Path, study: dict, preset: str, params=None, log=print, results: dict | None = None,
+            maps=None) -> list[Path]:
+    """Write the study's figures; ``results``: the runs' results by label (read from ``out`` when not
+    given); ``maps``: the RMS maps' :class:`~davi.control.prepared_maps.PreparedMaps` for ``study``.
 
     The time histories are drawn in a forked copy of this process while this one draws the RMS
     maps (a core each); where the platform cannot fork, or the copy fails, one after the other."""
     from davi.control.study_figures import rms_maps, time_histories
     scene = _scene(preset, params)
     histories = in_forked_process(lambda: time_histories(out, study, results))
-    paths = [rms_maps(out, study, scene, results)]
+    paths = [maps.save(out, study, results) if maps is not None else rms_maps(out, study, scene, results)]
     if histories is None or not histories():
         time_histories(out, study, results)
     paths.append(out / "time_histories.png")
     for p in paths:
         log(f"wrote {p}")
     return paths
+
+
+class FigureProcess:
+    """The study's figures drawn by a process forked when the study starts (where the platform can
+    fork). While the command loads the plant and starts the cluster, on the core it leaves free, the
+    process sets the figures up (:func:`prepare_figures`: matplotlib, the scene, the skins); given
+    the expected study (:meth:`expect`) it renders the RMS maps' frame (control/prepared_maps.py)
+    while the runs compute; :meth:`draw` then has it write the figures (the time histories in a
+    fork of it beside the RMS maps). Forked before any Dask or Exudyn thread exists. Ctrl-C or
+    SIGTERM end it (the command keeps what it computed); :meth:`close` ends it in any case."""
+
+    def __init__(self, preset: str, params=None, runs: int | None = None):
+        import multiprocessing
+        context = multiprocessing.get_context("fork")
+        self.connection, child_end = context.Pipe()
+        self.process = context.Process(target=_quiet_child, name="davi-figures", daemon=False,   # it forks too
+                                       args=(lambda: _figure_child(child_end, preset, params, runs),))
+        self.process.start()
+        child_end.close()
+        self.pending = False
+
+    @classmethod
+    def start(cls, preset: str, params=None, runs: int | None = None) -> "FigureProcess | None":
+        """A started figure process, or None where the platform cannot fork."""
+        import multiprocessing
+        return cls(preset, params, runs) if "fork" in multiprocessing.get_all_start_methods() else None
+
+    def expect(self, study: dict) -> None:
+        """The figures will probably be those of ``study`` (study.json's header and the controllers'
+        labels and error sensors): render what of them does not depend on the results."""
+        self._send(("expect", study))
+
+    def request(self, out: Path, study: dict) -> None:
+        """Start drawing ``study``'s figures (the part of study.json they read) from the result files in ``out``."""
+        self.pending = self._send(("draw", str(out), study))
+
+    def result(self) -> tuple[list[Path] | None, str]:
+        """(paths written, "") or (None, why not) of the :meth:`request`; the process ends."""
+        try:
+            if not self.pending:
+                return None, "no figures requested"
+            try:
+                reply = self.connection.recv()
+            except (OSError, EOFError) as exc:
+                return None, f"the figure process ended ({type(exc).__name__}, exit code {self.process.exitcode})"
+            return (None, reply["error"]) if "error" in reply else ([Path(p) for p in reply["paths"]], "")
+        finally:
+            self.close()
+
+    def _send(self, message) -> bool:
+        try:
+            self.connection.send(message)
+            return True
+        except OSError:             # the process ended: result() says so, the command draws them itself
+            return False
+
+    def close(self) -> None:
+        """End the process (now, if it is still waiting or drawing)."""
+        if self.process.is_alive():
+            self.process.terminate()
+        self.process.join()
+        self.connection.close()
+
+
+def _figure_child(connection, preset: str, params, runs) -> None:
+    """:class:`FigureProcess`'s work: set up, then answer its messages until "draw" or the end of the pipe."""
+    try:
+        prepare_figures(preset, params, runs)
+    except Exception:        # noqa: BLE001 - only the set-up done ahead: figures() does it again and reports
+        pass
+    prepared = None
+    while True:
+        try:
+            message = connection.recv()
+        except EOFError:
+            return
+        if message[0] == "expect":
+            try:
+                from davi.control.prepared_maps import PreparedMaps
+                prepared = PreparedMaps(message[1], _scene(preset, params))
+            except Exception:   # noqa: BLE001 - then the maps are drawn in one go
+                prepared = None
+            continue
+        out, study = Path(message[1]), message[2]
+        try:
+            maps = prepared if prepared is not None and prepared.fits(study) else None
+            paths = figures(out, study, preset, params, log=lambda m: None, maps=maps)
+            connection.send({"paths": [str(p) for p in paths]})
+        except Exception as exc:  # noqa: BLE001 - reported by the command, which then draws them itself
+            connection.send({"error": f"{type(exc).__name__}: {exc}"})
+        return
 
 
 def in_forked_process(work):

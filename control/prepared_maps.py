@@ -1,0 +1,53 @@
+"""The RMS maps drawn in two steps: what does not depend on the results while the runs compute, the
+rest when they are done.
+
+:class:`PreparedMaps` builds the figure's frame (:func:`~davi.control.study_figures.rms_maps_frame`:
+layout, titles, axes, views' names, legend) and renders it once without the error sensors' markers;
+:meth:`PreparedMaps.save` then restores that picture, adds the skins' images and the colour bars
+(:func:`~davi.control.study_figures.rms_maps_fill`) and draws only them and the markers over it
+(Agg blitting) before writing the PNG as ``savefig`` does. The picture is the one-shot drawing's
+except where a frame artist lies under a skin's opaque pixels (none with the fixed layout).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from davi.control.study_figures import MAP_DPI, map_inputs, rms_maps_fill, rms_maps_frame
+
+
+class PreparedMaps:
+    """The RMS maps of studies drawing :func:`map_inputs` of ``study``, their frame rendered ahead."""
+
+    def __init__(self, study: dict, scene_file: Path):
+        self.inputs, self.scene_file = map_inputs(study), scene_file
+        self.frame = rms_maps_frame(study, scene_file)
+        canvas = self.frame["figure"].canvas
+        for m in self.frame["markers"]:
+            m.set_visible(False)
+        canvas.draw()
+        self.background = canvas.copy_from_bbox(self.frame["figure"].bbox)
+        for m in self.frame["markers"]:
+            m.set_visible(True)
+
+    def fits(self, study: dict) -> bool:
+        """Whether ``study``'s maps have this frame (the same runs, titles and load case)."""
+        return map_inputs(study) == self.inputs
+
+    def save(self, out: Path, study: dict, results: dict | None = None) -> Path:
+        """Write ``out/rms_maps.png`` of ``study`` (which :meth:`fits`) once; the figure is closed after."""
+        import matplotlib.image
+        import matplotlib.pyplot as plt
+        fig = self.frame["figure"]
+        canvas = fig.canvas
+        canvas.restore_region(self.background)
+        images, bars = rms_maps_fill(self.frame, out, study, self.scene_file, results)
+        for artist in images + self.frame["markers"] + bars:       # in the one-shot drawing's order
+            fig.draw_artist(artist)
+        path = out / "rms_maps.png"
+        # as Figure.savefig(path, dpi=MAP_DPI) writes the canvas (zlib level 1: figure_style.save_figure)
+        matplotlib.image.imsave(path, np.asarray(canvas.buffer_rgba()), format="png", origin="upper", dpi=MAP_DPI,
+                                pil_kwargs={"compress_level": 1})
+        plt.close(fig)
+        return path
