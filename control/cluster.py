@@ -146,11 +146,12 @@ def task_key(label: str) -> str:
     return f"davi-study-{time.time_ns()}-{label}"
 
 
-def run_tasks(client, specs: list, log=print, meanwhile=None) -> tuple[list[dict], bool]:
+def run_tasks(client, specs: list, log=print, meanwhile=None, on_result=None) -> tuple[list[dict], bool]:
     """Run ``specs`` as tasks on ``client``; (one summary per spec in the order given, interrupted by Ctrl-C?).
 
     ``meanwhile``: a function called once the tasks are submitted (this process's own work while the
     workers compute, e.g. the figures' preparation); an exception in it is logged, not raised.
+    ``on_result``: called with the summary of each run that saved a result, as it comes.
 
     A summary without ``path`` is a run without a result: ``status`` says "failed: ..." (with the
     run's ``parameters``) or "cancelled"."""
@@ -179,6 +180,8 @@ def run_tasks(client, specs: list, log=print, meanwhile=None) -> tuple[list[dict
                 info = _failed(spec, exc)
                 log(f"run {spec.label} failed with parameters {spec.parameters()}: {type(exc).__name__}: {exc}")
             done[spec.label] = info
+            if on_result is not None and info.get("path"):
+                on_result(info)
             elapsed = time.perf_counter() - t0
             left = elapsed / len(done) * (len(specs) - len(done))
             log(f"[{len(done)}/{len(specs)}] {info['label']}: {info['status']} ({info['wall_time_s']:.1f} s); "

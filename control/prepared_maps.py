@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from davi.control.study_figures import MAP_DPI, map_inputs, rms_maps_fill, rms_maps_frame
+from davi.control.study_figures import MAP_DPI, map_inputs, map_rms, rms_maps_fill, rms_maps_frame
 
 
 class PreparedMaps:
@@ -22,6 +22,7 @@ class PreparedMaps:
 
     def __init__(self, study: dict, scene_file: Path):
         self.inputs, self.scene_file = map_inputs(study), scene_file
+        self.rms: dict = {}              # {label: map_rms} of the runs given to add()
         self.frame = rms_maps_frame(study, scene_file)
         canvas = self.frame["figure"].canvas
         for m in self.frame["markers"]:
@@ -30,6 +31,10 @@ class PreparedMaps:
         self.background = canvas.copy_from_bbox(self.frame["figure"].bbox)
         for m in self.frame["markers"]:
             m.set_visible(True)
+
+    def add(self, label: str, res) -> None:
+        """Reduce a run's result to its map values now (while the other runs compute)."""
+        self.rms[label] = map_rms(self.scene_file, res)
 
     def fits(self, study: dict) -> bool:
         """Whether ``study``'s maps have this frame (the same runs, titles and load case)."""
@@ -42,7 +47,7 @@ class PreparedMaps:
         fig = self.frame["figure"]
         canvas = fig.canvas
         canvas.restore_region(self.background)
-        images, bars = rms_maps_fill(self.frame, out, study, self.scene_file, results)
+        images, bars = rms_maps_fill(self.frame, out, study, self.scene_file, results, self.rms)
         for artist in images + self.frame["markers"] + bars:       # in the one-shot drawing's order
             fig.draw_artist(artist)
         path = out / "rms_maps.png"

@@ -281,7 +281,8 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
                                                   priority=SHORT_TASK_PRIORITY) for cid in controllers})
                 if figures and drawer is None:
                     study_report.prepare_figures(preset, params, len(specs))
-            infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile)
+            infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile, on_result=(
+                (lambda info: drawer.finished(info["label"], info["path"])) if drawer is not None else None))
             clock.mark("runs")
             bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
             clock.mark("bounds")

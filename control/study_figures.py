@@ -269,15 +269,23 @@ def rms_maps_frame(study: dict, scene_file: Path) -> dict:
     return {"figure": fig, "axes": axes, "bars": bars, "markers": markers}
 
 
-def rms_maps_fill(frame: dict, out: Path, study: dict, scene_file: Path, results: dict | None = None) -> tuple:
+def map_rms(scene_file: Path, res) -> np.ndarray:
+    """(Nv,) RMS |a| over the run of each skin vertex of the scene (what the maps show of a run)."""
+    c_rows, columns = scene_skins(scene_file)[1]
+    return vertex_rms(c_rows, res.qdd_second_moment, columns)
+
+
+def rms_maps_fill(frame: dict, out: Path, study: dict, scene_file: Path, results: dict | None = None,
+                  rms_of: dict | None = None) -> tuple:
     """Add to an :func:`rms_maps_frame` of ``study`` the runs' skins and the colour bars; returns the
-    artists added: (the images, the colour bars' axes)."""
+    artists added: (the images, the colour bars' axes). ``rms_of``: {label: :func:`map_rms`} of the
+    runs already reduced."""
     from matplotlib.colors import LogNorm, Normalize
-    skins, c, _, _ = scene_skins(scene_file)
+    skins = scene_skins(scene_file)[0]
     fig, axes, bars = frame["figure"], frame["axes"], frame["bars"]
     runs = _map_runs(study)
-    c_rows, columns = c
-    rms = {lab: vertex_rms(c_rows, _result(out, results, lab).qdd_second_moment, columns) for lab, _ in runs}
+    rms = {lab: (rms_of or {}).get(lab) for lab, _ in runs}
+    rms = {lab: v if v is not None else map_rms(scene_file, _result(out, results, lab)) for lab, v in rms.items()}
     change = {lab: 100.0 * (rms[lab] / rms["passive"] - 1.0) for lab, entry in runs if entry is not None}
     every = np.concatenate(list(rms.values()))
     norm_abs = LogNorm(max(np.percentile(every, 1), 1e-9), np.percentile(every, 99.5), clip=True)

@@ -117,6 +117,10 @@ class FigureProcess:
         labels and error sensors): render what of them does not depend on the results."""
         self._send(("expect", study))
 
+    def finished(self, label: str, path: str) -> None:
+        """Run ``label``'s result is saved at ``path``: read it and reduce it for the figures now."""
+        self._send(("result", label, path))
+
     def request(self, out: Path, study: dict) -> None:
         """Start drawing ``study``'s figures (the part of study.json they read) from the result files in ``out``."""
         self.pending = self._send(("draw", str(out), study))
@@ -155,12 +159,21 @@ def _figure_child(connection, preset: str, params, runs) -> None:
         prepare_figures(preset, params, runs)
     except Exception:        # noqa: BLE001 - only the set-up done ahead: figures() does it again and reports
         pass
-    prepared = None
+    prepared, results = None, {}
     while True:
         try:
             message = connection.recv()
         except EOFError:
             return
+        if message[0] == "result":
+            try:
+                from davi.model.results import SimulationResult
+                results[message[1]] = SimulationResult.load(message[2])
+                if prepared is not None:
+                    prepared.add(message[1], results[message[1]])
+            except Exception:   # noqa: BLE001 - then the figures read it again and report
+                results.pop(message[1], None)
+            continue
         if message[0] == "expect":
             try:
                 from davi.control.prepared_maps import PreparedMaps
@@ -171,7 +184,7 @@ def _figure_child(connection, preset: str, params, runs) -> None:
         out, study = Path(message[1]), message[2]
         try:
             maps = prepared if prepared is not None and prepared.fits(study) else None
-            paths = figures(out, study, preset, params, log=lambda m: None, maps=maps)
+            paths = figures(out, study, preset, params, log=lambda m: None, results=results, maps=maps)
             connection.send({"paths": [str(p) for p in paths]})
         except Exception as exc:  # noqa: BLE001 - reported by the command, which then draws them itself
             connection.send({"error": f"{type(exc).__name__}: {exc}"})
