@@ -118,3 +118,23 @@ def test_skins_cull_the_faces_turned_away():
     centers = verts[faces].mean(axis=1)[:, 2]
     assert np.all(centers[top] > -1.0 + 1e-9) and np.any(centers[top] == 1.0)
     assert np.all(centers[bottom] < 1.0 - 1e-9) and set(top).isdisjoint(bottom)
+
+
+def test_prepared_maps_draw_the_one_shot_picture(study, tmp_path):
+    """The RMS maps' frame rendered ahead and the skins blitted over it (the study's figure process)
+    give the very pixels of the one-shot drawing; a study with other titles does not fit the frame."""
+    import matplotlib.image
+    from davi.control.prepared_maps import PreparedMaps
+    from davi.model.results import SimulationResult
+    folder, data, scene = study
+    one_shot = matplotlib.image.imread(rms_maps(folder, data, scene))
+    prepared = PreparedMaps(data, scene)
+    assert prepared.fits(data)
+    other = {**data, "controllers": {**data["controllers"], "1": {**data["controllers"]["1"], "label": "other set"}}}
+    assert not prepared.fits(other)
+    for label in ("passive", "controller_1"):          # reduced as they come, the last one read at the end
+        prepared.add(label, SimulationResult.load(folder / f"{label}.npz"))
+    for f in folder.glob("*.npz"):
+        (tmp_path / f.name).write_bytes(f.read_bytes())
+    blitted = matplotlib.image.imread(prepared.save(tmp_path, data))
+    assert blitted.shape == one_shot.shape and np.array_equal(blitted, one_shot)
