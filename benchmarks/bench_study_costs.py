@@ -6,8 +6,10 @@ Runs the whole command once (wall and CPU time, every process included), then ti
 by one in this process, CPU and wall, best of ``--repeats``: the interpreter and the CLI's imports
 (a subprocess), the work done before the workers start (imports, linear model, engine, a secondary
 path), the local cluster's start and close with a trivial task, each run task (warm, as in a
-forked worker), each bound task, the tables, and the figures (preparation, RMS maps, time
-histories). The sum of the CPU times over the cores is the wall time the study cannot go below
+forked worker), each bound task, the tables, and the figures (set-up, the RMS maps in one go and
+in their two steps: the frame rendered while the runs compute, the skins blitted at the end; the
+time histories). It prints the whole command's own ``timing_s`` too (its total minus its runs:
+what the command adds to the tasks). The sum of the CPU times over the cores is the wall time the study cannot go below
 on this machine with this code; the command's own wall time shows what scheduling and the other
 processes on the machine add. Compare within one invocation: the machine may be shared.
 """
@@ -80,22 +82,40 @@ def costs(preset: str, jobs: int, repeats: int, out: Path) -> dict:
     rows["tables (results read + metrics)"] = _best(repeats, lambda: tables(out, infos, scenario, bounds, None,
                                                                             lambda m: None, load_results(infos)))
     from davi.control import study_report
+    from davi.control.prepared_maps import PreparedMaps
     from davi.control.study import complete_entries
     from davi.control.study_figures import rms_maps, time_histories
     results, shown = load_results(infos), complete_entries(study)
-    rows["figures: preparation (matplotlib, scene, skins)"] = _best(1, lambda: study_report.prepare_figures(
+    rows["figures: set-up (matplotlib, scene, skins; the figure process)"] = _best(1, lambda: study_report.prepare_figures(
         preset, None, len(labels)))
     scene = study_report._scene(preset)
-    rows["figures: RMS maps"] = _best(repeats, lambda: rms_maps(out, shown, scene, results))
+    rows["figures: RMS maps in one go"] = _best(repeats, lambda: rms_maps(out, shown, scene, results))
+    prepared: list = []
+    rows["figures: RMS maps' frame (while the runs compute)"] = _best(repeats, lambda: prepared.append(
+        PreparedMaps(shown, scene)))
+    for maps in prepared:
+        for label, res in results.items():
+            maps.add(label, res)
+    rows["figures: RMS maps' skins, blitted (at the end)"] = _best(repeats, lambda: prepared.pop().save(out, shown,
+                                                                                                       results))
     rows["figures: time histories (a forked process)"] = _best(repeats, lambda: time_histories(out, shown, results))
-    return {k: {"wall_s": w, "cpu_s": c} for k, (w, c) in rows.items()}
+    return {k: {"wall_s": w, "cpu_s": c} for k, (w, c) in rows.items()}, study["timing_s"]
 
 
-def print_costs(rows: dict, jobs: int) -> None:
-    print(f"{'part':58s} {'wall [s]':>9s} {'CPU [s]':>9s}")
+ALTERNATIVES = ("figures: RMS maps in one go",)     # what the study does not do when it can fork
+
+
+def print_costs(rows: dict, jobs: int, timing: dict) -> None:
+    print(f"{'part':64s} {'wall [s]':>9s} {'CPU [s]':>9s}")
     for k, v in rows.items():
-        print(f"{k:58s} {v['wall_s']:9.3f} {v['cpu_s']:9.3f}")
-    parts = {k: v["cpu_s"] for k, v in rows.items() if k != "whole command"}
+        print(f"{k:64s} {v['wall_s']:9.3f} {v['cpu_s']:9.3f}" + ("  (not in the sum)" if k in ALTERNATIVES else ""))
+    wall, cpu = timing["wall"], timing["cpu"]
+    print("\nthe whole command's study.json timing_s [s]:")
+    print("  wall: " + ", ".join(f"{k} {v:.2f}" for k, v in wall.items()))
+    print("  cpu:  " + ", ".join(f"{k} {v:.2f}" for k, v in cpu.items()))
+    print(f"  total minus runs: {wall['total'] - wall['runs']:.2f} s wall, {cpu['total'] - cpu['runs']:.2f} s CPU "
+          "(this process; the figure process's work is under 'figures' only where it kept the command waiting)")
+    parts = {k: v["cpu_s"] for k, v in rows.items() if k != "whole command" and k not in ALTERNATIVES}
     tasks = sum(v for k, v in parts.items() if k.startswith(("run task", "bound task")))
     total = sum(parts.values())
     cores = min(jobs, os.cpu_count() or 1)
@@ -115,10 +135,10 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    rows = costs(a.preset, a.jobs, a.repeats, out)
-    print_costs(rows, a.jobs)
+    rows, timing = costs(a.preset, a.jobs, a.repeats, out)
+    print_costs(rows, a.jobs, timing)
     if a.json:
-        Path(a.json).write_text(json.dumps(rows, indent=1))
+        Path(a.json).write_text(json.dumps({"parts": rows, "timing_s": timing}, indent=1))
     return 0
 
 

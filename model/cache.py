@@ -73,8 +73,40 @@ def _imports(module: str, path: Path) -> set[str]:
     stat = path.stat()
     key = (module, str(path), stat.st_mtime_ns, stat.st_size)
     if key not in _IMPORTS:
-        _IMPORTS[key] = _parse_imports(module, path)
+        contents = f"{module}:{hashlib.sha256(path.read_bytes()).hexdigest()}"
+        scans = _stored_scans()
+        if contents not in scans:
+            scans[contents] = sorted(_parse_imports(module, path))
+            _SCANS["added"] = True
+        _IMPORTS[key] = set(scans[contents])
     return _IMPORTS[key]
+
+
+SCANS_FILE = "import-scans.json"    # {"module:SHA-256 of its file": [its davi.model imports]} (a parse: 2 ms a file)
+_SCANS: dict = {"scans": None, "added": False}
+
+
+def _stored_scans() -> dict:
+    """The import scans stored in the cache folder, read once per process (empty when there are
+    none or they are unreadable; keyed by file contents, so never stale)."""
+    if _SCANS["scans"] is None:
+        try:
+            scans = json.loads((cache_dir() / SCANS_FILE).read_text(encoding="utf-8"))
+        except (OSError, ValueError):     # ParameterError too (an unusable folder): the entry's own use reports it
+            scans = {}
+        ok = isinstance(scans, dict) and all(isinstance(v, list) and all(isinstance(x, str) for x in v)
+                                             for v in scans.values())
+        _SCANS["scans"] = scans if ok else {}
+    return _SCANS["scans"]
+
+
+def _store_scans() -> None:
+    """Write the scans back when this process added some (atomically; a failure only costs the parse next time)."""
+    if _SCANS["added"]:
+        _SCANS["added"] = False
+        text = json.dumps(_SCANS["scans"], sort_keys=True).encode()
+        with contextlib.suppress(OSError, ValueError):
+            write_atomic(cache_dir() / SCANS_FILE, lambda fh: fh.write(text))
 
 
 def _parse_imports(module: str, path: Path) -> set[str]:
@@ -95,7 +127,9 @@ def _parse_imports(module: str, path: Path) -> set[str]:
 
 
 def source_files(*modules: str) -> list[Path]:
-    """Source files of ``modules`` and of every ``davi.model`` module they import, transitively."""
+    """Source files of ``modules`` and of every ``davi.model`` module they import, transitively
+    (each file's imports parsed once per file contents: the scans are kept in ``import-scans.json``
+    of the cache folder)."""
     todo, seen, files = list(modules), set(), []
     while todo:
         name = todo.pop()
@@ -108,6 +142,7 @@ def source_files(*modules: str) -> list[Path]:
         path = Path(spec.origin)
         files.append(path)
         todo.extend(_imports(name, path))
+    _store_scans()
     return sorted(files)
 
 

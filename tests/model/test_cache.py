@@ -173,6 +173,27 @@ def test_imports_found_in_every_nested_block_and_rescanned_after_an_edit(tmp_pat
     assert cache._imports("davi.model.mod", src) == {"davi.model.equilibrium"}
 
 
+def test_import_scans_are_stored_by_file_contents(tmp_path, monkeypatch):
+    """A new process reads the import scans stored in the cache folder instead of parsing the files
+    again; an edited file (other contents) is parsed."""
+    monkeypatch.setenv("DAVI_CACHE", str(tmp_path / "cache"))
+    parsed, parse = [], cache._parse_imports
+    monkeypatch.setattr(cache, "_parse_imports", lambda m, p: parsed.append(p.read_text()) or parse(m, p))
+
+    def new_process():
+        monkeypatch.setattr(cache, "_SCANS", {"scans": None, "added": False})
+        monkeypatch.setattr(cache, "_IMPORTS", {})
+    src = tmp_path / "mod.py"
+    src.write_text("from davi.model import params\n")
+    new_process()
+    assert cache._imports("davi.model.mod", src) == {"davi.model.params"} and len(parsed) == 1
+    cache._store_scans()
+    new_process()
+    assert cache._imports("davi.model.mod", src) == {"davi.model.params"} and len(parsed) == 1
+    src.write_text("from davi.model import loads\n")
+    assert cache._imports("davi.model.mod", src) == {"davi.model.loads"} and len(parsed) == 2
+
+
 def test_two_processes_compute_once(tmp_path):
     script = textwrap.dedent(f"""
         import sys, time, numpy as np
