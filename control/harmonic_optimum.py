@@ -37,6 +37,7 @@ __all__ = [
     "constrained_harmonic_control",
     "fxlms_steady_state",
     "harmonic_cost",
+    "optimal_amplitudes",
     "optimal_harmonic_control",
 ]
 
@@ -111,14 +112,7 @@ def optimal_harmonic_control(G, d, sensor_weights=None, effort_weight=0.0) -> Ha
     Returns a :class:`HarmonicOptimum`.
     """
     G, d, q, beta = _as_inputs(G, d, sensor_weights, effort_weight)
-    E, R = G.shape
-    sq = np.sqrt(q)
-    A = sq[:, None] * G
-    b = -sq * d
-    if beta > 0:
-        A = np.vstack([A, np.sqrt(beta) * np.eye(R)])
-        b = np.concatenate([b, np.zeros(R, dtype=complex)])
-    u = np.linalg.lstsq(A, b, rcond=None)[0]
+    u = _optimal_u(G, d, q, beta)
     e = d + G @ u
     j_err = float(np.sum(q * np.abs(e) ** 2))
     j_d = float(np.sum(q * np.abs(d) ** 2))
@@ -131,6 +125,34 @@ def optimal_harmonic_control(G, d, sensor_weights=None, effort_weight=0.0) -> Ha
         u=u, residual=e, j_min=j_err + beta * float(np.sum(np.abs(u) ** 2)),
         j_error=j_err, j_disturbance=j_d, attenuation_db=att,
         total_attenuation_db=float(total), effort_weight=beta)
+
+
+def _optimal_u(G: np.ndarray, d: np.ndarray, q: np.ndarray, beta: float) -> np.ndarray:
+    """The optimum u of :func:`optimal_harmonic_control` for checked inputs (G (E, R) and d (E,)
+    complex, q (E,), beta >= 0): the stacked least-squares problem of the module docstring."""
+    sq = np.sqrt(q)
+    A = sq[:, None] * G
+    b = -sq * d
+    if beta > 0:
+        R = G.shape[1]
+        A = np.vstack([A, np.sqrt(beta) * np.eye(R)])
+        b = np.concatenate([b, np.zeros(R, dtype=complex)])
+    return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+def optimal_amplitudes(G, d, sensor_weights=None, effort_weights=None) -> np.ndarray:
+    """(T, R) optimal u of :func:`optimal_harmonic_control` for each of T problems G (T, E, R), d (T, E)
+    (``effort_weights``: (T,) beta, default 0), the same numbers without the other figures."""
+    G, d = np.asarray(G, dtype=complex), np.asarray(d, dtype=complex)
+    if G.ndim != 3 or d.shape != G.shape[:2]:
+        raise ValueError(f"need G (T, E, R) and d (T, E), got {G.shape} and {d.shape}")
+    q = _as_inputs(G[0], d[0], sensor_weights, 0.0)[2] if len(G) else None
+    if not (np.all(np.isfinite(G)) and np.all(np.isfinite(d))):
+        raise ValueError("G and d must be finite")
+    beta = np.zeros(len(G)) if effort_weights is None else np.asarray(effort_weights, dtype=float)
+    if beta.shape != (len(G),) or not (np.all(np.isfinite(beta)) and np.all(beta >= 0)):
+        raise ValueError(f"effort_weights must be {len(G)} finite values >= 0")
+    return np.array([_optimal_u(G[t], d[t], q, float(beta[t])) for t in range(len(G))]).reshape(len(G), G.shape[2])
 
 
 @dataclass(frozen=True)
@@ -209,8 +231,7 @@ def constrained_harmonic_control(G, d, force_limit=None, sensor_weights=None, ef
     beta = (np.zeros((len(G), H)) if effort_weights is None
             else np.broadcast_to(np.asarray(effort_weights, dtype=float), lead + (H,)).reshape(-1, H))
     q = np.ones(E) if sensor_weights is None else np.asarray(sensor_weights, dtype=float)
-    u0 = np.array([[optimal_harmonic_control(G[t, h], d[t, h], q, beta[t, h]).u for h in range(H)]
-                   for t in range(len(G))])
+    u0 = np.stack([optimal_amplitudes(G[:, h], d[:, h], q, beta[:, h]) for h in range(H)], axis=1)
     out = u0.copy()
     bad = np.zeros(len(G), dtype=bool) if force_limit is None else np.any(np.abs(u0).sum(axis=1) > force_limit, axis=1)
     if bad.any():

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from davi.control.harmonic_optimum import optimal_harmonic_control
+from davi.control.harmonic_optimum import optimal_amplitudes
 from davi.control.secondary_path import channel_response
 from davi.model.linear import LinearPlant
 
@@ -27,7 +27,7 @@ def optimal_zone_change(lp: LinearPlant, channels, zones: dict[str, list[str]], 
     g_all = channel_response(lp, acc_channels, freq_hz, lp.B_act)                      # (F, 3Ns, 4)
     d_e = channel_response(lp, channels, freq_hz, lp.B_hub) @ hub_phasor               # (F, E)
     g_e = channel_response(lp, channels, freq_hz, lp.B_act)                            # (F, E, 4)
-    u = np.array([optimal_harmonic_control(g_e[i], d_e[i]).u for i in range(len(freq_hz))])
+    u = optimal_amplitudes(g_e, d_e)
     a_ctrl = d_all + np.einsum("fek,fk->fe", g_all, u)
     change = {}
     for zone, points in zones.items():
