@@ -238,11 +238,25 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
     """
     from davi.control import study_report
+    from davi.model.step_logic import check_engine
+    check_engine(engine)
+    # first: the figures' process sets them up on the core this one's own start leaves free
+    drawer = study_report.FigureProcess.start(preset, params, 1 + len(controllers)) if figures else None
+    try:
+        return _study(out, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler, store,
+                      run_options, figures, drawer)
+    finally:
+        if drawer is not None:
+            drawer.close()
+
+
+def _study(out: Path, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler, store,
+           run_options, figures, drawer) -> dict:
+    """:func:`run_study`'s work, ``drawer``: its :class:`~davi.control.study_report.FigureProcess` or None."""
+    from davi.control import study_report
     from davi.control.cluster import SHORT_TASK_PRIORITY, dask_client, run_tasks, task_key
     from davi.control.config import controller_config
     from davi.model.provenance import record_provenance
-    from davi.model.step_logic import check_engine
-    check_engine(engine)
     control = load_control(control_file)
     from davi.control.runs import check_placed_engine
     for cid in controllers:                  # bad input fails before anything runs
@@ -258,7 +272,6 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
                         store=store, run_options=run_options)
     t0 = time.perf_counter()
     clock = PhaseClock()
-    drawer = study_report.FigureProcess.start(preset, params, len(specs)) if figures else None
     where = f"the Dask cluster at {scheduler}" if scheduler else f"a local Dask cluster of {jobs} worker(s)"
     log(f"study: {len(specs)} runs on {where}, engine {engine}, results in {out}")
     closing: list = []                       # the local cluster closes while the tables and figures are made
@@ -328,8 +341,6 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
         log(format_timing(study["timing_s"]))
         return study
     finally:
-        if drawer is not None:
-            drawer.close()
         from davi.control.secondary_path import persist_responses
         persist_responses(False)             # warm_tasks' switch: for this study's plant only
         for thread in closing:
