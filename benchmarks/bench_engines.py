@@ -64,6 +64,10 @@ def bench_study(preset: str, engines: list[str], jobs: list[int], out: Path, rep
                       "for the whole command", flush=True)
                 for clock, values in row["timing_s"].items():
                     print(f"    {clock:4s}: " + ", ".join(f"{k} {v:.2f}" for k, v in values.items()), flush=True)
+                wall = row["timing_s"].get("wall", {})
+                if "runs" in wall:          # what the command adds to its tasks: start-up, cluster, tables, figures
+                    print(f"    the command beyond its runs: {row['command_wall_s'] - wall['runs']:.2f} s wall "
+                          f"(whole command minus the runs' phase)", flush=True)
                 if key not in rows or row["command_wall_s"] < rows[key]["command_wall_s"]:
                     rows[key] = row
     return rows
