@@ -89,18 +89,22 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
 
 
 def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=None, log=print,
-           results: dict | None = None) -> dict:
+           results: dict | None = None, reductions=None) -> dict:
     """study.json content from the saved results and the controllers' optimal ``bounds`` ({id: entry
     of :func:`bound_entry`}).
 
     Per harmonic, the measured change is that of the demodulated components
     (control.metrics.harmonic_zone_rms), null where the load has no such harmonic. ``results``:
-    the runs' results by label, as :func:`load_results` reads them (read here when not given).
+    the runs' results by label, as :func:`load_results` reads them (read here when not given);
+    ``reductions``: a :class:`~davi.control.study_reductions.Reductions` that has some of their
+    figures already.
     """
     from davi.control.config import controller_config
-    from davi.control.metrics import actuator_figures, harmonic_zone_rms, rms_change_pct, worst_window_change_db, zone_rms
-    from davi.model.loads import HARMONICS, RotorLoad
+    from davi.control.metrics import actuator_figures, rms_change_pct, worst_window_change_db
+    from davi.control.study_reductions import Reductions
+    from davi.model.loads import HARMONICS
     control = load_control(control_file)
+    red = reductions if reductions is not None else Reductions()
     if results is None:
         results = load_results(infos)
     if "passive" not in results:
@@ -109,10 +113,9 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
     passive = results["passive"]
     header = study_header(scenario, control, passive.sensor_names)
     zones = header["zones"]
-    rms_passive = zone_rms(passive, zones)
-    rotor = RotorLoad(scenario.rotor_load)
-    present = [h for h in HARMONICS if np.any(rotor.harmonic_phasor(h) != 0)]
-    harm_passive = {h: harmonic_zone_rms(passive, zones, h) for h in present}
+    rms_passive = red.zone_rms("passive", passive, zones)
+    present = load_harmonics(scenario)
+    harm_passive = {h: red.harmonic_zone_rms("passive", passive, zones, h) for h in present}
     study = {**header, "engine": passive.meta.get("engine", "exudyn"),
              "controllers": {"passive": {"rms_m_s2": rms_passive, "status": passive.meta["status"],
                                          "wall_time_s": passive.meta["wall_time_s"], **travel_statistics(passive)}}}
@@ -124,9 +127,9 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
             study["controllers"][cid] = _bare(info)
             continue
         res, cfg, b = results[info["label"]], controller_config(control, cid), bounds[cid]
-        rms = zone_rms(res, zones)
-        measured = {str(h): (rms_change_pct(harmonic_zone_rms(res, zones, h), harm_passive[h]) if h in present
-                             else None) for h in HARMONICS}
+        rms = red.zone_rms(info["label"], res, zones)
+        measured = {str(h): (rms_change_pct(red.harmonic_zone_rms(info["label"], res, zones, h), harm_passive[h])
+                             if h in present else None) for h in HARMONICS}
         entry = {**figure_fields(cfg, b), "status": res.meta["status"], "reference": b["reference"], "harmonics": b["harmonics"], "algorithm": b.get("algorithm"),
                  "rms_m_s2": rms, "rms_change_pct": rms_change_pct(rms, rms_passive),
                  "worst_window_change_db": worst_window_change_db(res, passive, zones),
@@ -140,6 +143,13 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
         entry.update(travel_statistics(res))
         study["controllers"][cid] = entry
     return study
+
+
+def load_harmonics(scenario) -> list[int]:
+    """The harmonics of bΩ the scenario's hub load has."""
+    from davi.model.loads import HARMONICS, RotorLoad
+    rotor = RotorLoad(scenario.rotor_load)
+    return [h for h in HARMONICS if np.any(rotor.harmonic_phasor(h) != 0)]
 
 
 def study_header(scenario, control, sensor_names) -> dict:
@@ -185,10 +195,12 @@ def expected_figures(scenario, control, sensor_names, controllers) -> dict:
     return figure_study(scenario, control, sensor_names, bounds, controllers)
 
 
-def load_results(infos: list[dict]) -> dict:
-    """{label: SimulationResult} of the runs that have a result file."""
+def load_results(infos: list[dict], read: dict | None = None) -> dict:
+    """{label: SimulationResult} of the runs that have a result file (``read``: those already read)."""
     from davi.model.results import SimulationResult
-    return {i["label"]: SimulationResult.load(i["path"]) for i in infos if i.get("path")}
+    read = read or {}
+    return {i["label"]: read[i["label"]] if i["label"] in read else SimulationResult.load(i["path"])
+            for i in infos if i.get("path")}
 
 
 TRAVEL_KEYS = ("saturation_fraction", "stop_hits", "peak_stroke_m", "warnings")
@@ -275,6 +287,8 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     where = f"the Dask cluster at {scheduler}" if scheduler else f"a local Dask cluster of {jobs} worker(s)"
     log(f"study: {len(specs)} runs on {where}, engine {engine}, results in {out}")
     closing: list = []                       # the local cluster closes while the tables and figures are made
+    from davi.control.study_reductions import Reductions
+    reductions = Reductions(load_harmonics(scenario), control.zones)
     try:
         if not scheduler:                    # before the local workers start: forked, they inherit it
             sensor_names = warm_tasks(scenario, engine, control, controllers)
@@ -294,18 +308,21 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
                                                   priority=SHORT_TASK_PRIORITY) for cid in controllers})
                 if figures and drawer is None:
                     study_report.prepare_figures(preset, params, len(specs))
-            infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile, on_result=(
-                (lambda info: drawer.finished(info["label"], info["path"])) if drawer is not None else None))
+            def on_result(info):         # while the other runs compute: the figures' and the tables' reading
+                if drawer is not None:
+                    drawer.finished(info["label"], info["path"])
+                reductions.add(info["label"], info["path"])
+            infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile, on_result=on_result)
             clock.mark("runs")
             bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
             clock.mark("bounds")
         clock.mark("cluster_close")
-        results = load_results(infos)              # once, for the tables and the figures
+        results = load_results(infos, reductions.results)     # once, for the tables and the figures
         if drawer is not None and "passive" in results and not interrupted:     # drawn while the tables are made
             drawer.request(out, figure_study(scenario, control, results["passive"].sensor_names, bounds,
                                              [i["label"].removeprefix("controller_") for i in infos
                                               if i["label"] in results and i["label"] != "passive"]))
-        study = tables(out, infos, scenario, bounds, control_file, log, results)
+        study = tables(out, infos, scenario, bounds, control_file, log, results, reductions)
         clock.mark("tables")
         study["engine"] = engine
         record_provenance(study, scenario, control)          # code_version, parameters_hash, plant_hash

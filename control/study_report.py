@@ -73,15 +73,20 @@ def figures(out: Path, study: dict, preset: str, params=None, log=print, results
     """Write the study's figures; ``results``: the runs' results by label (read from ``out`` when not
     given); ``maps``: the RMS maps' :class:`~davi.control.prepared_maps.PreparedMaps` for ``study``.
 
-    The time histories are drawn in a forked copy of this process while this one draws the RMS
-    maps (a core each); where the platform cannot fork, or the copy fails, one after the other."""
+    The two are drawn at once, the shorter one (the prepared RMS maps, else the time histories) in
+    a forked copy of this process (a core each); where the platform cannot fork, or the copy fails,
+    one after the other."""
     from davi.control.study_figures import rms_maps, time_histories
     scene = _scene(preset, params)
-    histories = in_forked_process(lambda: time_histories(out, study, results))
-    paths = [maps.save(out, study, results) if maps is not None else rms_maps(out, study, scene, results)]
-    if histories is None or not histories():
-        time_histories(out, study, results)
-    paths.append(out / "time_histories.png")
+    draw = {"maps": (lambda: maps.save(out, study, results)) if maps is not None else
+            (lambda: rms_maps(out, study, scene, results)),
+            "histories": lambda: time_histories(out, study, results)}
+    forked = "maps" if maps is not None else "histories"
+    done = in_forked_process(draw[forked])
+    draw["histories" if forked == "maps" else "maps"]()
+    if done is None or not done():
+        draw[forked]()
+    paths = [out / "rms_maps.png", out / "time_histories.png"]
     for p in paths:
         log(f"wrote {p}")
     return paths

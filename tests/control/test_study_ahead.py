@@ -1,0 +1,55 @@
+"""The study's work done ahead gives what it would compute at the end: the nominal plant's frequency
+responses through the on-disk cache, the tables' per-run reductions made as each result is saved."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+import synthetic_results  # noqa: E402
+
+from davi.control import secondary_path
+from davi.control.secondary_path import channel_response, persist_responses
+
+
+def test_persisted_responses_are_the_computed_ones(coarse_linear, session_cache):
+    lp = coarse_linear
+    freq = np.linspace(15.5, 18.5, 5)                    # a grid no other test asks for
+    channels = [f"{lp.sensor_names[0]}:z", "strut_FR"]
+    computed = channel_response(lp, channels, freq, lp.B_act)
+    before = set(session_cache.glob("frequency-response-*.npz"))
+    secondary_path._RESPONSES.clear()
+    persist_responses()
+    try:
+        stored = channel_response(lp, channels, freq, lp.B_act)         # computed, then written
+        secondary_path._RESPONSES.clear()
+        read = channel_response(lp, channels, freq, lp.B_act)           # read back from the cache
+    finally:
+        persist_responses(False)
+        secondary_path._RESPONSES.clear()
+    assert len(set(session_cache.glob("frequency-response-*.npz")) - before) == 1
+    assert np.array_equal(stored, computed) and np.array_equal(read, computed)
+
+
+def test_reductions_made_ahead_are_the_tables_own(tmp_path, monkeypatch):
+    from davi.control import metrics
+    from davi.control.study_reductions import Reductions
+    from davi.model.results import SimulationResult
+    study = synthetic_results.write_study(tmp_path)
+    from types import SimpleNamespace
+    groups = SimpleNamespace(cockpit=["pilot_seat", "copilot_seat"], cabin=["deck_1"])      # control.toml's [zones]
+    zones = metrics.zone_points(groups, list(synthetic_results.SENSORS))
+    res = SimulationResult.load(tmp_path / "controller_1.npz")
+    expected = metrics.zone_rms(res, zones), metrics.harmonic_zone_rms(res, zones, 1)
+    ahead = Reductions((1,), groups)
+    ahead.add("controller_1", tmp_path / "controller_1.npz")
+    ahead.add("controller_9", tmp_path / "missing.npz")          # unreadable: left to the tables
+    assert set(ahead.results) == {"controller_1"} and study["controllers"]["1"]
+    monkeypatch.setattr(metrics, "zone_rms", lambda *a: pytest.fail("computed again"))
+    monkeypatch.setattr(metrics, "harmonic_zone_rms", lambda *a: pytest.fail("computed again"))
+    read = ahead.results["controller_1"]
+    assert ahead.zone_rms("controller_1", read, zones) == expected[0]
+    assert ahead.harmonic_zone_rms("controller_1", read, zones, 1) == expected[1]
