@@ -26,7 +26,7 @@ def start_method() -> str:
     """How the local cluster starts its worker processes: "fork" where the platform has it and no
     module of ``NO_FORK_MODULES`` is loaded here, otherwise "spawn". A forked worker starts in
     about 0.05 s instead of 0.4 s and inherits this process's imports and the models it loaded
-    (:func:`davi.control.study.warm_tasks`), so no worker imports or loads them again."""
+    (:func:`davi.control.study_warmup.warm_tasks`), so no worker imports or loads them again."""
     if "fork" not in multiprocessing.get_all_start_methods() or any(m in sys.modules for m in NO_FORK_MODULES):
         return "spawn"
     return "fork"
