@@ -130,7 +130,8 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
         rms = red.zone_rms(info["label"], res, zones)
         measured = {str(h): (rms_change_pct(red.harmonic_zone_rms(info["label"], res, zones, h), harm_passive[h])
                              if h in present else None) for h in HARMONICS}
-        entry = {**figure_fields(cfg, b), "status": res.meta["status"], "reference": b["reference"], "harmonics": b["harmonics"], "algorithm": b.get("algorithm"),
+        entry = {**figure_fields(cfg, b), "status": res.meta["status"], "reference": b["reference"],
+                 "harmonics": b["harmonics"], "algorithm": b.get("algorithm"),
                  "rms_m_s2": rms, "rms_change_pct": rms_change_pct(rms, rms_passive),
                  "worst_window_change_db": worst_window_change_db(res, passive, zones),
                  "optimal_rms_change_pct": b["optimal_rms_change_pct"],
@@ -308,6 +309,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
                                                   priority=SHORT_TASK_PRIORITY) for cid in controllers})
                 if figures and drawer is None:
                     study_report.prepare_figures(preset, params, len(specs))
+
             def on_result(info):         # while the other runs compute: the figures' and the tables' reading
                 if drawer is not None:
                     drawer.finished(info["label"], info["path"])

@@ -97,8 +97,9 @@ class FigureProcess:
     fork). While the command loads the plant and starts the cluster, on the core it leaves free, the
     process sets the figures up (:func:`prepare_figures`: matplotlib, the scene, the skins); given
     the expected study (:meth:`expect`) it renders the RMS maps' frame (control/prepared_maps.py)
-    while the runs compute; :meth:`draw` then has it write the figures (the time histories in a
-    fork of it beside the RMS maps). Forked before any Dask or Exudyn thread exists. Ctrl-C or
+    and reads each result as it is saved (:meth:`finished`) while the runs compute; :meth:`request`
+    then has it write the figures (:func:`figures`, two at once) while the command makes the tables,
+    and :meth:`result` waits for them. Forked before any Dask or Exudyn thread exists. Ctrl-C or
     SIGTERM end it (the command keeps what it computed); :meth:`close` ends it in any case."""
 
     def __init__(self, preset: str, params=None, runs: int | None = None):
