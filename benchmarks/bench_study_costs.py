@@ -98,7 +98,8 @@ def costs(preset: str, jobs: int, repeats: int, out: Path) -> dict:
             maps.add(label, res)
     rows["figures: RMS maps' skins, blitted (at the end)"] = _best(repeats, lambda: prepared.pop().save(out, shown,
                                                                                                        results))
-    rows["figures: time histories (a forked process)"] = _best(repeats, lambda: time_histories(out, shown, results))
+    rows["figures: time histories (at the end, beside the skins)"] = _best(repeats, lambda: time_histories(out, shown,
+                                                                                                        results))
     return {k: {"wall_s": w, "cpu_s": c} for k, (w, c) in rows.items()}, study["timing_s"]
 
 
