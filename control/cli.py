@@ -182,21 +182,11 @@ def build_parser():
 def _exit_after_cleanup(code: list) -> None:
     """At exit, registered first so run last (after the cluster's, multiprocessing's and every other
     exit handler): end the process without the interpreter's teardown of its modules and arrays
-    (about 0.1 s), the output flushed and the child processes that are still ending (a cluster's
-    workers) waited for up to 2 s; only once the command returned ``code[0]``."""
-    if not code:
-        return
-    import time
-    sys.stdout.flush()
-    sys.stderr.flush()
-    deadline = time.monotonic() + 2.0
-    while time.monotonic() < deadline:
-        try:
-            if os.waitpid(-1, os.WNOHANG)[0] == 0:
-                time.sleep(0.005)
-        except ChildProcessError:            # none left
-            break
-    os._exit(code[0])
+    (about 0.1 s), the output flushed; only once the command returned ``code[0]``."""
+    if code:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code[0])
 
 
 def main(argv=None) -> int:
