@@ -17,7 +17,6 @@ Every command also takes --stop-at S (end the run early, <= the load case's dura
 from __future__ import annotations
 
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -179,23 +178,9 @@ def build_parser():
     return ap
 
 
-def _exit_after_cleanup(code: list) -> None:
-    """At exit, registered first so run last (after the cluster's, multiprocessing's and every other
-    exit handler): end the process without the interpreter's teardown of its modules and arrays
-    (about 0.1 s), the output flushed; only once the command returned ``code[0]``."""
-    if code:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code[0])
-
-
 def main(argv=None) -> int:
     from davi.model.cli_args import run_main
     a = build_parser().parse_args(argv)
-    returned: list = []
-    if argv is None:                 # this process is the command (not a caller's, e.g. a test's)
-        import atexit
-        atexit.register(_exit_after_cleanup, returned)
 
     def command():
         if a.cmd == "tone":
@@ -206,8 +191,7 @@ def main(argv=None) -> int:
             options = {**_run_options(a), "case": a.case, "load_factor": a.load_factor, "duration": a.duration}
             return getattr(cli_scale, f"cmd_{a.cmd}")(a, options)
         return {"study": cmd_study, "tone": cmd_tone, "run": cmd_run}[a.cmd](a)
-    returned.append(run_main("davi-simulate", command, a.debug))
-    return returned[0]
+    return run_main("davi-simulate", command, a.debug)
 
 
 if __name__ == "__main__":
