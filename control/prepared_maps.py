@@ -6,7 +6,8 @@ layout, titles, axes, views' names, legend) and renders it once without the erro
 :meth:`PreparedMaps.save` then restores that picture, adds the skins' images and the colour bars
 (:func:`~davi.control.study_figures.rms_maps_fill`) and draws only them and the markers over it
 (Agg blitting) before writing the PNG as ``savefig`` does. The picture is the one-shot drawing's
-except where a frame artist lies under a skin's opaque pixels (none with the fixed layout).
+except where a frame artist lies under a skin's opaque pixels (none with the fixed layout). The
+frame's picture is rendered once and cached (:func:`frame_picture`).
 """
 from __future__ import annotations
 
@@ -24,13 +25,7 @@ class PreparedMaps:
         self.inputs, self.scene_file = map_inputs(study), scene_file
         self.rms: dict = {}              # {label: map_rms} of the runs given to add()
         self.frame = rms_maps_frame(study, scene_file)
-        canvas = self.frame["figure"].canvas
-        for m in self.frame["markers"]:
-            m.set_visible(False)
-        canvas.draw()
-        self.background = canvas.copy_from_bbox(self.frame["figure"].bbox)
-        for m in self.frame["markers"]:
-            m.set_visible(True)
+        self.background = frame_picture(self.frame, self.inputs, scene_file)
 
     def add(self, label: str, res) -> None:
         """Reduce a run's result to its map values now (while the other runs compute)."""
@@ -46,7 +41,7 @@ class PreparedMaps:
         import matplotlib.pyplot as plt
         fig = self.frame["figure"]
         canvas = fig.canvas
-        canvas.restore_region(self.background)
+        np.asarray(canvas.get_renderer().buffer_rgba())[...] = self.background
         images, bars = rms_maps_fill(self.frame, out, study, self.scene_file, results, self.rms)
         for artist in images + self.frame["markers"] + bars:       # in the one-shot drawing's order
             fig.draw_artist(artist)
@@ -56,3 +51,42 @@ class PreparedMaps:
                                 pil_kwargs={"compress_level": 1})
         plt.close(fig)
         return path
+
+
+def frame_picture(frame: dict, inputs: tuple, scene_file: Path) -> np.ndarray:
+    """(H, W, 4) uint8 picture of an :func:`rms_maps_frame` without its markers: rendered once per
+    frame (its :func:`map_inputs`, the scene, matplotlib's version, this code) and kept in the cache
+    (``rms-maps-frame`` in ``$DAVI_CACHE``, about 10 MB): the drawing of its text and axes costs
+    0.4-0.6 s."""
+    import sys
+    import matplotlib
+    from davi.model.cache import get_or_compute
+    fig = frame["figure"]
+
+    def render() -> dict:
+        for m in frame["markers"]:
+            m.set_visible(False)
+        fig.canvas.draw()
+        for m in frame["markers"]:
+            m.set_visible(True)
+        return {"rgba": np.asarray(fig.canvas.buffer_rgba()).copy()}
+    here = Path(__file__).parent
+    key = {"maps": list(inputs), "scene": _scene_digest(Path(scene_file)), "matplotlib": matplotlib.__version__,
+           "size_px": list(fig.canvas.get_width_height()), "dpi": fig.dpi}
+    sources = [here / "prepared_maps.py", here / "study_figures.py", here / "figure_style.py"]
+    return get_or_compute("rms-maps-frame", key, sources, render,
+                          log=lambda m: print(m, file=sys.stderr, flush=True))["rgba"]
+
+
+def _scene_digest(scene_file: Path) -> str:
+    """The SHA-256 of the scene file: from its cache manifest beside it, else of the file."""
+    import hashlib
+    import json
+    try:
+        digest = json.loads(scene_file.with_suffix(".json").read_text(encoding="utf-8"))["sha256"]
+        if isinstance(digest, str) and scene_file.stat().st_size > 0:
+            return digest
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    with open(scene_file, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()

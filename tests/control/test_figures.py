@@ -121,8 +121,9 @@ def test_skins_cull_the_faces_turned_away():
 
 
 def test_prepared_maps_draw_the_one_shot_picture(study, tmp_path):
-    """The RMS maps' frame rendered ahead and the skins blitted over it (the study's figure process)
-    give the very pixels of the one-shot drawing; a study with other titles does not fit the frame."""
+    """The RMS maps' frame rendered ahead (or its cached picture) and the skins blitted over it (the
+    study's figure process) give the very pixels of the one-shot drawing; a study with other titles
+    does not fit the frame."""
     import matplotlib.image
     from davi.control.prepared_maps import PreparedMaps
     from davi.model.results import SimulationResult
@@ -138,3 +139,5 @@ def test_prepared_maps_draw_the_one_shot_picture(study, tmp_path):
         (tmp_path / f.name).write_bytes(f.read_bytes())
     blitted = matplotlib.image.imread(prepared.save(tmp_path, data))
     assert blitted.shape == one_shot.shape and np.array_equal(blitted, one_shot)
+    again = PreparedMaps(data, scene)                   # its frame's picture from the cache this time
+    assert np.array_equal(matplotlib.image.imread(again.save(tmp_path, data)), one_shot)
