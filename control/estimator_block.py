@@ -39,12 +39,13 @@ class EstimatorBlock:
         d = np.arange(max_block + 1)
         self.powers = m.ez[None, :] ** d[:, None]                        # ez^d (P + 1, m)
         yd = m.yz[None, :, :] * self.powers[:, None, :]                  # yz ez^d (P + 1, E, m)
-        self.yd = yd[1:]
+        self.yd_real = np.concatenate([yd[1:].real, -yd[1:].imag], axis=2)   # Re(yd Z) = [Re yd, -Im yd] [Re Z; Im Z]
         act0 = np.zeros_like(m.act) if m.act0 is None else m.act0
         self.in0, self.in1 = np.hstack([est._hub0, act0]), np.hstack([est._hub1, m.act])   # (m, 2 n H + R)
         k0, k1 = (yd[:max_block] @ self.in0).real, (yd[:max_block] @ self.in1).real        # (P, E, columns)
         k1[0] += np.hstack([est._yu_hub, m.yu_act])                      # the feedthrough
-        self.free_powers = est._free_ez[None, :] ** d[:max_block, None]  # (P, modes)
+        self.free_powers = np.conj(est._free_ez[None, :] ** d[:max_block, None])  # conj(ez^d) (P, modes)
+        self.free_yz = np.conj(est._free_yz)[None]                        # the rows carry conj(w) as (re, im)
         self.rigid = None
         if est._rigid is not None:        # the same with the rigid-body block: x_j = phi_r x_j-1 + r0 v_j-1 + r1 v_j
             phi_r, r0, r1, ract, yr = est._rigid
@@ -102,7 +103,8 @@ class EstimatorBlock:
         self._inputs(est, read, u[:, :nl])
         u[:, nl:] = self.replica[0][:P + 1, :P] @ np.array(believed[:P]) + self.replica[1][:P + 1, None] * est._force
         Z0 = est._Z
-        out = (self.yd[:P].reshape(-1, Z0.shape[0]) @ Z0).real.reshape(P, -1, Z0.shape[1])   # (P, E, cols)
+        E, cols = self.yd_real.shape[1], Z0.shape[1]
+        out = (self.yd_real[:P].reshape(P * E, -1) @ np.concatenate([Z0.real, Z0.imag])).reshape(P, E, cols)
         if self.rigid is not None:
             out += self.rigid[1][:P] @ est._X
         parts = np.einsum("jiec,ic->jec", self.kernel[:P, :P + 1], u)
@@ -122,12 +124,14 @@ class EstimatorBlock:
         x[0] = est._x_prev
         x[1:, :, :est.n_load] = load * est._sign
         if len(est._free):
-            fz = est._free_z[None] * self.free_powers[:P]
-            x[1:, :, est.n_load:est.n_theta] = np.conj(est._free_yz[None] * fz[:, None, :]).view(float)
-            est._free_z = fz[-1] * est._free_ez
+            fz = np.conj(est._free_z)[None] * self.free_powers[:P]           # conj of each sample's free state
+            np.multiply(self.free_yz, fz[:, None, :], out=x[1:, :, est.n_load:est.n_theta].view(complex))
+            est._free_z = np.conj(fz[-1]) * est._free_ez
         x[1:, :, -2] = cmd
         x[1:, :, -1] = errors
-        est._rows[est._count:est._count + P] = 0.5 * (x[1:] + x[:-1])
+        rows = est._rows[est._count:est._count + P]
+        np.add(x[1:], x[:-1], out=rows)
+        rows *= 0.5
         est._x_prev[...] = x[-1]
         est._count += P
         c0, c1, q = self._end(P)

@@ -454,7 +454,8 @@ class LoadEstimator(TonalCommand):
         n = self.n_theta
         periods = self._count * frequency_hz * self.sample_period
         lam = math.exp(-periods / self.memory)
-        self._lam = lam * self._lam + gram[:n, :n]
+        self._lam *= lam
+        self._lam += gram[:n, :n]
         self._beta = lam * self._beta + gram[:n, -1] - gram[:n, -2]
         self._elapsed += periods
         self._count = 0
