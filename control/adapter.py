@@ -176,9 +176,10 @@ class FxlmsController:
         estimates, peek = [first], None
         for j in range(1, min(cap + 1, len(ts))):        # and the sample after them (the peek), when there is one
             estimate = self.reference(ts[j], float(phase[j]), float(frequency_hz[j]))
-            if j == cap or self._is_on(ts[j], estimate) != on:
+            on_j = self._is_on(ts[j], estimate)
+            if j == cap or on_j != on:
                 self._pending = (ts[j], estimate)
-                peek = estimate if on and self._is_on(ts[j], estimate) else None
+                peek = estimate if on and on_j else None
                 break
             estimates.append(estimate)
         P = len(estimates)

@@ -126,13 +126,8 @@ class StepLogic:
         self.bar.update(t)
         if self.controller is None:
             return None
-        self.signal_t.append(t - self.h)
-        self.signals.append(signals)
-        if not signals @ signals <= ACC_LIMIT * ACC_LIMIT:      # cheap test first; NaN fails it too
-            peak = np.abs(signals).max(initial=0.0)
-            if not peak <= ACC_LIMIT:
-                self.stop.append(f"error signals out of bounds ({peak:.3g}) at t = {t - self.h:.4f} s")
-                return None
+        if not self._read(t - self.h, signals):
+            return None
         try:
             forces = self.controller.update(t, phase, frequency_hz, signals)
             if type(forces) is not np.ndarray or forces.dtype != np.float64:
@@ -143,6 +138,20 @@ class StepLogic:
             self.stop.append(f"controller stopped at t = {t:.4f} s: {exc}")
             return None
         return self._deliver(t, forces, velocity)
+
+    def _read(self, t_read: float, signals: np.ndarray) -> bool:
+        """Log the signals read at ``t_read``; False (and :attr:`stop` says why) when they are out of bounds."""
+        self.signal_t.append(t_read)
+        self.signals.append(signals)
+        if not signals @ signals <= ACC_LIMIT * ACC_LIMIT:      # cheap test first; NaN fails it too
+            peak = np.abs(signals).max(initial=0.0)
+            if not peak <= ACC_LIMIT:
+                self._out_of_bounds(t_read, peak)
+                return False
+        return True
+
+    def _out_of_bounds(self, t_read: float, peak: float) -> None:
+        self.stop.append(f"error signals out of bounds ({peak:.3g}) at t = {t_read:.4f} s")
 
     def _deliver(self, t: float, forces: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
         """The commanded ``forces`` through the amplifier, logged: the delivered forces of the step ending at t."""
@@ -209,8 +218,7 @@ class StepLogic:
         self.force_t.extend(times[k:k + n_ok])
         self.forces.extend(forces[:n_ok])
         if n_ok < len(signals):
-            peak = np.abs(signals[n_ok]).max(initial=0.0)
-            self.stop.append(f"error signals out of bounds ({peak:.3g}) at t = {times[k + n_ok] - self.h:.4f} s")
+            self._out_of_bounds(times[k + n_ok] - self.h, np.abs(signals[n_ok]).max(initial=0.0))
         return n_ok
 
     def take_planned(self, j: int, signals: np.ndarray, velocity: np.ndarray | None) -> np.ndarray | None:
@@ -218,10 +226,7 @@ class StepLogic:
         :meth:`control_at` with the planned command; None: stop (:attr:`stop` says why)."""
         k, commands = self._block
         t = self._grid[0][k + j]
-        self.signal_t.append(t - self.h)
-        self.signals.append(signals)
-        if not np.abs(signals).max(initial=0.0) <= ACC_LIMIT:
-            self.stop.append(f"error signals out of bounds ({np.abs(signals).max():.3g}) at t = {t - self.h:.4f} s")
+        if not self._read(t - self.h, signals):
             return None
         return self._deliver(t, commands[j], velocity)
 
