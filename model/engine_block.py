@@ -14,11 +14,14 @@ its updates), the controller's channels ``y = Re(yz z) + yu f`` after j = 0 .. P
 product with a kernel tabulated once per run. The state at the block's end is
 ``z_k+P = ez^P z_k + g0 (C0 f) + g1 (C1 f)`` (:func:`end_weights`). The same numbers as P single
 steps up to round-off, without P trips through the interpreter; the states inside the block are not
-formed (the engine rebuilds the whole trajectory from the forces after the run).
+formed (the engine rebuilds the whole trajectory from the forces after the run). The block's
+arithmetic is one compiled kernel (:func:`modal_block`, model/jit.py).
 """
 from __future__ import annotations
 
 import numpy as np
+
+from .jit import kernel
 
 MAX_BLOCK = 16     # steps per block at most: the kernel is (MAX_BLOCK + 1, MAX_BLOCK + 1, E, R)
 
@@ -57,6 +60,52 @@ def matrix_powers(phi: np.ndarray, n: int) -> np.ndarray:
     return np.array(out)
 
 
+@kernel("void(f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], c16[:, ::1], c16[:, ::1], c16[:, ::1], "
+        "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], c16[::1], f8[::1], f8[:, ::1], "
+        "f8[:, ::1], c16[::1], f8[::1])")
+def modal_block(yd_re, yd_im, kernel, powers, g0, g1, yr_pw, pw, q0, q1, z0, x0, forces, S, z_end, x_end):
+    """The P = len(forces) - 1 steps of :meth:`BlockSignals.signals` (module docstring): into ``S``
+    (P + 1, E) the channels before each step and after the last, into ``z_end``, ``x_end`` the
+    states after the last. ``yd_re``, ``yd_im``: yz ez^d; ``powers``: ez^d; ``yr_pw``: yr phi_r^d,
+    ``pw``: phi_r^d, ``q0``, ``q1``: phi_r^d gr0, phi_r^d gr1 (zero-size without a rigid block)."""
+    P, E, m, R, r2 = forces.shape[0] - 1, S.shape[1], z0.shape[0], forces.shape[1], x0.shape[0]
+    for j in range(P + 1):
+        for e in range(E):
+            acc = 0.0
+            for k in range(m):
+                acc += yd_re[j, e, k] * z0[k].real - yd_im[j, e, k] * z0[k].imag
+            for i in range(j + 1):
+                for c in range(R):
+                    acc += kernel[j, i, e, c] * forces[i, c]
+            for a in range(r2):
+                acc += yr_pw[j, e, a] * x0[a]
+            S[j, e] = acc
+    for k in range(m):
+        acc = powers[P, k] * z0[k]
+        for i in range(P + 1):
+            f0 = 0j
+            f1 = 0j
+            for c in range(R):
+                f0 += g0[k, c] * forces[i, c]
+                f1 += g1[k, c] * forces[i, c]
+            if i < P:
+                acc += powers[P - 1 - i, k] * f0
+            if i >= 1:
+                acc += powers[P - i, k] * f1
+        z_end[k] = acc
+    for a in range(r2):
+        acc = 0.0
+        for b in range(r2):
+            acc += pw[P, a, b] * x0[b]
+        for i in range(P + 1):
+            for c in range(R):
+                if i < P:
+                    acc += q0[P - 1 - i, a, c] * forces[i, c]
+                if i >= 1:
+                    acc += q1[P - i, a, c] * forces[i, c]
+        x_end[a] = acc
+
+
 class BlockSignals:
     """The channels y = Re(yz z) + yu f (+ yr x) of a block of P steps, and the state at its end
     (module docstring). ``rigid``: (phi_r, gr1, gr0, yr) of the rigid-body block, or None."""
@@ -64,40 +113,35 @@ class BlockSignals:
     def __init__(self, ez: np.ndarray, yz: np.ndarray, yu: np.ndarray, g1: np.ndarray, g0: np.ndarray,
                  max_block: int = MAX_BLOCK, rigid=None):
         d = np.arange(max_block + 1)
-        self.powers = ez[None, :] ** d[:, None]                               # ez^d (P + 1, m)
-        self.yd = yz[None] * self.powers[:, None, :]                          # yz ez^d (P + 1, E, m)
-        self.g1, self.g0 = g1, g0
-        k1, k0 = (self.yd[:max_block] @ g1).real, (self.yd[:max_block] @ g0).real     # (P, E, R)
+        self.powers = np.ascontiguousarray(ez[None, :] ** d[:, None])        # ez^d (P + 1, m)
+        yd = yz[None] * self.powers[:, None, :]                               # yz ez^d (P + 1, E, m)
+        self.yd_re, self.yd_im = np.ascontiguousarray(yd.real), np.ascontiguousarray(yd.imag)
+        self.g1, self.g0 = np.ascontiguousarray(g1, dtype=complex), np.ascontiguousarray(g0, dtype=complex)
+        k1, k0 = (yd[:max_block] @ g1).real, (yd[:max_block] @ g0).real     # (P, E, R)
         k1[0] += yu                                                           # the force's feedthrough
-        self.rigid = None
+        E, R = yu.shape
+        self.rigid = rigid is not None
         if rigid is not None:
             phi_r, gr1, gr0, yr = rigid
             pw = matrix_powers(phi_r, max_block)                              # phi_r^d (P + 1, 2r, 2r)
-            q1, q0 = pw[:max_block + 1] @ gr1, pw[:max_block + 1] @ gr0
+            q1, q0 = pw @ gr1, pw @ gr0
             k1, k0 = k1 + yr @ q1[:max_block], k0 + yr @ q0[:max_block]
-            self.rigid = (pw, yr @ pw, q1, q0)
+            self.tables = tuple(np.ascontiguousarray(a, dtype=float) for a in (yr @ pw, pw, q0, q1))
+        else:
+            n = max_block + 1
+            self.tables = (np.zeros((n, E, 0)), np.zeros((n, 0, 0)), np.zeros((n, 0, R)), np.zeros((n, 0, R)))
         first = np.zeros((1, max_block + 1) + yu.shape)                       # the channels now: yu f_0
         first[0, 0] = yu
-        self.kernel = np.concatenate([first, pair_kernel(k0, k1)])            # (P + 1, P + 1, E, R)
-        self.ends = {}
-
-    def _end(self, P: int):
-        if P not in self.ends:
-            q = None if self.rigid is None else end_rigid(self.rigid[3], self.rigid[2], P)
-            self.ends[P] = end_weights(self.powers, P) + (q,)
-        return self.ends[P]
+        self.kernel = np.ascontiguousarray(np.concatenate([first, pair_kernel(k0, k1)]))   # (P + 1, P + 1, E, R)
 
     def signals(self, z0: np.ndarray, x0: np.ndarray | None, f0: np.ndarray, F: np.ndarray):
         """(S (P + 1, E), z_P (m,), x_P or None) for the P steps from the state (z0, x0) with the force
         f0 under the forces F (P, R): S[j] the channels after j steps (S[0] those of the state now)."""
-        P, m = len(F), len(self.powers[0])
-        forces = np.vstack([f0[None], F])                                     # f_0 .. f_P
-        S = (self.yd[:P + 1].reshape(-1, m) @ z0).real.reshape(P + 1, -1)
-        S += np.einsum("jier,ir->je", self.kernel[:P + 1, :P + 1], forces)
-        c0, c1, q = self._end(P)
-        z = self.powers[P] * z0 + ((c0 @ forces) * self.g0).sum(axis=1) + ((c1 @ forces) * self.g1).sum(axis=1)
-        x = None
-        if self.rigid is not None:
-            S += self.rigid[1][:P + 1] @ x0
-            x = self.rigid[0][P] @ x0 + np.einsum("iar,ir->a", q, forces)
-        return S, z, x
+        P = len(F)
+        forces = np.empty((P + 1, F.shape[1]))                                # f_0 .. f_P
+        forces[0], forces[1:] = f0, F
+        S = np.empty((P + 1, self.yd_re.shape[1]))
+        z, x = np.empty(len(z0), dtype=complex), np.empty(self.tables[1].shape[1])
+        modal_block(self.yd_re, self.yd_im, self.kernel, self.powers, self.g0, self.g1, *self.tables,
+                    np.ascontiguousarray(z0), x0 if self.rigid else x, forces, S, z, x)
+        return S, z, (x if self.rigid else None)
