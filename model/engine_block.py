@@ -12,7 +12,7 @@ its updates), the controller's channels ``y = Re(yz z) + yu f`` after j = 0 .. P
 
 (and the same for a rigid-body block x_k+1 = phi_r x_k + gr1 f_k+1 + gr0 f_k read through yr): one
 product with a kernel tabulated once per run. The state at the block's end is
-``z_k+P = ez^P z_k + g0 (C0 f) + g1 (C1 f)`` (:func:`end_weights`). The same numbers as P single
+``z_k+P = ez^P z_k + sum_i<P ez^(P-1-i) g0 f_k+i + sum_i>=1 ez^(P-i) g1 f_k+i``. The same numbers as P single
 steps up to round-off, without P trips through the interpreter; the states inside the block are not
 formed (the engine rebuilds the whole trajectory from the forces after the run). The block's
 arithmetic is one compiled kernel (:func:`modal_block`, model/jit.py).
@@ -35,21 +35,6 @@ def pair_kernel(k0: np.ndarray, k1: np.ndarray) -> np.ndarray:
     shape = (P, P + 1) + (1,) * (k0.ndim - 1)
     first = np.where((i <= j).reshape(shape), k0[np.clip(j - i, 0, P - 1)], 0.0)
     return first + np.where(((i >= 1) & (i <= j + 1)).reshape(shape), k1[np.clip(j + 1 - i, 0, P - 1)], 0.0)
-
-
-def end_weights(powers: np.ndarray, P: int) -> tuple[np.ndarray, np.ndarray]:
-    """(C0, C1) (m, P + 1): the state after P steps gets C0[:, i] = ez^(P-1-i) (i < P) of the input at
-    step i + 1's start and C1[:, i] = ez^(P-i) (i >= 1) of the one at step i's end (``powers`` ez^d)."""
-    i = np.arange(P + 1)
-    c0 = np.where((i < P)[:, None], powers[np.clip(P - 1 - i, 0, P)], 0.0).T
-    c1 = np.where((i >= 1)[:, None], powers[np.clip(P - i, 0, P)], 0.0).T
-    return np.ascontiguousarray(c0), np.ascontiguousarray(c1)
-
-
-def end_rigid(q0: np.ndarray, q1: np.ndarray, P: int) -> np.ndarray:
-    """(P + 1, ...) the same for a non-diagonal block: q0[d] = phi^d B0, q1[d] = phi^d B1 (d < P at least)."""
-    zero = np.zeros_like(q0[0])
-    return np.array([(q0[P - 1 - i] if i < P else zero) + (q1[P - i] if i >= 1 else zero) for i in range(P + 1)])
 
 
 def matrix_powers(phi: np.ndarray, n: int) -> np.ndarray:
