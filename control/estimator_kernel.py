@@ -12,7 +12,7 @@ import numpy as np
 
 from davi.model.jit import kernel
 
-__all__ = ["read_block"]
+__all__ = ["normal_equations", "read_block", "relaxed_command"]
 
 
 @kernel("f8(f8[::1], f8[::1], f8, f8[::1], i8, f8[::1], f8[:, ::1], f8[::1], f8[:, ::1], f8[::1], "
@@ -131,3 +131,50 @@ def read_block(phases, freqs, step, harmonics, n, v_prev, believed, force, rep_l
     force_out[:] = u[P, nl:]
     v_out[:] = u[P, :nl]
     return read[P - 1]
+
+
+@kernel("f8(f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8, f8, f8[:, ::1], f8[::1])")
+def normal_equations(rows, lam, beta, theta, decay, source_reg, normal, rhs):
+    """The estimate's update (control/load_estimator.py) from the block's ``rows`` (N, n + 2: the
+    regressors, the command's response, the error), in place: ``lam`` <- decay lam + Hᵀ H,
+    ``beta`` <- decay beta + Hᵀ (e - ŷ_u); into ``normal``, ``rhs``: lam + rho I, beta + rho theta
+    with rho = source_reg tr(lam) / n (+1e-300). Returns rho."""
+    n = lam.shape[0]
+    gram = np.dot(rows.T, rows)
+    trace = 0.0
+    for a in range(n):
+        for b in range(n):
+            lam[a, b] = decay * lam[a, b] + gram[a, b]
+        beta[a] = decay * beta[a] + gram[a, n + 1] - gram[a, n]
+        trace += lam[a, a]
+    rho = source_reg * trace / n + 1e-300
+    for a in range(n):
+        for b in range(n):
+            normal[a, b] = lam[a, b]
+        normal[a, a] += rho
+        rhs[a] = beta[a] + rho * theta[a]
+    return rho
+
+
+@kernel("UniTuple(f8, 2)(f8[::1], f8[::1], f8, f8[::1], i8, c16[:, :, ::1], c16[:, ::1])")
+def relaxed_command(theta, target, gain, scale, n, maps, Y):
+    """``theta`` <- theta + gain (target - theta) in place, and into ``Y`` (H, R) the commands
+    Y_h = L_h F̂_h of the hub-load estimate it holds (F̂ = scale theta: Re, then Im, of each
+    harmonic's n components; ``maps`` (H, R, n): L_h). Returns (max |F̂|, max |Y|)."""
+    for a in range(theta.shape[0]):
+        theta[a] += gain * (target[a] - theta[a])
+    H, R = Y.shape
+    big, top = 0.0, 0.0
+    F = np.empty(n, dtype=np.complex128)
+    for h in range(H):
+        for i in range(n):
+            k = 2 * n * h + i
+            F[i] = complex(scale[k] * theta[k], scale[k + n] * theta[k + n])
+            big = max(big, abs(F[i]))
+        for r in range(R):
+            acc = 0j
+            for i in range(n):
+                acc += maps[h, r, i] * F[i]
+            Y[h, r] = acc
+            top = max(top, abs(acc))
+    return big, top

@@ -70,6 +70,7 @@ from scipy.linalg.lapack import dposv
 
 from davi.control.fxlms import ControllerDiverged, _check_positive_int
 from davi.control.fxlms_harmonics import project_amplitude_sum
+from davi.control.estimator_kernel import normal_equations, relaxed_command
 from davi.control.estimator_model import BandPass, UnitResponseModel
 from davi.control.observer import TonalCommand
 
@@ -137,6 +138,7 @@ class LoadEstimator(TonalCommand):
         self._lam = np.zeros((self.n_theta, self.n_theta))
         self._eye = np.eye(self.n_theta)
         self._beta = np.zeros(self.n_theta)
+        self._normal = (np.zeros((self.n_theta, self.n_theta)), np.zeros(self.n_theta))   # the update's system
         self._free_ez = model.ez[self._free] ** self.steps
         self._free_yz = np.ascontiguousarray(model.yz[:, self._free])
         self._free_z = np.zeros(len(self._free), dtype=complex)   # free decay of each mode since the start
@@ -357,34 +359,25 @@ class LoadEstimator(TonalCommand):
 
     def _update(self, frequency_hz: float, paths) -> None:
         rows = self._rows[:self._count].reshape(-1, self.n_theta + 2)
-        gram = rows.T @ rows
-        n = self.n_theta
         periods = self._count * frequency_hz * self.sample_period
-        lam = math.exp(-periods / self.memory)
-        self._lam *= lam
-        self._lam += gram[:n, :n]
-        self._beta = lam * self._beta + gram[:n, -1] - gram[:n, -2]
+        normal, rhs = self._normal
+        rho = normal_equations(rows, self._lam, self._beta, self._theta, math.exp(-periods / self.memory),
+                               self.source_reg, normal, rhs)
         self._elapsed += periods
         self._count = 0
         if self._elapsed < WARM_UP_PERIODS:      # the first fit waits for a full period of data
             return
-        rho = self.source_reg * float(self._lam.trace()) / n + 1e-300
-        normal, rhs = self._lam + rho * self._eye, self._beta + rho * self._theta
-        _, target, info = dposv(normal, rhs)       # symmetric positive definite: Cholesky (LAPACK)
+        _, target, info = dposv(normal.T, rhs, overwrite_a=1, overwrite_b=1)   # symmetric positive definite: Cholesky
         if info:                                   # not positive definite to round-off: LU
-            target = np.linalg.solve(normal, rhs)
-        g = 1.0 - (1.0 - self.gain_now) ** periods
-        self._theta = self._theta + g * (target - self._theta)
-        F = self.source_estimate
-        big = float(np.abs(F).max(initial=0.0))
+            target = np.linalg.solve(self._lam + rho * self._eye, self._beta + rho * self._theta)
+        if self._maps[0] != frequency_hz:          # the command maps at this bΩ (the estimate holds between pulses)
+            self._maps = (frequency_hz, np.array([np.linalg.solve(S.conj().T @ S + self.effort_weight(S) * np.eye(self.n_actuators),
+                                                                  S.conj().T @ P) for S, P in zip(*paths())]))
+        big, top = relaxed_command(self._theta, target, 1.0 - (1.0 - self.gain_now) ** periods, self._scale,
+                                   self.n_sources, self._maps[1], self._Y)
         if not big < self.max_source:
             raise ControllerDiverged("hub-load estimate |F| (N)", big, self.max_source)
-        if self._maps[0] != frequency_hz:          # the command maps at this bΩ (the estimate holds between pulses)
-            self._maps = (frequency_hz, [np.linalg.solve(S.conj().T @ S + self.effort_weight(S) * np.eye(self.n_actuators),
-                                                         S.conj().T @ P) for S, P in zip(*paths())])
-        for i, L in enumerate(self._maps[1]):
-            self._Y[i] = L @ F[i]
-        if self.force_limit is not None and (len(self.harmonics) > 1 or np.abs(self._Y).max() > self.force_limit):
+        if self.force_limit is not None and (len(self.harmonics) > 1 or top > self.force_limit):
             self._Y[...] = project_amplitude_sum(self._Y, self.force_limit)
         self._YY[0] = self._Y
         self._YY[1] = self.path_error * self._Y

@@ -33,7 +33,7 @@ import time as wall
 import numpy as np
 
 from .linear import LinearPlant
-from .state_space import ModalSystem
+from .state_space import ModalSystem, Outputs
 from .engine_block import MAX_BLOCK, BlockSignals
 from .step_logic import StepLogic, second_moment
 
@@ -69,11 +69,12 @@ class LinearEngine:
         self._hub_cache = None
         self._B = B = np.hstack([lp.B_hub, lp.B_act])
         ks, cs = lp.strut_stiffness, lp.strut_damping
-        self.out = {"strut_force": self.sys.outputs(Cq=ks * lp.C_strut, Cv=cs * lp.C_strut),
-                    "actuator_velocity": self.sys.outputs(Cv=lp.C_act),
-                    "stroke": self.sys.outputs(Cq=lp.C_act),
-                    "q": self.sys.outputs(Cq=np.eye(lp.n)),
-                    "qdd": self.sys.outputs(Ca=np.eye(lp.n), B=B)}
+        self.out, self.out_rows = Outputs.stacked(
+            {"strut_force": self.sys.outputs(Cq=ks * lp.C_strut, Cv=cs * lp.C_strut),
+             "actuator_velocity": self.sys.outputs(Cv=lp.C_act),
+             "stroke": self.sys.outputs(Cq=lp.C_act),
+             "q": self.sys.outputs(Cq=np.eye(lp.n)),
+             "qdd": self.sys.outputs(Ca=np.eye(lp.n), B=B)}, B.shape[1])
 
     @classmethod
     def for_plant(cls, plant, lp: LinearPlant | None = None) -> "LinearEngine":
@@ -217,7 +218,8 @@ class LinearEngine:
         if act is not None:                    # superposition: the actuators' part on top of the hub load's
             z, x_r = z + act[0], x_r + act[1]
         u = np.hstack([hub, U])
-        out = {k: self.sys.evaluate(o, z, x_r, u) for k, o in self.out.items()}
+        y = self.sys.evaluate(self.out, z, x_r, u)            # every output in one pass over the trajectory
+        out = {k: y[:, rows] for k, rows in self.out_rows.items()}
         qdd = out.pop("qdd")
         out["sensor_acc"] = qdd @ self.lp.C_acc.T
         meta = {"hold": {"hub_load": HUB_HOLD, "actuator": ACTUATOR_HOLD},

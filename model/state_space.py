@@ -14,7 +14,8 @@ step costs one complex multiply per mode. Coupling between the two blocks throug
 round-off of an exact zero (stiffness-proportional joint damping, modal fuselage damping) and
 is dropped; :attr:`ModalSystem.coupling` records its relative size. So is the residual stiffness
 of the rigid-body modes (below ``FREE_HZ``; ``rigid_residual_hz``): the free body is an exact
-double integrator, stepped by cumulative sums.
+double integrator, stepped by cumulative sums. The trajectories' recursions are compiled kernels
+(model/jit.py).
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+
+from .jit import kernel
 
 HOLDS = ("zoh", "foh")
 RIGID_HZ = 0.5      # undamped modes below this are the free aircraft's rigid-body modes
@@ -58,6 +61,17 @@ class Outputs:
     Yz: np.ndarray      # (p, m) complex
     Yr: np.ndarray      # (p, 2 r)
     Yu: np.ndarray      # (p, n_u)
+
+    @classmethod
+    def stacked(cls, outputs: dict, n_u: int) -> tuple["Outputs", dict]:
+        """The rows of several outputs in one (one pass over a trajectory evaluates them all), and the
+        rows of each: name -> slice (an output without feedthrough gets zero ``Yu`` columns)."""
+        rows, start = {}, 0
+        for name, o in outputs.items():
+            rows[name] = slice(start, start + len(o.Yz))
+            start += len(o.Yz)
+        yu = [o.Yu if o.Yu.shape[1] else np.zeros((len(o.Yz), n_u)) for o in outputs.values()]
+        return cls(*(np.vstack(a) for a in ([o.Yz for o in outputs.values()], [o.Yr for o in outputs.values()], yu))), rows
 
 
 @dataclass(frozen=True)
@@ -152,13 +166,8 @@ class ModalSystem:
             if d.hold == "foh":
                 force[1:] += u[:-1] @ d.Gz0.T
                 force_r[1:] += u[:-1] @ d.Gr0.T
-        z = np.empty((T, self.m), dtype=complex)
-        zk, ez = np.zeros(self.m, dtype=complex), self.Ez
-        for k in range(T):               # z_k = Ez z_{k-1} + force_k, every mode at once
-            zk = ez * zk
-            zk += force[k]
-            z[k] = zk
-        return z, self._rigid_trajectory(force_r)
+        diagonal_recursion(np.ascontiguousarray(self.Ez, dtype=complex), force)   # z_k = Ez z_{k-1} + force_k
+        return force, self._rigid_trajectory(force_r)
 
     def _rigid_trajectory(self, force_r: np.ndarray) -> np.ndarray:
         """x_r[k] = Φ_r x_r[k-1] + force_r[k] from rest; by cumulative sums for the free body's double
@@ -168,12 +177,8 @@ class ModalSystem:
             v = np.cumsum(force_r[:, r:], axis=0)
             shifted = np.vstack([np.zeros((1, r)), v[:-1]])              # v[k-1]
             return np.hstack([np.cumsum(force_r[:, :r] + h * shifted, axis=0), v])
-        x_r = np.empty_like(force_r)
-        x = np.zeros(2 * r)
-        for k in range(len(force_r)):
-            x = self.Phi_r @ x + force_r[k]
-            x_r[k] = x
-        return x_r
+        matrix_recursion(np.ascontiguousarray(self.Phi_r, dtype=float), force_r)
+        return force_r
 
     @staticmethod
     def interleaved(Yz: np.ndarray) -> np.ndarray:
@@ -187,3 +192,23 @@ class ModalSystem:
         if out.Yu.shape[1]:
             y += u @ out.Yu.T
         return y
+
+
+@kernel("void(c16[::1], c16[:, ::1])")
+def diagonal_recursion(ez, z):
+    """In place: z[k] = ez z[k-1] + z[k] for k >= 1 (a diagonal system's trajectory from its inputs)."""
+    for k in range(1, z.shape[0]):
+        for i in range(z.shape[1]):
+            z[k, i] += ez[i] * z[k - 1, i]
+
+
+@kernel("void(f8[:, ::1], f8[:, ::1])")
+def matrix_recursion(phi, x):
+    """In place: x[k] = phi x[k-1] + x[k] for k >= 1."""
+    n = phi.shape[0]
+    for k in range(1, x.shape[0]):
+        for a in range(n):
+            acc = 0.0
+            for b in range(n):
+                acc += phi[a, b] * x[k - 1, b]
+            x[k, a] += acc
