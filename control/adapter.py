@@ -174,8 +174,13 @@ class FxlmsController:
             self._pending = (ts[0], first)
             return None
         estimates, peek = [first], None
-        for j in range(1, min(cap + 1, len(ts))):        # and the sample after them (the peek), when there is one
-            estimate = self.reference(ts[j], float(phase[j]), float(frequency_hz[j]))
+        n = min(cap + 1, len(ts))                        # and the sample after them (the peek), when there is one
+        # on and staying on (times past the switch-on): the reference's estimates at once, if it can
+        ahead = getattr(self.reference, "ahead", None)
+        fast = (ahead(ts[1:n], np.asarray(phase[1:n], dtype=float).tolist(), np.asarray(frequency_hz[1:n], dtype=float).tolist())
+                if on and ahead else None)
+        for j in range(1, n):
+            estimate = fast[j - 1] if fast is not None else self.reference(ts[j], float(phase[j]), float(frequency_hz[j]))
             on_j = self._is_on(ts[j], estimate)
             if j == cap or on_j != on:
                 self._pending = (ts[j], estimate)

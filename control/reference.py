@@ -42,6 +42,10 @@ class ExactReference:
     def __call__(self, t: float, phase: float, frequency_hz: float):
         return phase, frequency_hz
 
+    def ahead(self, ts: list, phases: list, freqs: list):
+        """The estimates of one call per sample (t, phase, bΩ) in turn, as a list."""
+        return list(zip(phases, freqs))
+
 
 def _check(name, value, lo, integer=False):
     bad = (isinstance(value, bool) or not isinstance(value, (int, np.integer) if integer else (int, float))
@@ -131,6 +135,20 @@ class TachometerReference:
     def __call__(self, t: float, phase: float, frequency_hz: float):
         self.estimator.add(self.tachometer.observe(t, phase))
         return self.estimator(t)
+
+    def ahead(self, ts: list, phases: list, freqs: list):
+        """The estimates of one call per sample (t, phase, bΩ) in turn, as a list, when no pulse falls
+        among them and no captured pulse becomes known (the estimate extrapolates the last two);
+        None otherwise, nothing observed: call once per sample."""
+        tach, est = self.tachometer, self.estimator
+        if (tach._prev is None or est._before is None or max(phases) >= tach._next * tach.delta
+                or (est._pending and est._pending[0][1] <= ts[-1])):
+            return None
+        tach._prev = (ts[-1], phases[-1])
+        (k, tk), (_, tb) = est._last, est._before
+        w = est.delta / (tk - tb)
+        f = w / (2.0 * math.pi)
+        return [(k * est.delta + w * (t - tk), f) for t in ts]
 
 
 def phase_error_bound(delta: float, f_min: float, f_max: float, rate_hz_per_s: float, eps_s: float,
