@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from davi.control.estimator_kernel import read_block
+from davi.control.estimator_kernel import read_block, tonal_commands
 from davi.model.engine_block import matrix_powers, pair_kernel
 
 
@@ -65,43 +65,51 @@ class EstimatorBlock:
         self.yd_real = np.ascontiguousarray(np.concatenate([yd[1:].real, -yd[1:].imag, yr_pw], axis=2))
         self.X0 = np.zeros((0, est.n_load + 1))                          # the rigid state without a rigid block
         self.kernel = np.ascontiguousarray(pair_kernel(k0, k1))         # (P, P + 1, E, columns)
-        self.pending = None
+        # the pending block: its samples' phases, bΩ, and the belief in effect at each (one more: the peek)
+        self.phases, self.freqs = np.zeros(max_block + 1), np.zeros(max_block + 1)
+        self.believed = np.zeros((max_block + 1, est.n_actuators))
+        self.pending = 0
         # the amplifier replica f_j = f_j-1 + a (b_j-1 - f_j-1), j = 0 .. P: f = L b + c^j f_0, c = 1 - a
         a, lag = m.amplifier_gain, d[:, None] - d[None, :] - 1
         self.replica = (np.where(lag >= 0, a * (1.0 - a) ** np.maximum(lag, 0), 0.0), (1.0 - a) ** d)
 
-    def commands(self, est, phases: np.ndarray, freqs: np.ndarray) -> np.ndarray:
+    def commands(self, est, phases, freqs) -> np.ndarray:
         """(P, R) commands of the next P samples (phases [rad] and bΩ estimates), no update among them."""
-        if not np.isfinite(phases).all():
+        P = len(phases)
+        self.phases[:P], self.freqs[:P] = phases, freqs
+        if not np.isfinite(self.phases[:P]).all():
             raise ValueError(f"phase must be a finite float [rad], got {phases!r}")
-        rot = np.exp(1j * np.outer(phases, est._h))                      # (P, H)
-        both = np.einsum("ph,shr->spr", rot, est._YY).real               # (2, P, R): command, belief
-        believed = [est._believed]                                       # the belief in effect at each sample
-        for b in both[1]:
-            if est._queue:
+        both = np.empty((2, P, est.n_actuators))                          # command, belief
+        tonal_commands(self.phases[:P], est._h, est._YY, both)
+        believed = self.believed                                          # the belief in effect at each sample
+        believed[0] = est._believed
+        if est._queue:
+            for j, b in enumerate(both[1]):
                 est._queue.append(b)
-                b = est._queue.popleft()
-            believed.append(b)
-        est._believed = believed[-1]
-        self.pending = (np.asarray(phases, dtype=float), np.asarray(freqs, dtype=float), believed[:-1])
+                believed[j + 1] = est._queue.popleft()
+        else:
+            believed[1:P + 1] = both[1]
+        est._believed = believed[P].copy()
+        self.pending = P
         return both[0]
 
     def extend(self, est, phase: float, freq: float) -> None:
         """One sample more in the pending block (after its planned ones, with the belief now in effect)."""
-        phases, freqs, believed = self.pending if self.pending is not None else (np.zeros(0), np.zeros(0), [])
-        self.pending = (np.append(phases, phase), np.append(freqs, freq), believed + [est._believed])
+        P = self.pending
+        self.phases[P], self.freqs[P], self.believed[P] = phase, freq, est._believed
+        self.pending = P + 1
 
     def read(self, est, errors: np.ndarray) -> None:
         """The errors (P', E) read at the first P' samples of the last :meth:`commands`."""
-        phases, freqs, believed = self.pending
         P = len(errors)
         if not P:
             return
+        phases, freqs, believed = self.phases, self.freqs, self.believed
         m, rows = est.model, est._rows[est._count:est._count + P]
         Z, X = np.empty_like(est._Z), np.empty_like(self.X0 if est._X is None else est._X)
         force, v = np.empty_like(est._force), np.empty_like(est._v)
         est._phase = read_block(phases[:P], freqs[:P], m.step_size, est._h, est.n_sources, est._v,
-                                np.array(believed[:P]), est._force, *self.replica, self.yd_real, est._Z,
+                                believed[:P], est._force, *self.replica, self.yd_real, est._Z,
                                 self.kernel, self.X0 if est._X is None else est._X,
                                 *self.rigid_tables, est._res_hub, est._res_u, est._sign, self.free_yz,
                                 est._free_z, self.free_ez, self.free_powers, est._x_prev,
@@ -111,4 +119,4 @@ class EstimatorBlock:
         if est._X is not None:
             est._X = X
         est._count += P
-        self.pending = None
+        self.pending = 0

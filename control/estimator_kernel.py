@@ -12,7 +12,7 @@ import numpy as np
 
 from davi.model.jit import kernel
 
-__all__ = ["normal_equations", "read_block", "relaxed_command"]
+__all__ = ["normal_equations", "read_block", "relaxed_command", "tonal_commands"]
 
 
 @kernel("f8(f8[::1], f8[::1], f8, f8[::1], i8, f8[::1], f8[:, ::1], f8[::1], f8[:, ::1], f8[::1], "
@@ -178,3 +178,18 @@ def relaxed_command(theta, target, gain, scale, n, maps, Y):
             Y[h, r] = acc
             top = max(top, abs(acc))
     return big, top
+
+
+@kernel("void(f8[::1], f8[::1], c16[:, :, ::1], f8[:, :, ::1])")
+def tonal_commands(phases, harmonics, YY, out):
+    """Into ``out`` (S, P, R): sum_h Re(YY[s, h, r] e^{j h phase_p}) for the phasors ``YY`` (S, H, R)."""
+    S, H, R = YY.shape
+    for p in range(phases.shape[0]):
+        for s in range(S):
+            for r in range(R):
+                out[s, p, r] = 0.0
+        for h in range(H):
+            rot = complex(math.cos(harmonics[h] * phases[p]), math.sin(harmonics[h] * phases[p]))
+            for s in range(S):
+                for r in range(R):
+                    out[s, p, r] += (YY[s, h, r] * rot).real

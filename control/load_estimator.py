@@ -332,23 +332,26 @@ class LoadEstimator(TonalCommand):
             from davi.control.estimator_block import EstimatorBlock
             self._block = EstimatorBlock(self, self.update_samples)
         due, self._due = self._due, None
-        first = [] if due is None else [due]
-        phases, freqs = np.asarray(phases, dtype=float)[len(first):], np.asarray(freqs, dtype=float)[len(first):]
-        commands = self._block.commands(self, phases, freqs) if len(phases) else np.zeros((0, self.n_actuators))
-        last = self._count + len(phases) == self.update_samples - 1
-        self._ahead = (len(first), peek if last else None)
-        return np.vstack(first + [commands]) if first else commands
+        skip = 0 if due is None else 1
+        commands = self._block.commands(self, phases[skip:], freqs[skip:]) if len(phases) > skip else np.zeros((0, self.n_actuators))
+        last = self._count + len(phases) - skip == self.update_samples - 1
+        self._ahead = (skip, peek if last else None)
+        if due is None:
+            return commands
+        out = np.empty((len(commands) + 1, self.n_actuators))
+        out[0], out[1:] = due, commands
+        return out
 
     def read_ahead(self, errors, paths=None) -> None:
         """The errors read at the samples of the last :meth:`commands_ahead` (P rows), and at its peek
         (one row more): then the update, and the peek's command for :meth:`step` (``paths``: bΩ ->
         what ``step`` calls ``paths()``)."""
         e = np.asarray(errors, dtype=float)
-        if not np.isfinite(e).all():
+        if not math.isfinite(e.sum()):             # a NaN or an infinity anywhere (bounded signals cannot overflow)
             raise ControllerDiverged("error (input non-finite)", math.nan, math.inf)
         skip, peek = self._ahead
         e = e[skip:]
-        n = 0 if self._block.pending is None else len(self._block.pending[0])
+        n = self._block.pending
         if peek is not None and len(e) > n and paths is not None:
             self._block.extend(self, *peek)
             self._block.read(self, e[:n + 1])

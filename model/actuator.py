@@ -139,9 +139,10 @@ class CurrentAmplifier:
         each: their coil voltages (P, n) [V], or None, the state unchanged, when a limit would act in one
         of them (step them one by one then)."""
         p, h = self.p, self.h
-        previous = np.vstack([self.current[None], currents[:-1]])
-        voltage = 0.5 * p.resistance * (previous + currents) + p.inductance * (currents - previous) / h \
-            + p.back_emf_constant * velocity
+        previous = np.empty_like(currents)
+        previous[0], previous[1:] = self.current, currents[:-1]
+        voltage = (0.5 * p.resistance + p.inductance / h) * currents + (0.5 * p.resistance - p.inductance / h) * previous
+        voltage += p.back_emf_constant * velocity
         if p.amplifier_limits and (np.abs(voltage).max(initial=0.0) > p.supply_voltage_v
                                    or np.abs(currents).max(initial=0.0) > p.current_limit_a):
             return None

@@ -54,11 +54,14 @@ def modal_block(yd_re, yd_im, kernel, powers, g0, g1, yr_pw, pw, q0, q1, z0, x0,
     states after the last. ``yd_re``, ``yd_im``: yz ez^d; ``powers``: ez^d; ``yr_pw``: yr phi_r^d,
     ``pw``: phi_r^d, ``q0``, ``q1``: phi_r^d gr0, phi_r^d gr1 (zero-size without a rigid block)."""
     P, E, m, R, r2 = forces.shape[0] - 1, S.shape[1], z0.shape[0], forces.shape[1], x0.shape[0]
+    zr, zi = np.empty(m), np.empty(m)                   # contiguous parts: the products vectorise
+    for k in range(m):
+        zr[k], zi[k] = z0[k].real, z0[k].imag
     for j in range(P + 1):
         for e in range(E):
             acc = 0.0
             for k in range(m):
-                acc += yd_re[j, e, k] * z0[k].real - yd_im[j, e, k] * z0[k].imag
+                acc += yd_re[j, e, k] * zr[k] - yd_im[j, e, k] * zi[k]
             for i in range(j + 1):
                 for c in range(R):
                     acc += kernel[j, i, e, c] * forces[i, c]

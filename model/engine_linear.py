@@ -165,7 +165,7 @@ class LinearEngine:
                     S[j] = signals_at(k + j)
                     f = logic.take_planned(j, S[j, :n_ch], S[j, n_ch:])
                     if f is None:
-                        logic.end_block(S[:j, :n_ch])
+                        logic.end_block(S[:j, :n_ch], j)
                         return j, False
                     step(k + j, f)
                 S[P] = signals_at(k + P)
@@ -176,7 +176,7 @@ class LinearEngine:
                     Z[k + P] = z_end
                     if rigid:
                         X[k + P] = x_end
-            return taken, logic.end_block(S[:taken, :n_ch], S[P, :n_ch] if taken == P else None) and taken == P
+            return taken, logic.end_block(S[:P + 1 if taken == P else taken, :n_ch], taken) and taken == P
 
         k = 0
         while k < n_steps:

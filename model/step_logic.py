@@ -210,13 +210,14 @@ class StepLogic:
             if voltage is None:
                 return -1
         n_read = min(n_ok + 1, len(signals))       # a signal out of bounds is logged, as by a single step
-        self.signal_t.extend(t - self.h for t in times[k:k + n_read])
-        self.signals.extend(signals[:n_read])
+        h = self.h                                 # the logs take the block's rows as one array
+        self.signal_t.extend([t - h for t in times[k:k + n_read]])
+        self.signals.append(signals[:n_read])
         if voltage is not None:
-            self.commands.extend(commands[:n_ok])
-            self.voltages.extend(voltage)
+            self.commands.append(commands[:n_ok])
+            self.voltages.append(voltage)
         self.force_t.extend(times[k:k + n_ok])
-        self.forces.extend(forces[:n_ok])
+        self.forces.append(forces[:n_ok])
         if n_ok < len(signals):
             self._out_of_bounds(times[k + n_ok] - self.h, np.abs(signals[n_ok]).max(initial=0.0))
         return n_ok
@@ -230,14 +231,14 @@ class StepLogic:
             return None
         return self._deliver(t, commands[j], velocity)
 
-    def end_block(self, signals: np.ndarray, after: np.ndarray | None = None) -> bool:
-        """The signals (P', E) read for the block's first P' steps, and ``after`` (E,) those read at its
-        end for the step after it (when the block was taken whole), to the controller (``read_ahead``):
-        it may make that step's output with them. False: stop (:attr:`stop` says why)."""
+    def end_block(self, signals: np.ndarray, taken: int) -> bool:
+        """The signals (P', E) read for the block's first P' = ``taken`` steps, and in a row more those
+        read at its end for the step after it (when the block was taken whole), to the controller
+        (``read_ahead``): it may make that step's output with them. False: stop (:attr:`stop` says why)."""
         k, commands = self._block
-        if after is not None and np.abs(after).max(initial=0.0) <= ACC_LIMIT:
-            signals = np.vstack([signals, after])
-        elif not len(signals):
+        if len(signals) > taken and not np.abs(signals[taken]).max(initial=0.0) <= ACC_LIMIT:
+            signals = signals[:taken]
+        if not len(signals):
             return True
         try:
             self.controller.read_ahead(signals)
@@ -264,14 +265,14 @@ class StepLogic:
         """(T, 4) per-step actuator values (logged at each step's end, like the forces) on the grid ``t``."""
         if not values:
             return np.zeros((len(t), self.n_act))
-        ft, f = np.asarray(self.force_t), np.asarray(values)
+        ft, f = np.asarray(self.force_t), np.vstack(values)     # single steps' rows and blocks' arrays
         return np.stack([np.interp(t, ft, f[:, i], left=0.0) for i in range(self.n_act)], axis=1)
 
     def signal_history(self, t: np.ndarray) -> np.ndarray:
         """(T, E) error signals on the result's time grid, each at the time it was read."""
         if not self.signals or not self.channels:
             return np.zeros((len(t), len(self.channels)))
-        st, e = np.asarray(self.signal_t), np.asarray(self.signals)
+        st, e = np.asarray(self.signal_t), np.vstack(self.signals)
         return np.stack([np.interp(t, st, e[:, i]) for i in range(e.shape[1])], axis=1)
 
 
