@@ -133,12 +133,13 @@ def read_block(phases, freqs, step, harmonics, n, v_prev, believed, force, rep_l
     return read[P - 1]
 
 
-@kernel("f8(f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8, f8, f8[:, ::1], f8[::1])")
-def normal_equations(rows, lam, beta, theta, decay, source_reg, normal, rhs):
+@kernel("Tuple((f8, b1))(f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8, f8, f8[:, ::1], f8[::1])")
+def normal_equations(rows, lam, beta, theta, decay, source_reg, work, target):
     """The estimate's update (control/load_estimator.py) from the block's ``rows`` (N, n + 2: the
     regressors, the command's response, the error), in place: ``lam`` <- decay lam + Hᵀ H,
-    ``beta`` <- decay beta + Hᵀ (e - ŷ_u); into ``normal``, ``rhs``: lam + rho I, beta + rho theta
-    with rho = source_reg tr(lam) / n (+1e-300). Returns rho."""
+    ``beta`` <- decay beta + Hᵀ (e - ŷ_u); into ``target`` the solution of (lam + rho I) x =
+    beta + rho theta, rho = source_reg tr(lam) / n (+1e-300), by Cholesky in ``work``. Returns
+    (rho, solved): not solved when the matrix is not positive definite to round-off."""
     n = lam.shape[0]
     gram = np.dot(rows.T, rows)
     trace = 0.0
@@ -148,12 +149,28 @@ def normal_equations(rows, lam, beta, theta, decay, source_reg, normal, rhs):
         beta[a] = decay * beta[a] + gram[a, n + 1] - gram[a, n]
         trace += lam[a, a]
     rho = source_reg * trace / n + 1e-300
-    for a in range(n):
-        for b in range(n):
-            normal[a, b] = lam[a, b]
-        normal[a, a] += rho
-        rhs[a] = beta[a] + rho * theta[a]
-    return rho
+    for a in range(n):                                  # L Lᵀ = lam + rho I, L in the lower triangle of work
+        for b in range(a + 1):
+            acc = lam[a, b] + (rho if a == b else 0.0)
+            for c in range(b):
+                acc -= work[a, c] * work[b, c]
+            if a == b:
+                if not acc > 0.0:
+                    return rho, False
+                work[a, a] = math.sqrt(acc)
+            else:
+                work[a, b] = acc / work[b, b]
+    for a in range(n):                                  # L y = beta + rho theta
+        acc = beta[a] + rho * theta[a]
+        for c in range(a):
+            acc -= work[a, c] * target[c]
+        target[a] = acc / work[a, a]
+    for a in range(n - 1, -1, -1):                      # Lᵀ x = y
+        acc = target[a]
+        for c in range(a + 1, n):
+            acc -= work[c, a] * target[c]
+        target[a] = acc / work[a, a]
+    return rho, True
 
 
 @kernel("UniTuple(f8, 2)(f8[::1], f8[::1], f8, f8[::1], i8, c16[:, :, ::1], c16[:, ::1])")

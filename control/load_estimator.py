@@ -1,5 +1,5 @@
-"""Tonal control by hub-load estimation on the plant model's own time responses (numpy, and LAPACK's
-Cholesky solve through scipy).
+"""Tonal control by hub-load estimation on the plant model's own time responses (numpy, and the
+compiled kernels of control/estimator_kernel.py: the normal equations and their Cholesky solve).
 
 Convention of the seed's FXLMS (:mod:`davi.control.fxlms`): commands ``y = Re(Y_h e^{j h phi})`` per
 harmonic h of the reference phase phi, ``e = d - Ŝ Y`` in phasors. The disturbance is the response of
@@ -66,7 +66,6 @@ import math
 from collections import deque
 
 import numpy as np
-from scipy.linalg.lapack import dposv
 
 from davi.control.fxlms import ControllerDiverged, _check_positive_int
 from davi.control.fxlms_harmonics import project_amplitude_sum
@@ -138,7 +137,7 @@ class LoadEstimator(TonalCommand):
         self._lam = np.zeros((self.n_theta, self.n_theta))
         self._eye = np.eye(self.n_theta)
         self._beta = np.zeros(self.n_theta)
-        self._normal = (np.zeros((self.n_theta, self.n_theta)), np.zeros(self.n_theta))   # the update's system
+        self._normal = (np.zeros((self.n_theta, self.n_theta)), np.zeros(self.n_theta))   # the update's Cholesky, solution
         self._free_ez = model.ez[self._free] ** self.steps
         self._free_yz = np.ascontiguousarray(model.yz[:, self._free])
         self._free_z = np.zeros(len(self._free), dtype=complex)   # free decay of each mode since the start
@@ -363,15 +362,14 @@ class LoadEstimator(TonalCommand):
     def _update(self, frequency_hz: float, paths) -> None:
         rows = self._rows[:self._count].reshape(-1, self.n_theta + 2)
         periods = self._count * frequency_hz * self.sample_period
-        normal, rhs = self._normal
-        rho = normal_equations(rows, self._lam, self._beta, self._theta, math.exp(-periods / self.memory),
-                               self.source_reg, normal, rhs)
+        work, target = self._normal
+        rho, solved = normal_equations(rows, self._lam, self._beta, self._theta, math.exp(-periods / self.memory),
+                                       self.source_reg, work, target)     # and their Cholesky solve
         self._elapsed += periods
         self._count = 0
         if self._elapsed < WARM_UP_PERIODS:      # the first fit waits for a full period of data
             return
-        _, target, info = dposv(normal.T, rhs, overwrite_a=1, overwrite_b=1)   # symmetric positive definite: Cholesky
-        if info:                                   # not positive definite to round-off: LU
+        if not solved:                             # not positive definite to round-off: LU
             target = np.linalg.solve(self._lam + rho * self._eye, self._beta + rho * self._theta)
         if self._maps[0] != frequency_hz:          # the command maps at this bΩ (the estimate holds between pulses)
             self._maps = (frequency_hz, np.array([np.linalg.solve(S.conj().T @ S + self.effort_weight(S) * np.eye(self.n_actuators),
