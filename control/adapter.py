@@ -163,7 +163,7 @@ class FxlmsController:
         law = self.fxlms
         if self.m != 1:
             return None
-        ts = np.asarray(t, dtype=float).tolist()
+        ts = _floats(t)
         first = self._estimate(ts[0], float(phase[0]), float(frequency_hz[0]))
         on = self._is_on(ts[0], first)
         if not on:
@@ -177,19 +177,27 @@ class FxlmsController:
         n = min(cap + 1, len(ts))                        # and the sample after them (the peek), when there is one
         # on and staying on (times past the switch-on): the reference's estimates at once, if it can
         ahead = getattr(self.reference, "ahead", None)
-        fast = (ahead(ts[1:n], np.asarray(phase[1:n], dtype=float).tolist(), np.asarray(frequency_hz[1:n], dtype=float).tolist())
-                if on and ahead else None)
-        for j in range(1, n):
-            estimate = fast[j - 1] if fast is not None else self.reference(ts[j], float(phase[j]), float(frequency_hz[j]))
-            on_j = self._is_on(ts[j], estimate)
-            if j == cap or on_j != on:
-                self._pending = (ts[j], estimate)
-                peek = estimate if on and on_j else None
-                break
-            estimates.append(estimate)
+        fast = ahead(ts[1:n], _floats(phase[1:n]), _floats(frequency_hz[1:n])) if on and ahead else None
+        if fast is not None:                             # all on: the last one is the peek when the law stops there
+            self._on = True
+            if n == cap + 1:
+                self._pending = (ts[cap], fast[-1])
+                estimates, peek = [first] + fast[:-1], fast[-1]
+            else:
+                estimates += fast
+        else:
+            for j in range(1, n):
+                estimate = self.reference(ts[j], float(phase[j]), float(frequency_hz[j]))
+                on_j = self._is_on(ts[j], estimate)
+                if j == cap or on_j != on:
+                    self._pending = (ts[j], estimate)
+                    peek = estimate if on and on_j else None
+                    break
+                estimates.append(estimate)
         P = len(estimates)
         if on:
-            y = law.commands_ahead([e[0] for e in estimates], [e[1] for e in estimates], peek)
+            phases, freqs = zip(*estimates)
+            y = law.commands_ahead(phases, freqs, peek)
         else:
             y = np.zeros((P, len(self.zero)))
         if self.delay:
@@ -226,3 +234,8 @@ class FxlmsController:
         recorded at the controller samples while it was on."""
         n = 2 * self.fxlms.n_actuators * len(self.harmonics)
         return np.asarray(self.log_t), np.asarray(self.log_w).reshape(-1, n)
+
+
+def _floats(values) -> list:
+    """A list of floats from a list (as the step logic's grid hands them) or an array."""
+    return values if isinstance(values, list) else np.asarray(values, dtype=float).tolist()
