@@ -96,7 +96,7 @@ class TonalCommand:
     @property
     def weights(self) -> np.ndarray:
         """(H, R, 2) the commands as FXLMS weights [N] (``y = w0 cos + w1 sin``)."""
-        return np.stack([self._Y.real, -self._Y.imag], axis=-1)     # amplitudes_to_weights of each harmonic
+        return self._Y.conj().view(float).reshape(self._Y.shape + (2,))   # amplitudes_to_weights: (Re, -Im) of each
 
     def effort_weight(self, s_hat) -> float:
         """beta = effort_reg tr(Ŝ^H Ŝ) / R of one harmonic's Ŝ (E, R)."""

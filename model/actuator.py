@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .jit import kernel
 from .params import ActuatorParams
 
 
@@ -138,13 +139,11 @@ class CurrentAmplifier:
         """Take the P steps of :meth:`unlimited`'s ``currents`` with the coils' velocities (P, n) read before
         each: their coil voltages (P, n) [V], or None, the state unchanged, when a limit would act in one
         of them (step them one by one then)."""
-        p, h = self.p, self.h
-        previous = np.empty_like(currents)
-        previous[0], previous[1:] = self.current, currents[:-1]
-        voltage = (0.5 * p.resistance + p.inductance / h) * currents + (0.5 * p.resistance - p.inductance / h) * previous
-        voltage += p.back_emf_constant * velocity
-        if p.amplifier_limits and (np.abs(voltage).max(initial=0.0) > p.supply_voltage_v
-                                   or np.abs(currents).max(initial=0.0) > p.current_limit_a):
+        p = self.p
+        voltage = np.empty_like(currents)
+        limits = (p.supply_voltage_v, p.current_limit_a) if p.amplifier_limits else (math.inf, math.inf)
+        if not coil_voltages(currents, np.ascontiguousarray(self.current, dtype=float), velocity, p.resistance,
+                             p.inductance, self.h, p.back_emf_constant, *limits, voltage):
             return None
         self.current, self.voltage = currents[-1].copy(), voltage[-1].copy()
         self._current = self.current.tolist()
@@ -154,3 +153,18 @@ class CurrentAmplifier:
     def saturation_fraction(self) -> np.ndarray:
         """(n,) fraction of the controller's steps in which each coil saturated."""
         return self.saturated / max(self.steps, 1)
+
+
+@kernel("b1(f8[:, ::1], f8[::1], f8[:, :], f8, f8, f8, f8, f8, f8, f8[:, ::1])")
+def coil_voltages(currents, current0, velocity, resistance, inductance, h, back_emf, v_supply, i_limit, voltage):
+    """Into ``voltage`` (P, n) the coils' voltages over P steps, U = R (I_j-1 + I_j) / 2 + L (I_j - I_j-1)
+    / h + K_s v_j, from ``current0`` before them; False when |U| > ``v_supply`` or |I| > ``i_limit``."""
+    ok = True
+    for j in range(currents.shape[0]):
+        for r in range(currents.shape[1]):
+            i0 = current0[r] if j == 0 else currents[j - 1, r]
+            i1 = currents[j, r]
+            u = 0.5 * resistance * (i0 + i1) + inductance * (i1 - i0) / h + back_emf * velocity[j, r]
+            voltage[j, r] = u
+            ok = ok and abs(u) <= v_supply and abs(i1) <= i_limit
+    return ok

@@ -202,8 +202,10 @@ class StepLogic:
         when the amplifier's limits would act: then take the steps one by one with :meth:`take_planned`."""
         k, commands = self._block
         times = self._grid[0]
-        bad = ~(np.abs(signals) <= ACC_LIMIT).all(axis=1)        # NaN fails it too
-        n_ok = int(np.argmax(bad)) if bad.any() else len(signals)
+        if np.abs(signals).max(initial=0.0) <= ACC_LIMIT:        # NaN fails it too
+            n_ok = len(signals)
+        else:
+            n_ok = int(np.argmax(~(np.abs(signals) <= ACC_LIMIT).all(axis=1)))
         voltage = None
         if self.amplifier is not None and n_ok:
             voltage = self.amplifier.commit(self._currents[:n_ok], velocity[:n_ok])
