@@ -33,25 +33,10 @@ def start_method() -> str:
 
 
 def single_thread_blas() -> None:
-    """Limit the OpenBLAS libraries loaded in this process to one thread (a worker per core; an
-    environment variable set after numpy's import has no effect, and a forked worker inherits the
-    parent's thread count)."""
-    import ctypes
-    try:
-        with open("/proc/self/maps", encoding="utf-8") as fh:
-            libs = {line.split()[-1] for line in fh if "openblas" in line.rsplit("/", 1)[-1] and ".so" in line}
-    except OSError:
-        return
-    for path in libs:
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for name in ("openblas_set_num_threads", "scipy_openblas_set_num_threads",
-                     "scipy_openblas_set_num_threads64_", "openblas_set_num_threads64_"):
-            if hasattr(lib, name):
-                getattr(lib, name)(1)
-                break
+    """Limit the OpenBLAS libraries loaded in this process to one thread (a worker per core;
+    :mod:`davi.model.blas`)."""
+    from davi.model.blas import set_threads
+    set_threads(1)
 
 
 def _after_fork_in_worker() -> None:

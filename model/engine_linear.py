@@ -32,6 +32,7 @@ import time as wall
 
 import numpy as np
 
+from .blas import one_thread
 from .linear import LinearPlant
 from .state_space import ModalSystem, Outputs
 from .engine_block import MAX_BLOCK, BlockSignals
@@ -213,7 +214,8 @@ class LinearEngine:
         t = np.arange(n_steps + 1) * self.h
         hub = logic.hub_load(t).reshape(-1, 6)
         z_hub, r_hub = self._hub_response(hub)
-        U, act, reached = self._loop(logic, t, hub, z_hub, r_hub)
+        with one_thread():                     # thousands of small products: a second BLAS thread only waits
+            U, act, reached = self._loop(logic, t, hub, z_hub, r_hub)
         t, hub, z, x_r = t[:reached + 1], hub[:reached + 1], z_hub[:reached + 1], r_hub[:reached + 1]
         if act is not None:                    # superposition: the actuators' part on top of the hub load's
             z, x_r = z + act[0], x_r + act[1]

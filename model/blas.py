@@ -1,0 +1,61 @@
+"""The BLAS thread pool of this process (OpenBLAS, as numpy and scipy load it; numpy only).
+
+The linear engine's loop is thousands of small products, which a second BLAS thread slows down
+(its wake-up costs more than it shares); its output evaluation is a few large ones, which it
+speeds up. :func:`one_thread` holds the pool to one thread for a block of code; :func:`set_threads`
+sets it for good (a study's worker process: one worker per core). An environment variable set
+after numpy's import has no effect, and a forked process inherits its parent's count, hence the
+library calls.
+"""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+
+_SETTERS = ("openblas_set_num_threads", "scipy_openblas_set_num_threads",
+            "scipy_openblas_set_num_threads64_", "openblas_set_num_threads64_")
+_GETTERS = ("openblas_get_num_threads", "scipy_openblas_get_num_threads",
+            "scipy_openblas_get_num_threads64_", "openblas_get_num_threads64_")
+_found: list | None = None
+
+
+def _pools() -> list[tuple]:
+    """(set, get) of each OpenBLAS library loaded in this process (found once some are loaded)."""
+    global _found
+    if not _found:
+        _found = []
+        try:
+            with open("/proc/self/maps", encoding="utf-8") as fh:
+                libs = {line.split()[-1] for line in fh if "openblas" in line.rsplit("/", 1)[-1] and ".so" in line}
+        except OSError:
+            libs = set()
+        for path in sorted(libs):
+            try:
+                lib = ctypes.CDLL(path)
+            except OSError:
+                continue
+            setter = next((getattr(lib, n) for n in _SETTERS if hasattr(lib, n)), None)
+            getter = next((getattr(lib, n) for n in _GETTERS if hasattr(lib, n)), None)
+            if setter is not None and getter is not None:
+                _found.append((setter, getter))
+    return _found
+
+
+def set_threads(n: int) -> None:
+    """Every loaded OpenBLAS pool to ``n`` threads."""
+    for setter, _ in _pools():
+        setter(int(n))
+
+
+@contextlib.contextmanager
+def one_thread():
+    """One BLAS thread inside the block, the previous counts restored after it."""
+    pools = _pools()
+    before = [getter() for _, getter in pools]
+    for setter, _ in pools:
+        setter(1)
+    try:
+        yield
+    finally:
+        for (setter, _), n in zip(pools, before):
+            setter(n)
