@@ -76,7 +76,7 @@ class CurrentAmplifier:
         self.p, self.h = p, step_size
         self.a = 1.0 - np.exp(-2.0 * np.pi * p.current_loop_bandwidth_hz * step_size)
         self.current = np.zeros(n)
-        self._current = [0.0] * n               # the same, as floats (the step's own copy)
+        self._no_velocity = np.zeros(n)
         self.voltage = np.zeros(n)            # the coil voltage over the last step [V]
         self.steps = 0
         self.saturated = np.zeros(n, dtype=int)
@@ -88,41 +88,18 @@ class CurrentAmplifier:
         return self.a / (1.0 - (1.0 - self.a) * z1)
 
     def step(self, command: np.ndarray, velocity: np.ndarray | None) -> np.ndarray:
-        """(n,) delivered forces [N] for the step from the commanded forces (n,) and coil velocities (n,) [m/s].
-
-        Coil by coil in Python floats (a few coils: numpy's per-call cost would be most of the
-        step), the same operations in the same order as the array form in the class docstring."""
-        p, h, a = self.p, self.h, self.a
-        kf, l_a = p.force_constant, p.inductance
-        r_half, limits = p.resistance * 0.5, p.amplifier_limits
-        v_s, i_lim = p.supply_voltage_v, p.current_limit_a
-        commands = np.asarray(command, dtype=float).tolist()
-        if velocity is None:
-            back = [0.0] * len(commands)
-        else:
-            ks = p.back_emf_constant
-            back = [ks * v for v in np.asarray(velocity, dtype=float).tolist()]
-        current, voltage, saturated = [], [], None
-        for r, (i0, c, b) in enumerate(zip(self._current, commands, back)):
-            ideal = i1 = i0 + a * (c / kf - i0)
-            u = r_half * (i0 + i1) + l_a * (i1 - i0) / h + b
-            if limits and (abs(u) > v_s or abs(i1) > i_lim):       # a limit acts: the current the supply allows
-                if abs(u) > v_s:
-                    keep, gain = l_a - 0.5 * p.resistance * h, l_a + 0.5 * p.resistance * h
-                    i1 = (h * (math.copysign(v_s, u) - b) + keep * i0) / gain
-                i1 = min(max(i1, -i_lim), i_lim)
-                u = r_half * (i0 + i1) + l_a * (i1 - i0) / h + b        # over the step
-                if abs(i1 - ideal) > SATURATION_TOLERANCE * abs(ideal):
-                    saturated = saturated or [False] * len(commands)
-                    saturated[r] = True
-            current.append(i1)
-            voltage.append(u)
-        self._current = current
-        self.current, self.voltage = np.array(current), np.array(voltage)
+        """(n,) delivered forces [N] for the step from the commanded forces (n,) and coil velocities (n,) [m/s]
+        (:func:`amplifier_step`: the array form of the class docstring, coil by coil)."""
+        p, n = self.p, len(self.current)
+        current, voltage, force = np.empty(n), np.empty(n), np.empty(n)
+        limits = (p.supply_voltage_v, p.current_limit_a) if p.amplifier_limits else (math.inf, math.inf)
+        amplifier_step(np.ascontiguousarray(command, dtype=float),
+                       self._no_velocity if velocity is None else np.ascontiguousarray(velocity, dtype=float),
+                       self.current, self.a, p.force_constant, p.resistance, p.inductance, p.back_emf_constant,
+                       self.h, *limits, current, voltage, force, self.saturated)
+        self.current, self.voltage = current, voltage
         self.steps += 1
-        if saturated:
-            self.saturated += np.array(saturated)
-        return kf * self.current
+        return force
 
     def unlimited(self, commands: np.ndarray) -> np.ndarray:
         """(P, n) currents [A] of the next P steps under the commanded forces (P, n) if no limit acts,
@@ -146,7 +123,6 @@ class CurrentAmplifier:
                              p.inductance, self.h, p.back_emf_constant, *limits, voltage):
             return None
         self.current, self.voltage = currents[-1].copy(), voltage[-1].copy()
-        self._current = self.current.tolist()
         self.steps += len(currents)
         return voltage
 
@@ -168,3 +144,25 @@ def coil_voltages(currents, current0, velocity, resistance, inductance, h, back_
             voltage[j, r] = u
             ok = ok and abs(u) <= v_supply and abs(i1) <= i_limit
     return ok
+
+
+@kernel("void(f8[::1], f8[::1], f8[::1], f8, f8, f8, f8, f8, f8, f8, f8, f8[::1], f8[::1], f8[::1], i8[::1])")
+def amplifier_step(command, velocity, current0, a, kf, resistance, inductance, back_emf, h, v_supply, i_limit,
+                   current, voltage, force, saturated):
+    """One step of :class:`CurrentAmplifier` (its docstring) coil by coil: into ``current``,
+    ``voltage``, ``force`` the step's end current, its voltage and the delivered force, +1 in
+    ``saturated`` for each coil whose limits cut the loop's current by more than SATURATION_TOLERANCE."""
+    r_half = 0.5 * resistance
+    for r in range(command.shape[0]):
+        i0, b = current0[r], back_emf * velocity[r]
+        ideal = i1 = i0 + a * (command[r] / kf - i0)
+        u = r_half * (i0 + i1) + inductance * (i1 - i0) / h + b
+        if abs(u) > v_supply or abs(i1) > i_limit:        # a limit acts: the current the supply allows
+            if abs(u) > v_supply:
+                keep, gain = inductance - r_half * h, inductance + r_half * h
+                i1 = (h * (math.copysign(v_supply, u) - b) + keep * i0) / gain
+            i1 = min(max(i1, -i_limit), i_limit)
+            u = r_half * (i0 + i1) + inductance * (i1 - i0) / h + b        # over the step
+            if abs(i1 - ideal) > SATURATION_TOLERANCE * abs(ideal):
+                saturated[r] += 1
+        current[r], voltage[r], force[r] = i1, u, kf * i1

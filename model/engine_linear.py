@@ -33,6 +33,7 @@ import time as wall
 import numpy as np
 
 from .blas import one_thread
+from .jit import kernel
 from .linear import LinearPlant
 from .state_space import ModalSystem, Outputs
 from .engine_block import MAX_BLOCK, BlockSignals
@@ -123,18 +124,17 @@ class LinearEngine:
         # gives the channels; z_k stays complex for the modal update
         m2 = 2 * self.sys.m
         yc = np.hstack([self.sys.interleaved(rows.Yz), yu])
-        # the actuators' modal input, interleaved like z; column-major: the fastest product with f (4,)
-        g1, g0 = (np.asfortranarray(np.stack([g.real, g.imag], axis=1).reshape(-1, g.shape[1]))
-                  for g in (self.act.Gz1, self.act.Gz0))
+        gz1, gz0 = (np.ascontiguousarray(g, dtype=complex) for g in (self.act.Gz1, self.act.Gz0))
+        ez = np.ascontiguousarray(ez, dtype=complex)
         # actuator forces are internal (equal and opposite at the bob): they move no rigid-body mode
-        rigid = np.abs(gr1).max(initial=0.0) > 1e-6 * np.abs(g1).max(initial=1e-300)
+        rigid = np.abs(gr1).max(initial=0.0) > 1e-6 * np.abs(gz1).max(initial=1e-300)
         V = np.zeros((len(t), m2 + U.shape[1]))
         Z, U = V[:, :m2].view(complex), V[:, m2:]
         X = np.zeros((len(t), 2 * self.sys.r))
         logic.schedule(t)
-        control, dot, mul, add = logic.control_at, np.dot, np.multiply, np.add
+        control, dot = logic.control_at, np.dot
         # each step's rows as views made once (indexing an array costs more than the small products)
-        v_rows, z_rows, zr_rows, u_rows, hub_rows = list(V), list(Z), list(V[:, :m2]), list(U), list(e_hub)
+        v_rows, z_rows, u_rows, hub_rows = list(V), list(Z), list(U), list(e_hub)
         blocks = BlockSignals(ez, rows.Yz, yu, self.act.Gz1, self.act.Gz0, MAX_BLOCK,
                               (phi_r, gr1, self.act.Gr0, yr) if rigid else None) if self.block_steps else None
         used = False
@@ -143,11 +143,8 @@ class LinearEngine:
             signals = hub_rows[k] + dot(yc, v_rows[k])
             return signals + yr @ X[k] if rigid else signals
 
-        def step(k, f):                          # z_k+1 from z_k, u_k and the step's force f
-            mul(ez, z_rows[k], out=z_rows[k + 1])
-            zr = zr_rows[k + 1]
-            add(zr, dot(g1, f), out=zr)   # the same z_{k+1}, updated through its real view
-            add(zr, dot(g0, u_rows[k]), out=zr)   # the force interpolated from its value at t_k (first-order hold)
+        def step(k, f):                          # z_k+1 from z_k, u_k and the step's force f (first-order hold)
+            modal_step(ez, gz1, gz0, z_rows[k], u_rows[k], f, z_rows[k + 1])
             u_rows[k + 1][:] = f
             if rigid:
                 X[k + 1] = phi_r @ X[k] + gr1 @ f + self.act.Gr0 @ U[k]
@@ -237,3 +234,13 @@ class LinearEngine:
                 "actuator_velocity": out["actuator_velocity"], "stroke": out["stroke"], "q": out["q"],
                 "qdd_second_moment": second_moment(qdd), "meta": meta,
                 "wall_time_s": wall.perf_counter() - start}
+
+
+@kernel("void(c16[::1], c16[:, ::1], c16[:, ::1], c16[::1], f8[::1], f8[::1], c16[::1])")
+def modal_step(ez, g1, g0, z, u_prev, f, z_next):
+    """One step of the actuator-driven modal state: z_next = ez z + g1 f + g0 u_prev."""
+    for i in range(z.shape[0]):
+        acc = ez[i] * z[i]
+        for c in range(f.shape[0]):
+            acc += g1[i, c] * f[c] + g0[i, c] * u_prev[c]
+        z_next[i] = acc
