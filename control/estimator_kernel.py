@@ -187,13 +187,17 @@ def relaxed_command(theta, target, gain, scale, n, maps, Y):
         for i in range(n):
             k = 2 * n * h + i
             F[i] = complex(scale[k] * theta[k], scale[k + n] * theta[k + n])
-            big = max(big, abs(F[i]))
+            mag = abs(F[i])
+            if mag > big or mag != mag:              # a NaN stays (max() would drop it)
+                big = mag
         for r in range(R):
             acc = 0j
             for i in range(n):
                 acc += maps[h, r, i] * F[i]
             Y[h, r] = acc
-            top = max(top, abs(acc))
+            mag = abs(acc)
+            if mag > top or mag != mag:
+                top = mag
     return big, top
 
 

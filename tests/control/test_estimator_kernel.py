@@ -54,3 +54,12 @@ def test_relaxed_command_and_tonal_commands():
     tonal_commands(phases, h, YY, out)
     ref = (YY[:, None] * np.exp(1j * np.outer(phases, h))[None, :, :, None]).real.sum(axis=2)
     np.testing.assert_allclose(out, ref, rtol=1e-12, atol=1e-12)
+
+
+def test_relaxed_command_passes_a_nan_on():
+    """A non-finite estimate must reach the divergence check, not vanish in a max()."""
+    n, R = 2, 3
+    theta, target = np.zeros(2 * n), np.array([np.nan, 0.0, 0.0, 0.0])
+    Y = np.zeros((1, R), dtype=complex)
+    big, top = relaxed_command(theta, target, 0.5, np.ones(2 * n), n, np.ones((1, R, n), dtype=complex), Y)
+    assert np.isnan(big) and np.isnan(top)
