@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from davi.control.study_figures import MAP_DPI, map_inputs, map_rms, rms_maps_fill, rms_maps_frame
+from davi.control.study_figures import MAP_DPI, map_inputs, map_rms, rms_maps_fill, rms_maps_frame, scene_digest
 
 
 class PreparedMaps:
@@ -71,22 +71,8 @@ def frame_picture(frame: dict, inputs: tuple, scene_file: Path) -> np.ndarray:
             m.set_visible(True)
         return {"rgba": np.asarray(fig.canvas.buffer_rgba()).copy()}
     here = Path(__file__).parent
-    key = {"maps": list(inputs), "scene": _scene_digest(Path(scene_file)), "matplotlib": matplotlib.__version__,
+    key = {"maps": list(inputs), "scene": scene_digest(Path(scene_file)), "matplotlib": matplotlib.__version__,
            "size_px": list(fig.canvas.get_width_height()), "dpi": fig.dpi}
     sources = [here / "prepared_maps.py", here / "study_figures.py", here / "figure_style.py"]
     return get_or_compute("rms-maps-frame", key, sources, render,
                           log=lambda m: print(m, file=sys.stderr, flush=True))["rgba"]
-
-
-def _scene_digest(scene_file: Path) -> str:
-    """The SHA-256 of the scene file: from its cache manifest beside it, else of the file."""
-    import hashlib
-    import json
-    try:
-        digest = json.loads(scene_file.with_suffix(".json").read_text(encoding="utf-8"))["sha256"]
-        if isinstance(digest, str) and scene_file.stat().st_size > 0:
-            return digest
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    with open(scene_file, "rb") as fh:
-        return hashlib.file_digest(fh, "sha256").hexdigest()

@@ -56,26 +56,24 @@ SKIN_GAP_M = 0.6     # vertical gap between the two skins drawn in one panel [m]
 
 class SkinGeometry:
     """The drawing of the fuselage skins that does not depend on a run: per pair of views stacked in a
-    panel (e.g. top skin above bottom skin) the faces turned to the eye (far to near), their polygons
-    as matplotlib paths, their shifts and the panel's extent. Made once per scene and shared by every
-    panel of a figure (:func:`scene_skins`)."""
+    panel (e.g. top skin above bottom skin) the skins' shifts and the panel's extent (:meth:`panel`),
+    and the panel's faces seen at each pixel (:meth:`face_image`). Made once per scene and shared by
+    every panel of a figure (:func:`scene_skins`). ``digest``: the scene file's SHA-256, under which
+    the face images are kept in the cache (None: not kept)."""
 
-    def __init__(self, verts: np.ndarray, faces: np.ndarray):
-        self.verts, self.faces = verts, faces
+    def __init__(self, verts: np.ndarray, faces: np.ndarray, digest: str | None = None):
+        self.verts, self.faces, self.digest = verts, faces, digest
         self.panels: dict[tuple, list] = {}
         self.images: dict[tuple, np.ndarray] = {}
 
     def panel(self, views: tuple) -> list[dict]:
-        """[{view, order, paths, shift, xy} per view] of a panel stacking ``views``."""
+        """[{view, shift, xy, offset} per view] of a panel stacking ``views`` (the last with "end")."""
         if views not in self.panels:
-            from matplotlib.collections import PolyCollection
-            verts, faces, offset, out = self.verts, self.faces, 0.0, []
+            offset, out = 0.0, []
             for view in views:
-                xy = project(verts, view)
+                xy = project(self.verts, view)
                 shift = np.array([0.0, offset - xy[:, 1].max()])
-                order, _ = facing_faces(verts, faces, view)
-                paths = PolyCollection(project(verts[faces[order]], view) + shift).get_paths()
-                out.append({"view": view, "order": order, "paths": paths, "shift": shift, "xy": xy, "offset": offset})
+                out.append({"view": view, "shift": shift, "xy": xy, "offset": offset})
                 offset -= np.ptp(xy[:, 1]) + SKIN_GAP_M
             out[-1]["end"] = offset
             self.panels[views] = out
@@ -89,33 +87,66 @@ class SkinGeometry:
 
     def face_image(self, views: tuple, width: int, height: int) -> np.ndarray:
         """(height, width) index of the face seen at each pixel of the panel (-1: none), over its
-        :meth:`limits`: the panel's polygons drawn once, far to near, without antialiasing, each in a
+        :meth:`limits` (:meth:`render_faces`), rendered once per scene, panel size and matplotlib
+        version and kept in the cache (``skin-faces`` in ``$DAVI_CACHE``) when the scene's digest is known."""
+        key = (tuple(views), width, height)
+        if key not in self.images:
+            if self.digest is None:
+                self.images[key] = self.render_faces(*key)
+            else:
+                import sys
+                import matplotlib
+                from davi.model.cache import get_or_compute
+                inputs = {"scene": self.digest, "views": list(key[0]), "size_px": [width, height],
+                          "matplotlib": matplotlib.__version__}
+                self.images[key] = get_or_compute(
+                    "skin-faces", inputs, [Path(__file__), Path(__file__).with_name("figure_style.py")],
+                    lambda: {"ids": self.render_faces(*key)},
+                    log=lambda m: print(m, file=sys.stderr, flush=True))["ids"]
+        return self.images[key]
+
+    def render_faces(self, views: tuple, width: int, height: int) -> np.ndarray:
+        """:meth:`face_image` drawn: the panel's polygons far to near, without antialiasing, each in a
         colour that encodes its index (so a run's map is a look-up of its face colours, and the
         polygons are filled once per scene and panel size instead of once per panel)."""
-        key = (views, width, height)
-        if key not in self.images:
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.collections import Collection, PolyCollection
-            from matplotlib.figure import Figure
-            fig = Figure(figsize=(width, height), dpi=1, facecolor=(0, 0, 0, 0))
-            FigureCanvasAgg(fig)
-            ax = fig.add_axes((0, 0, 1, 1))
-            ax.set_axis_off()
-            xlim, ylim = self.limits(views)
-            ax.set_xlim(*xlim)
-            ax.set_ylim(*ylim)
-            for part in self.panel(views):
-                code = part["order"] + 1                    # 24 bits: R + 256 G + 65536 B
-                rgb = np.stack([code & 255, (code >> 8) & 255, (code >> 16) & 255], axis=1)
-                coll = PolyCollection([], facecolors=np.column_stack([(rgb + 0.5) / 256, np.ones(len(code))]),
-                                      linewidths=0, antialiased=False)
-                Collection.set_paths(coll, part["paths"])
-                ax.add_collection(coll, autolim=False)
-            fig.canvas.draw()
-            rgba = np.asarray(fig.canvas.buffer_rgba()).astype(np.int64)
-            ids = rgba[..., 0] + 256 * rgba[..., 1] + 65536 * rgba[..., 2] - 1
-            self.images[key] = np.where(rgba[..., 3] == 255, ids, -1).astype(np.int32)
-        return self.images[key]
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.collections import Collection, PolyCollection
+        from matplotlib.figure import Figure
+        fig = Figure(figsize=(width, height), dpi=1, facecolor=(0, 0, 0, 0))
+        FigureCanvasAgg(fig)
+        ax = fig.add_axes((0, 0, 1, 1))
+        ax.set_axis_off()
+        xlim, ylim = self.limits(views)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        for part in self.panel(views):
+            view = part["view"]
+            order, _ = facing_faces(self.verts, self.faces, view)
+            paths = PolyCollection(project(self.verts[self.faces[order]], view) + part["shift"]).get_paths()
+            code = order + 1                    # 24 bits: R + 256 G + 65536 B
+            rgb = np.stack([code & 255, (code >> 8) & 255, (code >> 16) & 255], axis=1)
+            coll = PolyCollection([], facecolors=np.column_stack([(rgb + 0.5) / 256, np.ones(len(code))]),
+                                  linewidths=0, antialiased=False)
+            Collection.set_paths(coll, paths)
+            ax.add_collection(coll, autolim=False)
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba()).astype(np.int64)
+        ids = rgba[..., 0] + 256 * rgba[..., 1] + 65536 * rgba[..., 2] - 1
+        return np.where(rgba[..., 3] == 255, ids, -1).astype(np.int32)
+
+
+def scene_digest(scene_file: Path) -> str:
+    """The SHA-256 of the scene file: from its cache manifest beside it, else of the file."""
+    import hashlib
+    import json
+    try:
+        digest = json.loads(Path(scene_file).with_suffix(".json").read_text(encoding="utf-8"))["sha256"]
+        if isinstance(digest, str) and Path(scene_file).stat().st_size > 0:
+            return digest
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    with open(scene_file, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 _SCENES: dict = {}
@@ -132,7 +163,8 @@ def scene_skins(scene_file: Path) -> tuple[SkinGeometry, tuple, list[str], np.nd
             names, positions = [str(s) for s in z["sensor_names"]], z["sensor_positions"]
         columns = np.flatnonzero(np.any(c != 0.0, axis=0))
         _SCENES.clear()
-        _SCENES[key] = (SkinGeometry(verts, faces), (c[:, columns].astype(float), columns), names, positions)
+        _SCENES[key] = (SkinGeometry(verts, faces, scene_digest(scene_file)), (c[:, columns].astype(float), columns),
+                        names, positions)
     return _SCENES[key]
 
 

@@ -3,14 +3,15 @@ every part plus linear maps C from the ODE2 coordinates, the modes and the passi
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .build import Plant
-from .checks import transmissibility
-from .linear import CoordinateMap, LinearPlant
-from .modes import RIGID_HZ, describe, eigen, sensor_zone
 from .provenance import plant_hash
+
+if TYPE_CHECKING:            # the model's modules (scipy among their imports) only where a scene is built
+    from .build import Plant
+    from .linear import LinearPlant
 
 FORMAT = "davi-scene-1"
 SCENE_MAX_HZ = 80.0
@@ -62,6 +63,9 @@ def _lines(plant: Plant):
 
 def scene_arrays(plant: Plant, lp: LinearPlant) -> dict:
     """All arrays of the scene file."""
+    from .checks import transmissibility
+    from .linear import CoordinateMap
+    from .modes import RIGID_HZ, describe, eigen, sensor_zone
     cmap, red = CoordinateMap(plant), plant.reduced
     verts = np.unique(red.surface_faces)
     remap = np.full(len(red.node_positions), -1, dtype=np.int64)

@@ -141,3 +141,19 @@ def test_prepared_maps_draw_the_one_shot_picture(study, tmp_path):
     assert blitted.shape == one_shot.shape and np.array_equal(blitted, one_shot)
     again = PreparedMaps(data, scene)                   # its frame's picture from the cache this time
     assert np.array_equal(matplotlib.image.imread(again.save(tmp_path, data)), one_shot)
+
+
+def test_skin_face_images_from_the_cache_are_the_drawn_ones(study):
+    """The panels' face images kept in the cache (keyed by the scene's digest) are those drawn
+    without it, and a second geometry of the same scene reads them instead of drawing them."""
+    from davi.control.study_figures import SkinGeometry, scene_digest
+    _, _, scene = study
+    with np.load(scene) as z:
+        verts, faces = z["fuselage_vertices"], z["fuselage_faces"]
+    views = ("top", "bottom")
+    drawn = SkinGeometry(verts, faces).face_image(views, 300, 140)
+    assert 0.2 < (drawn >= 0).mean() < 0.9 and drawn.max() < len(faces)
+    assert np.array_equal(SkinGeometry(verts, faces, scene_digest(scene)).face_image(views, 300, 140), drawn)
+    again = SkinGeometry(verts, faces, scene_digest(scene))
+    again.render_faces = lambda *args: pytest.fail("drawn again although cached")
+    assert np.array_equal(again.face_image(views, 300, 140), drawn)
