@@ -191,7 +191,11 @@ def main(argv=None) -> int:
             options = {**_run_options(a), "case": a.case, "load_factor": a.load_factor, "duration": a.duration}
             return getattr(cli_scale, f"cmd_{a.cmd}")(a, options)
         return {"study": cmd_study, "tone": cmd_tone, "run": cmd_run}[a.cmd](a)
-    return run_main("davi-simulate", command, a.debug)
+    code = run_main("davi-simulate", command, a.debug)
+    if argv is None:         # the process is the command and ends now: the interpreter's teardown then skips
+        import gc            # the cyclic collections over its objects (exit handlers still run; 0.1 s)
+        gc.freeze()
+    return code
 
 
 if __name__ == "__main__":

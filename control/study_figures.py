@@ -231,7 +231,7 @@ def _skin_image(ax, skins: SkinGeometry, values, views, norm, cmap):
     ids = skins.face_image(views, *_panel_pixels(ax, skins, views))
     scale = ScalarMappable(norm=norm, cmap=cmap)
     colours = scale.to_rgba(values[skins.faces].mean(axis=1), bytes=True)
-    image = np.where((ids >= 0)[..., None], colours[np.maximum(ids, 0)], np.uint8(0))
+    image = np.vstack([colours, np.zeros((1, 4), np.uint8)])[ids]       # no face (-1): the last row, transparent
     return scale, ax.imshow(image, extent=(*xlim, *ylim), origin="upper", interpolation="none")
 
 

@@ -77,9 +77,8 @@ def figures(out: Path, study: dict, preset: str, params=None, log=print, results
     a forked copy of this process (a core each); where the platform cannot fork, or the copy fails,
     one after the other."""
     from davi.control.study_figures import rms_maps, time_histories
-    scene = _scene(preset, params)
-    draw = {"maps": (lambda: maps.save(out, study, results)) if maps is not None else
-            (lambda: rms_maps(out, study, scene, results)),
+    draw = {"maps": (lambda: maps.save(out, study, results)) if maps is not None else      # (maps knows its scene)
+            (lambda: rms_maps(out, study, _scene(preset, params), results)),
             "histories": lambda: time_histories(out, study, results)}
     forked = "maps" if maps is not None else "histories"
     done = in_forked_process(draw[forked])
