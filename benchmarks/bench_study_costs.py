@@ -84,7 +84,8 @@ def costs(preset: str, jobs: int, repeats: int, out: Path) -> dict:
     from davi.control import study_report
     from davi.control.prepared_maps import PreparedMaps
     from davi.control.study import complete_entries
-    from davi.control.study_figures import rms_maps, time_histories
+    from davi.control.study_figures import rms_maps
+    from davi.control.time_histories import PreparedHistories, time_histories
     results, shown = load_results(infos), complete_entries(study)
     rows["figures: set-up (matplotlib, scene, skins; the figure process)"] = _best(1, lambda: study_report.prepare_figures(
         preset, None, len(labels)))
@@ -98,12 +99,20 @@ def costs(preset: str, jobs: int, repeats: int, out: Path) -> dict:
             maps.add(label, res)
     rows["figures: RMS maps' skins, blitted (at the end)"] = _best(repeats, lambda: prepared.pop().save(out, shown,
                                                                                                        results))
-    rows["figures: time histories (at the end, beside the skins)"] = _best(repeats, lambda: time_histories(out, shown,
-                                                                                                        results))
+    rows["figures: time histories in one go"] = _best(repeats, lambda: time_histories(out, shown, results))
+    histories: list = []
+
+    def prepare_histories():
+        histories.append(PreparedHistories(shown))
+        for label, res in results.items():
+            histories[-1].add(label, res)
+    rows["figures: time histories' axes and curves (while the runs compute)"] = _best(repeats, prepare_histories)
+    rows["figures: time histories drawn (at the end, beside the skins)"] = _best(
+        repeats, lambda: histories.pop().save(out, shown, results))
     return {k: {"wall_s": w, "cpu_s": c} for k, (w, c) in rows.items()}, study["timing_s"]
 
 
-ALTERNATIVES = ("figures: RMS maps in one go",)     # what the study does not do when it can fork
+ALTERNATIVES = ("figures: RMS maps in one go", "figures: time histories in one go")     # what the study does not do when it can fork
 
 
 def print_costs(rows: dict, jobs: int, timing: dict) -> None:

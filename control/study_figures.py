@@ -1,15 +1,15 @@
-"""The study's report figures: Fig. 9 RMS maps on the fuselage skins and the sweep's time histories."""
+"""The study's report figures: Fig. 9 RMS maps on the fuselage skins (the sweep's time histories:
+control/time_histories.py)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-from davi.control.figure_style import PASSIVE_STYLE, VIEWS, facing_faces, project, pyplot, run_style, save_figure
-from davi.control.metrics import moving_rms, vertex_rms
+from davi.control.figure_style import VIEWS, facing_faces, project, pyplot, save_figure
+from davi.control.metrics import vertex_rms
 
 ZONES = ("cockpit", "cabin", "global")
-ENVELOPE_WINDOW_S = 0.25      # moving-RMS window of the time histories
 LOAD_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 
 
@@ -365,61 +365,3 @@ def _rms_maps_layout(plt, rows: int):
         box = axes[-1, col].get_position()
         bars.append([box.x0 + 0.15 * box.width, 0.5 / height, 0.7 * box.width, 0.7 * box.width * 15 / 40 / height])
     return fig, axes, bars
-
-
-def _frequency_axis(ax, t: np.ndarray, f: np.ndarray) -> None:
-    """Secondary x axis on top: bΩ(t) of the sweep (t -> f by the run's own frequency history)."""
-    if len(t) < 2 or not np.all(np.diff(f) > 0):
-        return
-
-    def interp(x, xp, fp):       # linear inside, continued with the end slopes outside (the axis margins)
-        x = np.asarray(x, dtype=float)
-        y = np.interp(x, xp, fp)
-        lo, hi = (fp[1] - fp[0]) / (xp[1] - xp[0]), (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
-        return np.where(x < xp[0], fp[0] + lo * (x - xp[0]), np.where(x > xp[-1], fp[-1] + hi * (x - xp[-1]), y))
-
-    sec = ax.secondary_xaxis("top", functions=(lambda x: interp(x, t, f), lambda y: interp(y, f, t)))
-    sec.set_xlabel("bΩ [Hz]", fontsize=9)
-
-
-def time_histories(out: Path, study: dict, results: dict | None = None) -> Path:
-    """Write ``out/time_histories.png`` (:func:`time_histories_figure`)."""
-    return save_figure(time_histories_figure(out, study, results), out / "time_histories.png", dpi=110, tight=False)
-
-
-def time_histories_figure(out: Path, study: dict, results: dict | None = None):
-    """Zone RMS envelopes and the largest actuator force amplitude versus time (and bΩ) for every run."""
-    plt = pyplot()
-    runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
-    width, height = 12.0, 13.0      # fixed margins [in] (no layout engine): suptitle, top bΩ axis, titles, labels
-    fig, axes = plt.subplots(len(ZONES) + 1, 1, figsize=(width, height), sharex=True,
-                             gridspec_kw=dict(left=0.75 / width, right=1 - 0.15 / width, top=1 - 1.1 / height,
-                                              bottom=0.55 / height, hspace=0.16))
-    t_ref = f_ref = None
-    for k, (lab, entry) in enumerate(runs):
-        res = _result(out, results, lab)
-        style = dict(PASSIVE_STYLE if entry is None else run_style(k - 1), label=run_title(lab, entry))
-        if t_ref is None:
-            t_ref, f_ref = res.time, res.frequency_hz
-        for ax, zone in zip(axes, ZONES):
-            idx = [res.sensor_names.index(p) for p in study["zones"][zone]]
-            level = np.sqrt(np.mean(np.sum(res.sensor_acc[:, idx] ** 2, axis=2), axis=1))
-            ax.plot(res.time, moving_rms(res.time, level, ENVELOPE_WINDOW_S), **style)
-        if entry is not None:
-            amp = moving_rms(res.time, res.actuator_force, ENVELOPE_WINDOW_S).max(axis=1) * np.sqrt(2)
-            axes[-1].plot(res.time, amp, **style)
-    for ax, zone in zip(axes, ZONES):
-        ax.set_ylabel(f"{zone} RMS |a| [m/s²]")
-        ax.set_title(f"{zone} zone: RMS over its points of |a|, moving RMS over {ENVELOPE_WINDOW_S:g} s",
-                     fontsize=10, loc="left")
-    axes[-1].set_ylabel("force amplitude [N]")
-    axes[-1].set_title(f"largest of the four actuator force amplitudes (√2 × moving RMS over {ENVELOPE_WINDOW_S:g} s)",
-                       fontsize=10, loc="left")
-    axes[-1].set_xlabel("time [s]")
-    _frequency_axis(axes[0], t_ref, f_ref)
-    axes[0].legend(fontsize=8, ncol=2, loc="upper left")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.suptitle(f"Sweep time histories ({study['preset']} preset): {load_case_text(study)}", fontsize=12,
-                 y=1 - 0.12 / height, va="top")
-    return fig

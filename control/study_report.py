@@ -69,17 +69,20 @@ def prepare_figures(preset: str, params=None, runs: int | None = None) -> None:
 
 
 def figures(out: Path, study: dict, preset: str, params=None, log=print, results: dict | None = None,
-            maps=None) -> list[Path]:
+            maps=None, histories=None) -> list[Path]:
     """Write the study's figures; ``results``: the runs' results by label (read from ``out`` when not
-    given); ``maps``: the RMS maps' :class:`~davi.control.prepared_maps.PreparedMaps` for ``study``.
+    given); ``maps``: the RMS maps' :class:`~davi.control.prepared_maps.PreparedMaps` for ``study``,
+    ``histories``: its :class:`~davi.control.time_histories.PreparedHistories`.
 
     The two are drawn at once, the shorter one (the prepared RMS maps, else the time histories) in
     a forked copy of this process (a core each); where the platform cannot fork, or the copy fails,
     one after the other."""
-    from davi.control.study_figures import rms_maps, time_histories
+    from davi.control.study_figures import rms_maps
+    from davi.control.time_histories import time_histories
     draw = {"maps": (lambda: maps.save(out, study, results)) if maps is not None else      # (maps knows its scene)
             (lambda: rms_maps(out, study, _scene(preset, params), results)),
-            "histories": lambda: time_histories(out, study, results)}
+            "histories": (lambda: histories.save(out, study, results)) if histories is not None else
+            (lambda: time_histories(out, study, results))}
     forked = "maps" if maps is not None else "histories"
     done = in_forked_process(draw[forked])
     draw["histories" if forked == "maps" else "maps"]()
@@ -164,7 +167,7 @@ def _figure_child(connection, preset: str, params, runs) -> None:
         prepare_figures(preset, params, runs)
     except Exception:        # noqa: BLE001 - only the set-up done ahead: figures() does it again and reports
         pass
-    prepared, results = None, {}
+    prepared, results = {}, {}          # {"maps": PreparedMaps, "histories": PreparedHistories} of the expected study
     while True:
         try:
             message = connection.recv()
@@ -174,26 +177,40 @@ def _figure_child(connection, preset: str, params, runs) -> None:
             try:
                 from davi.model.results import SimulationResult
                 results[message[1]] = SimulationResult.load(message[2])
-                if prepared is not None:
-                    prepared.add(message[1], results[message[1]])
+                for figure in prepared.values():
+                    figure.add(message[1], results[message[1]])
             except Exception:   # noqa: BLE001 - then the figures read it again and report
                 results.pop(message[1], None)
+                prepared.clear()
             continue
         if message[0] == "expect":
-            try:
-                from davi.control.prepared_maps import PreparedMaps
-                prepared = PreparedMaps(message[1], _scene(preset, params))
-            except Exception:   # noqa: BLE001 - then the maps are drawn in one go
-                prepared = None
+            prepared = _prepared_figures(message[1], preset, params)
             continue
         out, study = Path(message[1]), message[2]
         try:
-            maps = prepared if prepared is not None and prepared.fits(study) else None
-            paths = figures(out, study, preset, params, log=lambda m: None, results=results, maps=maps)
+            fitting = {name: figure for name, figure in prepared.items() if figure.fits(study)}
+            if "histories" in prepared and "histories" not in fitting:
+                prepared["histories"].close()
+            paths = figures(out, study, preset, params, log=lambda m: None, results=results, **fitting)
             connection.send({"paths": [str(p) for p in paths]})
         except Exception as exc:  # noqa: BLE001 - reported by the command, which then draws them itself
             connection.send({"error": f"{type(exc).__name__}: {exc}"})
         return
+
+
+def _prepared_figures(study: dict, preset: str, params) -> dict:
+    """{"maps": PreparedMaps, "histories": PreparedHistories} of the expected ``study``, each left out
+    when it cannot be prepared (then drawn in one go)."""
+    from davi.control.prepared_maps import PreparedMaps
+    from davi.control.time_histories import PreparedHistories
+    prepared = {}
+    for name, make in (("maps", lambda: PreparedMaps(study, _scene(preset, params))),
+                       ("histories", lambda: PreparedHistories(study))):
+        try:
+            prepared[name] = make()
+        except Exception:       # noqa: BLE001 - only work done ahead
+            pass
+    return prepared
 
 
 def in_forked_process(work):

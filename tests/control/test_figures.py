@@ -12,7 +12,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 import synthetic_results  # noqa: E402
 
 from davi.control.figure_style import facing_faces  # noqa: E402
-from davi.control.study_figures import rms_maps, rms_maps_figure, time_histories, time_histories_figure  # noqa: E402
+from davi.control.study_figures import rms_maps, rms_maps_figure  # noqa: E402
+from davi.control.time_histories import time_histories, time_histories_figure  # noqa: E402
 from davi.control.tone import tone_figure  # noqa: E402
 from davi.model.report import transmissibility_figure  # noqa: E402
 
@@ -157,3 +158,23 @@ def test_skin_face_images_from_the_cache_are_the_drawn_ones(study):
     again = SkinGeometry(verts, faces, scene_digest(scene))
     again.render_faces = lambda *args: pytest.fail("drawn again although cached")
     assert np.array_equal(again.face_image(views, 300, 140), drawn)
+
+
+def test_prepared_histories_draw_the_one_shot_picture(study, tmp_path):
+    """The time histories' axes made and each run's curves reduced as its result comes (the study's
+    figure process) give the very pixels of the one-shot drawing; a study with other titles or
+    zones does not fit."""
+    import matplotlib.image
+    from davi.control.time_histories import PreparedHistories
+    from davi.model.results import SimulationResult
+    folder, data, _ = study
+    one_shot = matplotlib.image.imread(time_histories(folder, data))
+    prepared = PreparedHistories(data)
+    assert prepared.fits(data)
+    other = {**data, "controllers": {**data["controllers"], "1": {**data["controllers"]["1"], "label": "other set"}}}
+    assert not prepared.fits(other) and not prepared.fits({**data, "zones": {**data["zones"], "cabin": []}})
+    for label in ("passive", "controller_1"):          # reduced as they come, the last one read at the end
+        prepared.add(label, SimulationResult.load(folder / f"{label}.npz"))
+    drawn = matplotlib.image.imread(prepared.save(tmp_path, data, {"controller_5": SimulationResult.load(
+        folder / "controller_5.npz")}))
+    assert drawn.shape == one_shot.shape and np.array_equal(drawn, one_shot)
