@@ -43,15 +43,18 @@ VERSIONED = ("exudyn", "ngsolve", "numpy", "scipy")
 _NOT_A_DEPENDENCY = ("davi.model.paths", "davi.model.cache")
 
 
+_VERSIONS: dict = {}       # {library: version}, looked up once per process (4 look-ups cost 6 ms)
+
+
 def versions() -> dict[str, str]:
     """Installed versions of the libraries every entry depends on ("absent" when not installed)."""
-    out = {}
-    for name in VERSIONED:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "absent"
-    return out
+    if not _VERSIONS:
+        for name in VERSIONED:
+            try:
+                _VERSIONS[name] = metadata.version(name)
+            except metadata.PackageNotFoundError:
+                _VERSIONS[name] = "absent"
+    return dict(_VERSIONS)
 
 
 _IMPORTS: dict = {}      # (module, path, mtime, size) -> its davi.model imports, once per process and file version
