@@ -87,8 +87,7 @@ def costs(preset: str, jobs: int, repeats: int, out: Path) -> dict:
     from davi.control.study_figures import rms_maps
     from davi.control.time_histories import PreparedHistories, time_histories
     results, shown = load_results(infos), complete_entries(study)
-    rows["figures: set-up (matplotlib, scene, skins; the figure process)"] = _best(1, lambda: study_report.prepare_figures(
-        preset, None, len(labels)))
+    rows["figures: set-up (matplotlib, scene, skins; the figure process)"] = _best(1, lambda: study_report.prepare_figures(preset))
     scene = study_report._scene(preset)
     rows["figures: RMS maps in one go"] = _best(repeats, lambda: rms_maps(out, shown, scene, results))
     prepared: list = []

@@ -254,7 +254,7 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     from davi.model.step_logic import check_engine
     check_engine(engine)
     # first: the figures' process sets them up on the core this one's own start leaves free
-    drawer = study_report.FigureProcess.start(preset, params, 1 + len(controllers)) if figures else None
+    drawer = study_report.FigureProcess.start(preset, params) if figures else None
     try:
         return _study(out, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler, store,
                       run_options, figures, drawer)
@@ -308,7 +308,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
                                                   cid, pure=False, key=task_key(f"bound-{cid}"),
                                                   priority=SHORT_TASK_PRIORITY) for cid in controllers})
                 if figures and drawer is None:
-                    study_report.prepare_figures(preset, params, len(specs))
+                    study_report.prepare_figures(preset, params)
 
             def on_result(info):         # while the other runs compute: the figures' and the tables' reading
                 if drawer is not None:

@@ -168,18 +168,13 @@ def scene_skins(scene_file: Path) -> tuple[SkinGeometry, tuple, list[str], np.nd
     return _SCENES[key]
 
 
-def prepare(scene_file: Path, rows: int | None = None) -> None:
-    """Do the figures' run-independent work ahead (matplotlib, the scene, the skins' polygons and,
-    for an RMS-maps figure of ``rows`` runs, the panels' face images)."""
-    plt = pyplot()
+def prepare(scene_file: Path) -> None:
+    """Do the figures' run-independent work ahead: matplotlib, the scene, the skins' panels (their
+    face images come with the RMS maps' frame, :func:`_skin_frame`)."""
+    pyplot()
     skins = scene_skins(scene_file)[0]
     for views in (("top", "bottom"), ("left", "right")):
         skins.panel(views)
-    if rows:
-        fig, axes, _ = _rms_maps_layout(plt, rows)
-        for views in (("top", "bottom"), ("left", "right")):
-            skins.face_image(views, *_panel_pixels(axes[0, 0], skins, views))
-        plt.close(fig)
 
 
 def _panel_pixels(ax, skins: SkinGeometry, views: tuple) -> tuple[int, int]:
@@ -197,10 +192,11 @@ def _panel_pixels(ax, skins: SkinGeometry, views: tuple) -> tuple[int, int]:
 def _skin_frame(ax, skins: SkinGeometry, views, acc, strut) -> list:
     """The run-independent part of a panel of two orthographic views of the fuselage stacked (e.g.
     top skin above the bottom skin): limits at equal aspect, the error sensors' markers (returned),
-    the views' names, the x axis. :func:`_skin_image` draws the skins themselves."""
+    the views' names, the x axis. :func:`_skin_image` draws the skins themselves (the panel's face
+    image is made or read here, with the frame)."""
     views = tuple(views)
     xlim, ylim = skins.limits(views)
-    _panel_pixels(ax, skins, views)
+    skins.face_image(views, *_panel_pixels(ax, skins, views))
     markers = []
     for part in skins.panel(views):
         view, shift, xy, offset = part["view"], part["shift"], part["xy"], part["offset"]

@@ -61,11 +61,10 @@ def _scene(preset: str, params=None) -> Path:
     return ensure_scene(load_scenario(preset, params), log=lambda m: print(m, file=sys.stderr, flush=True))
 
 
-def prepare_figures(preset: str, params=None, runs: int | None = None) -> None:
-    """The figures' work that needs no result (the scene, matplotlib, the skins, for ``runs`` runs
-    the RMS maps' face images), done ahead."""
+def prepare_figures(preset: str, params=None) -> None:
+    """The figures' work that needs no result (the scene, matplotlib, the skins), done ahead."""
     from davi.control.study_figures import prepare
-    prepare(_scene(preset, params), runs)
+    prepare(_scene(preset, params))
 
 
 def figures(out: Path, study: dict, preset: str, params=None, log=print, results: dict | None = None,
@@ -104,21 +103,21 @@ class FigureProcess:
     and :meth:`result` waits for them. Forked before any Dask or Exudyn thread exists. Ctrl-C or
     SIGTERM end it (the command keeps what it computed); :meth:`close` ends it in any case."""
 
-    def __init__(self, preset: str, params=None, runs: int | None = None):
+    def __init__(self, preset: str, params=None):
         import multiprocessing
         context = multiprocessing.get_context("fork")
         self.connection, child_end = context.Pipe()
         self.process = context.Process(target=_quiet_child, name="davi-figures", daemon=False,   # it forks too
-                                       args=(lambda: _figure_child(child_end, preset, params, runs),))
+                                       args=(lambda: _figure_child(child_end, preset, params),))
         self.process.start()
         child_end.close()
         self.pending = False
 
     @classmethod
-    def start(cls, preset: str, params=None, runs: int | None = None) -> "FigureProcess | None":
+    def start(cls, preset: str, params=None) -> "FigureProcess | None":
         """A started figure process, or None where the platform cannot fork."""
         import multiprocessing
-        return cls(preset, params, runs) if "fork" in multiprocessing.get_all_start_methods() else None
+        return cls(preset, params) if "fork" in multiprocessing.get_all_start_methods() else None
 
     def expect(self, study: dict) -> None:
         """The figures will probably be those of ``study`` (study.json's header and the controllers'
@@ -161,10 +160,10 @@ class FigureProcess:
         self.connection.close()
 
 
-def _figure_child(connection, preset: str, params, runs) -> None:
+def _figure_child(connection, preset: str, params) -> None:
     """:class:`FigureProcess`'s work: set up, then answer its messages until "draw" or the end of the pipe."""
     try:
-        prepare_figures(preset, params, runs)
+        prepare_figures(preset, params)
     except Exception:        # noqa: BLE001 - only the set-up done ahead: figures() does it again and reports
         pass
     prepared, results = {}, {}          # {"maps": PreparedMaps, "histories": PreparedHistories} of the expected study
