@@ -10,14 +10,16 @@ def warm_tasks(scenario, engine: str, control, controllers) -> list[str] | None:
     """:func:`fill_cache`, and for the linear engine what every task does first, done once in this
     process before the local cluster forks its workers (control/cluster.py): the imports, the linear
     model and its engine, a controller's secondary path (the plant's frequency response over the
-    band, shared by every controller). Nothing here changes a result. Returns the linear model's
-    sensor names (None for the Exudyn engine)."""
+    band, shared by every controller), the code's version. Nothing here changes a result. Returns
+    the linear model's sensor names (None for the Exudyn engine)."""
     if engine != "linear":
         fill_cache(scenario, engine)
         return None
     from davi.control.runs import _linear_engine, linear_model_of, make_controller
     from davi.control.secondary_path import persist_responses
+    from davi.model.provenance import code_version
     import davi.model.simulate  # noqa: F401 - the run's imports (scipy.linalg among them)
+    code_version()               # every result's (two git calls, remembered): asked once, not in each worker
     persist_responses()          # the nominal plant's responses from the cache, here and in the forked workers
     _, lp = linear_model_of(scenario, log=_stderr)
     _linear_engine(scenario)

@@ -54,7 +54,8 @@ def history_curves(res, zones: dict, controlled: bool) -> dict:
         idx = [res.sensor_names.index(p) for p in zones[zone]]
         level = np.sqrt(np.mean(np.sum(res.sensor_acc[:, idx] ** 2, axis=2), axis=1))
         levels.append(moving_rms(res.time, level, ENVELOPE_WINDOW_S))
-    force = moving_rms(res.time, res.actuator_force, ENVELOPE_WINDOW_S).max(axis=1) * np.sqrt(2) if controlled else None
+    force = (moving_rms(res.time, res.actuator_force, ENVELOPE_WINDOW_S).max(axis=1) * np.sqrt(2) if controlled
+             else None)
     return {"time": res.time, "frequency_hz": res.frequency_hz, "levels": levels, "force": force}
 
 
@@ -97,7 +98,8 @@ def time_histories_figure(out: Path, study: dict, results: dict | None = None, p
 
 def history_inputs(study: dict) -> tuple:
     """What of ``study`` the time histories' curves and styles depend on (two studies with the same share them)."""
-    return (json.dumps(study["zones"], sort_keys=True), tuple((lab, run_title(lab, entry)) for lab, entry in _runs(study)))
+    return (json.dumps(study["zones"], sort_keys=True),
+            tuple((lab, run_title(lab, entry)) for lab, entry in _runs(study)))
 
 
 class PreparedHistories:
