@@ -47,7 +47,7 @@ def _common(p, out_default: str, duration_help: str):
 
 
 def _engine_option(p):
-    from davi.model.step_logic import ENGINES
+    from davi.model.engines import ENGINES
     p.add_argument("--engine", metavar="|".join(ENGINES), default="exudyn",
                    help="exudyn: the multibody model; linear: the same plant linearised and stepped exactly "
                         "(fast; small motion only) (default: exudyn)")
@@ -57,7 +57,7 @@ def _check_inputs(a) -> None:
     """Input files readable and --out a writable folder, before any work."""
     from davi.model.cli_args import input_file, output_folder
     from davi.model.params_base import ParameterError
-    from davi.model.step_logic import check_engine
+    from davi.model.engines import check_engine
     check_engine(a.engine)
     switch_on = getattr(a, "switch_on", None)
     if switch_on is not None and a.duration is not None and switch_on >= a.duration:

@@ -237,7 +237,7 @@ def run_one(spec: RunSpec) -> dict:
     from davi.model import interrupt
     from davi.model.provenance import record_provenance
     from davi.model.simulate import SimulationError, simulate
-    from davi.model.step_logic import check_engine
+    from davi.model.engines import check_engine
     check_engine(spec.engine)
     scenario = scenario_for(spec)
     control = load_control(spec.control_file)

@@ -251,7 +251,7 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
     """
     from davi.control import study_report
-    from davi.model.step_logic import check_engine
+    from davi.model.engines import check_engine
     check_engine(engine)
     # first: the figures' process sets them up on the core this one's own start leaves free
     drawer = study_report.FigureProcess.start(preset, params) if figures else None

@@ -20,18 +20,10 @@ import numpy as np
 
 from . import interrupt
 from .actuator import coil_signals
-from .params_base import ParameterError
+from .engines import ENGINES, check_engine  # noqa: F401 - apart, light: an --engine is checked before this loads
 from .results import SimulationResult
 
 ACC_LIMIT = 1.0e4      # m/s², an accelerometer beyond this means the run diverged
-ENGINES = ("exudyn", "linear")
-
-
-def check_engine(engine: str) -> str:
-    """``engine`` itself, or a ParameterError (bad input) naming the allowed engines."""
-    if engine not in ENGINES:
-        raise ParameterError(f"unknown engine {engine!r}: choose one of {', '.join(ENGINES)} (--engine)")
-    return engine
 
 
 class Controller(Protocol):
