@@ -39,9 +39,27 @@ def single_thread_blas() -> None:
     set_threads(1)
 
 
+def reuse_freed_memory() -> None:
+    """Have glibc's malloc in this process keep the large blocks it frees for its next allocations
+    (M_MMAP_THRESHOLD and M_TRIM_THRESHOLD at 1 GiB) instead of unmapping them and faulting in new,
+    zeroed pages for the next ones: a linear run's temporaries are tens of MB, and a worker's runs
+    then spend about no system time on them (0.03-0.3 s a run before). The process keeps its peak
+    memory until it ends. Nothing happens without glibc."""
+    import ctypes
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3          # glibc's malloc.h
+    for option in (m_mmap_threshold, m_trim_threshold):
+        mallopt(option, 1 << 30)
+
+
 def _after_fork_in_worker() -> None:
     """In a forked worker of the local cluster: default SIGTERM (the nanny's terminate ends it; the
-    command's handlers are the parent's), SIGINT stays ignored, BLAS on one thread."""
+    command's handlers are the parent's), SIGINT stays ignored, BLAS on one thread, freed memory
+    reused (:func:`reuse_freed_memory`)."""
     if not _FORKING["on"]:
         return
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -49,6 +67,7 @@ def _after_fork_in_worker() -> None:
     from davi.model import interrupt
     interrupt.reset()
     single_thread_blas()
+    reuse_freed_memory()
 
 
 if hasattr(os, "register_at_fork"):
