@@ -53,3 +53,28 @@ def test_reductions_made_ahead_are_the_tables_own(tmp_path, monkeypatch):
     read = ahead.results["controller_1"]
     assert ahead.zone_rms("controller_1", read, zones) == expected[0]
     assert ahead.harmonic_zone_rms("controller_1", read, zones, 1) == expected[1]
+
+
+def test_the_hub_response_ahead_is_the_engines_own(session_cache):
+    """The engine's response to the study's hub load, computed once and kept in the cache before the
+    workers fork, is the one a run computes: a run on an engine handed it gives the very arrays of a
+    run on an engine without it, and does not compute it again; a second engine reads it back."""
+    from davi.control.study import study_scenario
+    from davi.control.study_warmup import hub_response_ahead
+    from davi.model.linear_model import cached_linear_model
+    from davi.model.simulate import simulate
+    scenario = study_scenario("coarse", duration=0.75)           # a load history no other test asks for
+    model = cached_linear_model(scenario)
+    fresh = simulate(model, None, engine="linear", linear_model=model.engine())
+    before = set(session_cache.glob("hub-response-*.npz"))
+    ahead, again = model.engine(), model.engine()
+    hub_response_ahead(ahead, scenario)                             # computed, then written
+    hub_response_ahead(again, scenario)                             # read back
+    assert len(set(session_cache.glob("hub-response-*.npz")) - before) == 1
+    for engine in (ahead, again):
+        def computed_again(groups):
+            raise AssertionError("the run computed the hub response again")
+        engine.sys.trajectory = computed_again
+        res = simulate(model, None, engine="linear", linear_model=engine)
+        for name in ("time", "sensor_acc", "strut_force", "q", "qdd_second_moment"):
+            assert np.array_equal(getattr(res, name), getattr(fresh, name)), name
