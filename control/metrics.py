@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from davi.model.actuator import coil_figures
 from davi.model.params import ActuatorParams
 from davi.model.params_base import ParameterError
 from davi.model.results import SimulationResult
@@ -37,6 +36,7 @@ def rms_change_pct(controlled: dict, passive: dict) -> dict[str, float]:
 def actuator_figures(res: SimulationResult, p: ActuatorParams) -> dict[str, dict[str, float]]:
     """Tables 5-6 per actuator: max force [N], peak Joule power [W], mean power, voltage [V], current [A],
     from the run's statistics over every solver step (exact for compact files too)."""
+    from davi.model.actuator import coil_figures       # here: the actuator's module loads compiled kernels (0.4 s)
     coil = coil_figures(p, res.stat("abs_max", "current"), res.stat("abs_max", "voltage"), res.stat("mean", "power"))
     figures = {"max_force_n": res.stat("abs_max", "actuator_force"), **coil}
     return {k: {name: float(v[i]) for i, name in enumerate(res.actuator_names)} for k, v in figures.items()}
