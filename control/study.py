@@ -183,7 +183,7 @@ def figure_study(scenario, control, sensor_names, bounds: dict, completed) -> di
 
 
 def expected_figures(scenario, control, sensor_names, controllers) -> dict:
-    """:func:`figure_study` as the study will probably end: every controller completed, its error
+    """:func:`figure_study` as the study will probably end: the ``controllers`` completed, their error
     sensors those of the nominal plant (placed sensors differ: their maps are then drawn in one go)."""
     from davi.control.config import controller_config
     from davi.control.secondary_path import expand_channels
@@ -194,6 +194,11 @@ def expected_figures(scenario, control, sensor_names, controllers) -> dict:
         except Exception:        # noqa: BLE001 - only a guess: the bound task reports what is wrong
             pass
     return figure_study(scenario, control, sensor_names, bounds, controllers)
+
+
+def _completed(infos: list[dict], results: dict) -> list[str]:
+    """The controllers whose run has a result among ``results``."""
+    return [i["label"].removeprefix("controller_") for i in infos if i["label"] in results and i["label"] != "passive"]
 
 
 def load_results(infos: list[dict], read: dict | None = None) -> dict:
@@ -316,14 +321,22 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
                 reductions.add(info["label"], info["path"])
             infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile, on_result=on_result)
             clock.mark("runs")
+            requested = None             # the figures drawn from now on, while the bounds end and the tables are made
+            from davi.control.config import controller_sensors
+            if drawer is not None and "passive" in reductions.results and not interrupted and not any(
+                    controller_sensors(control, cid) for cid in controllers):        # placed sensors: after the bounds
+                requested = expected_figures(scenario, control, reductions.results["passive"].sensor_names,
+                                             _completed(infos, reductions.results))
+                drawer.request(out, requested)
             bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
             clock.mark("bounds")
         clock.mark("cluster_close")
         results = load_results(infos, reductions.results)     # once, for the tables and the figures
-        if drawer is not None and "passive" in results and not interrupted:     # drawn while the tables are made
-            drawer.request(out, figure_study(scenario, control, results["passive"].sensor_names, bounds,
-                                             [i["label"].removeprefix("controller_") for i in infos
-                                              if i["label"] in results and i["label"] != "passive"]))
+        shown_figures = figure_study(scenario, control, results["passive"].sensor_names, bounds,
+                                     _completed(infos, results)) if "passive" in results else None
+        if drawer is not None and requested is None and shown_figures is not None and not interrupted:
+            drawer.request(out, shown_figures)                  # drawn while the tables are made
+        redraw = requested is not None and requested != shown_figures
         study = tables(out, infos, scenario, bounds, control_file, log, results, reductions)
         clock.mark("tables")
         study["engine"] = engine
@@ -348,6 +361,8 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
             log(study_report.format_tables(shown))
             if figures:
                 written, why = drawer.result() if drawer is not None else (None, "")
+                if redraw:                     # a bound failed, or placed sensors: not the figures the drawer had
+                    written, why = None, ""
                 if written is None:
                     if why:
                         log(f"figures: {why}; drawing them here")

@@ -78,3 +78,28 @@ def test_the_hub_response_ahead_is_the_engines_own(session_cache):
         res = simulate(model, None, engine="linear", linear_model=engine)
         for name in ("time", "sensor_acc", "strut_force", "q", "qdd_second_moment"):
             assert np.array_equal(getattr(res, name), getattr(fresh, name)), name
+
+
+from davi.control.study import bound_entry as _bound_entry  # noqa: E402 - the real one, for the failing stand-in
+
+
+def _bound_failing_for_3(preset, params, control_file, duration, run_options, controller_id):
+    if controller_id == "3":
+        raise RuntimeError("a bound broken for the test")
+    return _bound_entry(preset, params, control_file, duration, run_options, controller_id)
+
+
+def test_figures_drawn_ahead_are_drawn_again_when_a_bound_fails(tmp_path, monkeypatch):
+    """The figure process draws the expected figures as soon as the runs end, before the bounds are
+    in; when a bound then fails, its controller leaves the tables and the figures are drawn again
+    without it (the RMS maps have a row per run shown: passive and controller 1)."""
+    import matplotlib.image
+    from davi.control import study
+    from davi.control.study_figures import MAP_DPI, MAP_ROW_IN
+    monkeypatch.setattr(study, "bound_entry", _bound_failing_for_3)
+    out = tmp_path / "study"
+    result = study.run_study(out, "coarse", controllers=("1", "3"), duration=1.0, jobs=2, engine="linear",
+                             log=lambda m: None)
+    assert "rms_change_pct" in result["controllers"]["1"] and "rms_change_pct" not in result["controllers"]["3"]
+    height = matplotlib.image.imread(out / "rms_maps.png").shape[0]
+    assert abs(height - (MAP_ROW_IN * 2 + 1.6) * MAP_DPI) <= 1, height
