@@ -40,15 +40,20 @@ def single_thread_blas() -> None:
 
 
 def reuse_freed_memory() -> None:
-    """Have glibc's malloc in this process keep the large blocks it frees for its next allocations
-    (M_MMAP_THRESHOLD and M_TRIM_THRESHOLD at 1 GiB) instead of unmapping them and faulting in new,
-    zeroed pages for the next ones: a linear run's temporaries are tens of MB, and a worker's runs
-    then spend about no system time on them (0.03-0.3 s a run before). The process keeps its peak
-    memory until it ends. Nothing happens without glibc."""
+    """A worker's memory for its runs' temporaries (tens of MB each): glibc's malloc keeps the large
+    blocks it frees for the next allocations (M_MMAP_THRESHOLD and M_TRIM_THRESHOLD at 1 GiB)
+    instead of unmapping them and faulting in new, zeroed pages for the next ones, and numpy does not
+    ask for transparent huge pages for its arrays (the kernel then zeroes, and may first compact, a
+    2 MB page at each first touch). Measured on a worker's first run: 0.2-0.4 s of system time ->
+    0.05 s, and about none on the runs after it (0.03-0.1 s each before). The process keeps its peak
+    memory until it ends. Each part only where it applies (glibc; numpy's switch)."""
     import ctypes
+    import numpy as np
+    switch = getattr(getattr(getattr(np, "_core", None), "multiarray", None), "_set_madvise_hugepage", None)
+    if switch is not None:
+        switch(False)
     try:
-        libc = ctypes.CDLL("libc.so.6")
-        mallopt = libc.mallopt
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
     except (OSError, AttributeError):
         return
     m_trim_threshold, m_mmap_threshold = -1, -3          # glibc's malloc.h
