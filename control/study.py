@@ -172,35 +172,6 @@ def figure_fields(cfg, bound: dict) -> dict:
     return {"label": cfg.label, "error_sensors": bound["error_sensors"]}
 
 
-def figure_study(scenario, control, sensor_names, bounds: dict, completed) -> dict:
-    """The part of study.json the figures read (:func:`study_header`, :func:`figure_fields`) for the
-    controllers ``completed`` that have a bound, before the tables exist (complete_entries keeps
-    the same ones)."""
-    from davi.control.config import controller_config
-    return {**study_header(scenario, control, sensor_names),
-            "controllers": {"passive": {}, **{cid: figure_fields(controller_config(control, cid), bounds[cid])
-                                              for cid in completed if cid in bounds}}}
-
-
-def expected_figures(scenario, control, sensor_names, controllers) -> dict:
-    """:func:`figure_study` as the study will probably end: the ``controllers`` completed, their error
-    sensors those of the nominal plant (placed sensors differ: their maps are then drawn in one go)."""
-    from davi.control.config import controller_config
-    from davi.control.secondary_path import expand_channels
-    bounds = {}
-    for cid in controllers:
-        try:
-            bounds[cid] = {"error_sensors": expand_channels(controller_config(control, cid).channels, sensor_names)}
-        except Exception:        # noqa: BLE001 - only a guess: the bound task reports what is wrong
-            pass
-    return figure_study(scenario, control, sensor_names, bounds, controllers)
-
-
-def _completed(infos: list[dict], results: dict) -> list[str]:
-    """The controllers whose run has a result among ``results``."""
-    return [i["label"].removeprefix("controller_") for i in infos if i["label"] in results and i["label"] != "passive"]
-
-
 def load_results(infos: list[dict], read: dict | None = None) -> dict:
     """{label: SimulationResult} of the runs that have a result file (``read``: those already read)."""
     from davi.model.results import SimulationResult
@@ -299,7 +270,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
         if not scheduler:                    # before the local workers start: forked, they inherit it
             sensor_names = warm_tasks(scenario, engine, control, controllers)
             if drawer is not None and sensor_names is not None:
-                drawer.expect(expected_figures(scenario, control, sensor_names, controllers))
+                drawer.expect(study_report.expected_figures(scenario, control, sensor_names, controllers))
             clock.mark("plant")
         with dask_client(scheduler, jobs, closing) as client:       # a scheduler that does not answer fails here, first
             clock.mark("cluster_start")
@@ -325,15 +296,15 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
             from davi.control.config import controller_sensors
             if drawer is not None and "passive" in reductions.results and not interrupted and not any(
                     controller_sensors(control, cid) for cid in controllers):        # placed sensors: after the bounds
-                requested = expected_figures(scenario, control, reductions.results["passive"].sensor_names,
-                                             _completed(infos, reductions.results))
+                requested = study_report.expected_figures(scenario, control, reductions.results["passive"].sensor_names,
+                                                          study_report.completed(infos, reductions.results))
                 drawer.request(out, requested)
             bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
             clock.mark("bounds")
         clock.mark("cluster_close")
         results = load_results(infos, reductions.results)     # once, for the tables and the figures
-        shown_figures = figure_study(scenario, control, results["passive"].sensor_names, bounds,
-                                     _completed(infos, results)) if "passive" in results else None
+        shown_figures = None if "passive" not in results else study_report.figure_study(
+            scenario, control, results["passive"].sensor_names, bounds, study_report.completed(infos, results))
         if drawer is not None and requested is None and shown_figures is not None and not interrupted:
             drawer.request(out, shown_figures)                  # drawn while the tables are made
         redraw = requested is not None and requested != shown_figures

@@ -54,6 +54,36 @@ def hardware_lines(study: dict) -> list[str]:
     return lines
 
 
+def figure_study(scenario, control, sensor_names, bounds: dict, completed) -> dict:
+    """The part of study.json the figures read (:func:`study_header`, :func:`figure_fields`) for the
+    controllers ``completed`` that have a bound, before the tables exist (complete_entries keeps
+    the same ones)."""
+    from davi.control.config import controller_config
+    from davi.control.study import figure_fields, study_header
+    return {**study_header(scenario, control, sensor_names),
+            "controllers": {"passive": {}, **{cid: figure_fields(controller_config(control, cid), bounds[cid])
+                                              for cid in completed if cid in bounds}}}
+
+
+def expected_figures(scenario, control, sensor_names, controllers) -> dict:
+    """:func:`figure_study` as the study will probably end: the ``controllers`` completed, their error
+    sensors those of the nominal plant (placed sensors differ: their maps are then drawn in one go)."""
+    from davi.control.config import controller_config
+    from davi.control.secondary_path import expand_channels
+    bounds = {}
+    for cid in controllers:
+        try:
+            bounds[cid] = {"error_sensors": expand_channels(controller_config(control, cid).channels, sensor_names)}
+        except Exception:        # noqa: BLE001 - only a guess: the bound task reports what is wrong
+            pass
+    return figure_study(scenario, control, sensor_names, bounds, controllers)
+
+
+def completed(infos: list[dict], results: dict) -> list[str]:
+    """The controllers whose run has a result among ``results``."""
+    return [i["label"].removeprefix("controller_") for i in infos if i["label"] in results and i["label"] != "passive"]
+
+
 def _scene(preset: str, params=None) -> Path:
     import sys
     from davi.model.params import load_scenario
