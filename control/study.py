@@ -172,30 +172,6 @@ def figure_fields(cfg, bound: dict) -> dict:
     return {"label": cfg.label, "error_sensors": bound["error_sensors"]}
 
 
-def figure_study(scenario, control, sensor_names, bounds: dict, completed) -> dict:
-    """The part of study.json the figures read (:func:`study_header`, :func:`figure_fields`) for the
-    controllers ``completed`` that have a bound, before the tables exist (complete_entries keeps
-    the same ones)."""
-    from davi.control.config import controller_config
-    return {**study_header(scenario, control, sensor_names),
-            "controllers": {"passive": {}, **{cid: figure_fields(controller_config(control, cid), bounds[cid])
-                                              for cid in completed if cid in bounds}}}
-
-
-def expected_figures(scenario, control, sensor_names, controllers) -> dict:
-    """:func:`figure_study` as the study will probably end: every controller completed, its error
-    sensors those of the nominal plant (placed sensors differ: their maps are then drawn in one go)."""
-    from davi.control.config import controller_config
-    from davi.control.secondary_path import expand_channels
-    bounds = {}
-    for cid in controllers:
-        try:
-            bounds[cid] = {"error_sensors": expand_channels(controller_config(control, cid).channels, sensor_names)}
-        except Exception:        # noqa: BLE001 - only a guess: the bound task reports what is wrong
-            pass
-    return figure_study(scenario, control, sensor_names, bounds, controllers)
-
-
 def load_results(infos: list[dict], read: dict | None = None) -> dict:
     """{label: SimulationResult} of the runs that have a result file (``read``: those already read)."""
     from davi.model.results import SimulationResult
@@ -251,10 +227,10 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
     """
     from davi.control import study_report
-    from davi.model.step_logic import check_engine
+    from davi.model.engines import check_engine
     check_engine(engine)
     # first: the figures' process sets them up on the core this one's own start leaves free
-    drawer = study_report.FigureProcess.start(preset, params, 1 + len(controllers)) if figures else None
+    drawer = study_report.FigureProcess.start(preset, params) if figures else None
     try:
         return _study(out, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler, store,
                       run_options, figures, drawer)
@@ -294,7 +270,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
         if not scheduler:                    # before the local workers start: forked, they inherit it
             sensor_names = warm_tasks(scenario, engine, control, controllers)
             if drawer is not None and sensor_names is not None:
-                drawer.expect(expected_figures(scenario, control, sensor_names, controllers))
+                drawer.expect(study_report.expected_figures(scenario, control, sensor_names, controllers))
             clock.mark("plant")
         with dask_client(scheduler, jobs, closing) as client:       # a scheduler that does not answer fails here, first
             clock.mark("cluster_start")
@@ -308,7 +284,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
                                                   cid, pure=False, key=task_key(f"bound-{cid}"),
                                                   priority=SHORT_TASK_PRIORITY) for cid in controllers})
                 if figures and drawer is None:
-                    study_report.prepare_figures(preset, params, len(specs))
+                    study_report.prepare_figures(preset, params)
 
             def on_result(info):         # while the other runs compute: the figures' and the tables' reading
                 if drawer is not None:
@@ -316,14 +292,22 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
                 reductions.add(info["label"], info["path"])
             infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile, on_result=on_result)
             clock.mark("runs")
+            requested = None             # the figures drawn from now on, while the bounds end and the tables are made
+            from davi.control.config import controller_sensors
+            if drawer is not None and "passive" in reductions.results and not interrupted and not any(
+                    controller_sensors(control, cid) for cid in controllers):        # placed sensors: after the bounds
+                requested = study_report.expected_figures(scenario, control, reductions.results["passive"].sensor_names,
+                                                          study_report.completed(infos, reductions.results))
+                drawer.request(out, requested)
             bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
             clock.mark("bounds")
         clock.mark("cluster_close")
         results = load_results(infos, reductions.results)     # once, for the tables and the figures
-        if drawer is not None and "passive" in results and not interrupted:     # drawn while the tables are made
-            drawer.request(out, figure_study(scenario, control, results["passive"].sensor_names, bounds,
-                                             [i["label"].removeprefix("controller_") for i in infos
-                                              if i["label"] in results and i["label"] != "passive"]))
+        shown_figures = None if "passive" not in results else study_report.figure_study(
+            scenario, control, results["passive"].sensor_names, bounds, study_report.completed(infos, results))
+        if drawer is not None and requested is None and shown_figures is not None and not interrupted:
+            drawer.request(out, shown_figures)                  # drawn while the tables are made
+        redraw = requested is not None and requested != shown_figures
         study = tables(out, infos, scenario, bounds, control_file, log, results, reductions)
         clock.mark("tables")
         study["engine"] = engine
@@ -348,6 +332,8 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
             log(study_report.format_tables(shown))
             if figures:
                 written, why = drawer.result() if drawer is not None else (None, "")
+                if redraw:                     # a bound failed, or placed sensors: not the figures the drawer had
+                    written, why = None, ""
                 if written is None:
                     if why:
                         log(f"figures: {why}; drawing them here")

@@ -1,15 +1,15 @@
-"""The study's report figures: Fig. 9 RMS maps on the fuselage skins and the sweep's time histories."""
+"""The study's report figures: Fig. 9 RMS maps on the fuselage skins (the sweep's time histories:
+control/time_histories.py)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-from davi.control.figure_style import PASSIVE_STYLE, VIEWS, facing_faces, project, pyplot, run_style, save_figure
-from davi.control.metrics import moving_rms, vertex_rms
+from davi.control.figure_style import VIEWS, facing_faces, project, pyplot, save_figure
+from davi.control.metrics import vertex_rms
 
 ZONES = ("cockpit", "cabin", "global")
-ENVELOPE_WINDOW_S = 0.25      # moving-RMS window of the time histories
 LOAD_NAMES = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 
 
@@ -56,26 +56,24 @@ SKIN_GAP_M = 0.6     # vertical gap between the two skins drawn in one panel [m]
 
 class SkinGeometry:
     """The drawing of the fuselage skins that does not depend on a run: per pair of views stacked in a
-    panel (e.g. top skin above bottom skin) the faces turned to the eye (far to near), their polygons
-    as matplotlib paths, their shifts and the panel's extent. Made once per scene and shared by every
-    panel of a figure (:func:`scene_skins`)."""
+    panel (e.g. top skin above bottom skin) the skins' shifts and the panel's extent (:meth:`panel`),
+    and the panel's faces seen at each pixel (:meth:`face_image`). Made once per scene and shared by
+    every panel of a figure (:func:`scene_skins`). ``digest``: the scene file's SHA-256, under which
+    the face images are kept in the cache (None: not kept)."""
 
-    def __init__(self, verts: np.ndarray, faces: np.ndarray):
-        self.verts, self.faces = verts, faces
+    def __init__(self, verts: np.ndarray, faces: np.ndarray, digest: str | None = None):
+        self.verts, self.faces, self.digest = verts, faces, digest
         self.panels: dict[tuple, list] = {}
         self.images: dict[tuple, np.ndarray] = {}
 
     def panel(self, views: tuple) -> list[dict]:
-        """[{view, order, paths, shift, xy} per view] of a panel stacking ``views``."""
+        """[{view, shift, xy, offset} per view] of a panel stacking ``views`` (the last with "end")."""
         if views not in self.panels:
-            from matplotlib.collections import PolyCollection
-            verts, faces, offset, out = self.verts, self.faces, 0.0, []
+            offset, out = 0.0, []
             for view in views:
-                xy = project(verts, view)
+                xy = project(self.verts, view)
                 shift = np.array([0.0, offset - xy[:, 1].max()])
-                order, _ = facing_faces(verts, faces, view)
-                paths = PolyCollection(project(verts[faces[order]], view) + shift).get_paths()
-                out.append({"view": view, "order": order, "paths": paths, "shift": shift, "xy": xy, "offset": offset})
+                out.append({"view": view, "shift": shift, "xy": xy, "offset": offset})
                 offset -= np.ptp(xy[:, 1]) + SKIN_GAP_M
             out[-1]["end"] = offset
             self.panels[views] = out
@@ -89,33 +87,66 @@ class SkinGeometry:
 
     def face_image(self, views: tuple, width: int, height: int) -> np.ndarray:
         """(height, width) index of the face seen at each pixel of the panel (-1: none), over its
-        :meth:`limits`: the panel's polygons drawn once, far to near, without antialiasing, each in a
+        :meth:`limits` (:meth:`render_faces`), rendered once per scene, panel size and matplotlib
+        version and kept in the cache (``skin-faces`` in ``$DAVI_CACHE``) when the scene's digest is known."""
+        key = (tuple(views), width, height)
+        if key not in self.images:
+            if self.digest is None:
+                self.images[key] = self.render_faces(*key)
+            else:
+                import sys
+                import matplotlib
+                from davi.model.cache import get_or_compute
+                inputs = {"scene": self.digest, "views": list(key[0]), "size_px": [width, height],
+                          "matplotlib": matplotlib.__version__}
+                self.images[key] = get_or_compute(
+                    "skin-faces", inputs, [Path(__file__), Path(__file__).with_name("figure_style.py")],
+                    lambda: {"ids": self.render_faces(*key)},
+                    log=lambda m: print(m, file=sys.stderr, flush=True))["ids"]
+        return self.images[key]
+
+    def render_faces(self, views: tuple, width: int, height: int) -> np.ndarray:
+        """:meth:`face_image` drawn: the panel's polygons far to near, without antialiasing, each in a
         colour that encodes its index (so a run's map is a look-up of its face colours, and the
         polygons are filled once per scene and panel size instead of once per panel)."""
-        key = (views, width, height)
-        if key not in self.images:
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.collections import Collection, PolyCollection
-            from matplotlib.figure import Figure
-            fig = Figure(figsize=(width, height), dpi=1, facecolor=(0, 0, 0, 0))
-            FigureCanvasAgg(fig)
-            ax = fig.add_axes((0, 0, 1, 1))
-            ax.set_axis_off()
-            xlim, ylim = self.limits(views)
-            ax.set_xlim(*xlim)
-            ax.set_ylim(*ylim)
-            for part in self.panel(views):
-                code = part["order"] + 1                    # 24 bits: R + 256 G + 65536 B
-                rgb = np.stack([code & 255, (code >> 8) & 255, (code >> 16) & 255], axis=1)
-                coll = PolyCollection([], facecolors=np.column_stack([(rgb + 0.5) / 256, np.ones(len(code))]),
-                                      linewidths=0, antialiased=False)
-                Collection.set_paths(coll, part["paths"])
-                ax.add_collection(coll, autolim=False)
-            fig.canvas.draw()
-            rgba = np.asarray(fig.canvas.buffer_rgba()).astype(np.int64)
-            ids = rgba[..., 0] + 256 * rgba[..., 1] + 65536 * rgba[..., 2] - 1
-            self.images[key] = np.where(rgba[..., 3] == 255, ids, -1).astype(np.int32)
-        return self.images[key]
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.collections import Collection, PolyCollection
+        from matplotlib.figure import Figure
+        fig = Figure(figsize=(width, height), dpi=1, facecolor=(0, 0, 0, 0))
+        FigureCanvasAgg(fig)
+        ax = fig.add_axes((0, 0, 1, 1))
+        ax.set_axis_off()
+        xlim, ylim = self.limits(views)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        for part in self.panel(views):
+            view = part["view"]
+            order, _ = facing_faces(self.verts, self.faces, view)
+            paths = PolyCollection(project(self.verts[self.faces[order]], view) + part["shift"]).get_paths()
+            code = order + 1                    # 24 bits: R + 256 G + 65536 B
+            rgb = np.stack([code & 255, (code >> 8) & 255, (code >> 16) & 255], axis=1)
+            coll = PolyCollection([], facecolors=np.column_stack([(rgb + 0.5) / 256, np.ones(len(code))]),
+                                  linewidths=0, antialiased=False)
+            Collection.set_paths(coll, paths)
+            ax.add_collection(coll, autolim=False)
+        fig.canvas.draw()
+        rgba = np.asarray(fig.canvas.buffer_rgba()).astype(np.int64)
+        ids = rgba[..., 0] + 256 * rgba[..., 1] + 65536 * rgba[..., 2] - 1
+        return np.where(rgba[..., 3] == 255, ids, -1).astype(np.int32)
+
+
+def scene_digest(scene_file: Path) -> str:
+    """The SHA-256 of the scene file: from its cache manifest beside it, else of the file."""
+    import hashlib
+    import json
+    try:
+        digest = json.loads(Path(scene_file).with_suffix(".json").read_text(encoding="utf-8"))["sha256"]
+        if isinstance(digest, str) and Path(scene_file).stat().st_size > 0:
+            return digest
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    with open(scene_file, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
 
 
 _SCENES: dict = {}
@@ -132,22 +163,18 @@ def scene_skins(scene_file: Path) -> tuple[SkinGeometry, tuple, list[str], np.nd
             names, positions = [str(s) for s in z["sensor_names"]], z["sensor_positions"]
         columns = np.flatnonzero(np.any(c != 0.0, axis=0))
         _SCENES.clear()
-        _SCENES[key] = (SkinGeometry(verts, faces), (c[:, columns].astype(float), columns), names, positions)
+        _SCENES[key] = (SkinGeometry(verts, faces, scene_digest(scene_file)), (c[:, columns].astype(float), columns),
+                        names, positions)
     return _SCENES[key]
 
 
-def prepare(scene_file: Path, rows: int | None = None) -> None:
-    """Do the figures' run-independent work ahead (matplotlib, the scene, the skins' polygons and,
-    for an RMS-maps figure of ``rows`` runs, the panels' face images)."""
-    plt = pyplot()
+def prepare(scene_file: Path) -> None:
+    """Do the figures' run-independent work ahead: matplotlib, the scene, the skins' panels (their
+    face images come with the RMS maps' frame, :func:`_skin_frame`)."""
+    pyplot()
     skins = scene_skins(scene_file)[0]
     for views in (("top", "bottom"), ("left", "right")):
         skins.panel(views)
-    if rows:
-        fig, axes, _ = _rms_maps_layout(plt, rows)
-        for views in (("top", "bottom"), ("left", "right")):
-            skins.face_image(views, *_panel_pixels(axes[0, 0], skins, views))
-        plt.close(fig)
 
 
 def _panel_pixels(ax, skins: SkinGeometry, views: tuple) -> tuple[int, int]:
@@ -165,10 +192,11 @@ def _panel_pixels(ax, skins: SkinGeometry, views: tuple) -> tuple[int, int]:
 def _skin_frame(ax, skins: SkinGeometry, views, acc, strut) -> list:
     """The run-independent part of a panel of two orthographic views of the fuselage stacked (e.g.
     top skin above the bottom skin): limits at equal aspect, the error sensors' markers (returned),
-    the views' names, the x axis. :func:`_skin_image` draws the skins themselves."""
+    the views' names, the x axis. :func:`_skin_image` draws the skins themselves (the panel's face
+    image is made or read here, with the frame)."""
     views = tuple(views)
     xlim, ylim = skins.limits(views)
-    _panel_pixels(ax, skins, views)
+    skins.face_image(views, *_panel_pixels(ax, skins, views))
     markers = []
     for part in skins.panel(views):
         view, shift, xy, offset = part["view"], part["shift"], part["xy"], part["offset"]
@@ -199,7 +227,7 @@ def _skin_image(ax, skins: SkinGeometry, values, views, norm, cmap):
     ids = skins.face_image(views, *_panel_pixels(ax, skins, views))
     scale = ScalarMappable(norm=norm, cmap=cmap)
     colours = scale.to_rgba(values[skins.faces].mean(axis=1), bytes=True)
-    image = np.where((ids >= 0)[..., None], colours[np.maximum(ids, 0)], np.uint8(0))
+    image = np.vstack([colours, np.zeros((1, 4), np.uint8)])[ids]       # no face (-1): the last row, transparent
     return scale, ax.imshow(image, extent=(*xlim, *ylim), origin="upper", interpolation="none")
 
 
@@ -333,61 +361,3 @@ def _rms_maps_layout(plt, rows: int):
         box = axes[-1, col].get_position()
         bars.append([box.x0 + 0.15 * box.width, 0.5 / height, 0.7 * box.width, 0.7 * box.width * 15 / 40 / height])
     return fig, axes, bars
-
-
-def _frequency_axis(ax, t: np.ndarray, f: np.ndarray) -> None:
-    """Secondary x axis on top: bΩ(t) of the sweep (t -> f by the run's own frequency history)."""
-    if len(t) < 2 or not np.all(np.diff(f) > 0):
-        return
-
-    def interp(x, xp, fp):       # linear inside, continued with the end slopes outside (the axis margins)
-        x = np.asarray(x, dtype=float)
-        y = np.interp(x, xp, fp)
-        lo, hi = (fp[1] - fp[0]) / (xp[1] - xp[0]), (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
-        return np.where(x < xp[0], fp[0] + lo * (x - xp[0]), np.where(x > xp[-1], fp[-1] + hi * (x - xp[-1]), y))
-
-    sec = ax.secondary_xaxis("top", functions=(lambda x: interp(x, t, f), lambda y: interp(y, f, t)))
-    sec.set_xlabel("bΩ [Hz]", fontsize=9)
-
-
-def time_histories(out: Path, study: dict, results: dict | None = None) -> Path:
-    """Write ``out/time_histories.png`` (:func:`time_histories_figure`)."""
-    return save_figure(time_histories_figure(out, study, results), out / "time_histories.png", dpi=110, tight=False)
-
-
-def time_histories_figure(out: Path, study: dict, results: dict | None = None):
-    """Zone RMS envelopes and the largest actuator force amplitude versus time (and bΩ) for every run."""
-    plt = pyplot()
-    runs = [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
-    width, height = 12.0, 13.0      # fixed margins [in] (no layout engine): suptitle, top bΩ axis, titles, labels
-    fig, axes = plt.subplots(len(ZONES) + 1, 1, figsize=(width, height), sharex=True,
-                             gridspec_kw=dict(left=0.75 / width, right=1 - 0.15 / width, top=1 - 1.1 / height,
-                                              bottom=0.55 / height, hspace=0.16))
-    t_ref = f_ref = None
-    for k, (lab, entry) in enumerate(runs):
-        res = _result(out, results, lab)
-        style = dict(PASSIVE_STYLE if entry is None else run_style(k - 1), label=run_title(lab, entry))
-        if t_ref is None:
-            t_ref, f_ref = res.time, res.frequency_hz
-        for ax, zone in zip(axes, ZONES):
-            idx = [res.sensor_names.index(p) for p in study["zones"][zone]]
-            level = np.sqrt(np.mean(np.sum(res.sensor_acc[:, idx] ** 2, axis=2), axis=1))
-            ax.plot(res.time, moving_rms(res.time, level, ENVELOPE_WINDOW_S), **style)
-        if entry is not None:
-            amp = moving_rms(res.time, res.actuator_force, ENVELOPE_WINDOW_S).max(axis=1) * np.sqrt(2)
-            axes[-1].plot(res.time, amp, **style)
-    for ax, zone in zip(axes, ZONES):
-        ax.set_ylabel(f"{zone} RMS |a| [m/s²]")
-        ax.set_title(f"{zone} zone: RMS over its points of |a|, moving RMS over {ENVELOPE_WINDOW_S:g} s",
-                     fontsize=10, loc="left")
-    axes[-1].set_ylabel("force amplitude [N]")
-    axes[-1].set_title(f"largest of the four actuator force amplitudes (√2 × moving RMS over {ENVELOPE_WINDOW_S:g} s)",
-                       fontsize=10, loc="left")
-    axes[-1].set_xlabel("time [s]")
-    _frequency_axis(axes[0], t_ref, f_ref)
-    axes[0].legend(fontsize=8, ncol=2, loc="upper left")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.suptitle(f"Sweep time histories ({study['preset']} preset): {load_case_text(study)}", fontsize=12,
-                 y=1 - 0.12 / height, va="top")
-    return fig

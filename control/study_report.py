@@ -54,6 +54,36 @@ def hardware_lines(study: dict) -> list[str]:
     return lines
 
 
+def figure_study(scenario, control, sensor_names, bounds: dict, completed) -> dict:
+    """The part of study.json the figures read (:func:`study_header`, :func:`figure_fields`) for the
+    controllers ``completed`` that have a bound, before the tables exist (complete_entries keeps
+    the same ones)."""
+    from davi.control.config import controller_config
+    from davi.control.study import figure_fields, study_header
+    return {**study_header(scenario, control, sensor_names),
+            "controllers": {"passive": {}, **{cid: figure_fields(controller_config(control, cid), bounds[cid])
+                                              for cid in completed if cid in bounds}}}
+
+
+def expected_figures(scenario, control, sensor_names, controllers) -> dict:
+    """:func:`figure_study` as the study will probably end: the ``controllers`` completed, their error
+    sensors those of the nominal plant (placed sensors differ: their maps are then drawn in one go)."""
+    from davi.control.config import controller_config
+    from davi.control.secondary_path import expand_channels
+    bounds = {}
+    for cid in controllers:
+        try:
+            bounds[cid] = {"error_sensors": expand_channels(controller_config(control, cid).channels, sensor_names)}
+        except Exception:        # noqa: BLE001 - only a guess: the bound task reports what is wrong
+            pass
+    return figure_study(scenario, control, sensor_names, bounds, controllers)
+
+
+def completed(infos: list[dict], results: dict) -> list[str]:
+    """The controllers whose run has a result among ``results``."""
+    return [i["label"].removeprefix("controller_") for i in infos if i["label"] in results and i["label"] != "passive"]
+
+
 def _scene(preset: str, params=None) -> Path:
     import sys
     from davi.model.params import load_scenario
@@ -61,26 +91,27 @@ def _scene(preset: str, params=None) -> Path:
     return ensure_scene(load_scenario(preset, params), log=lambda m: print(m, file=sys.stderr, flush=True))
 
 
-def prepare_figures(preset: str, params=None, runs: int | None = None) -> None:
-    """The figures' work that needs no result (the scene, matplotlib, the skins, for ``runs`` runs
-    the RMS maps' face images), done ahead."""
+def prepare_figures(preset: str, params=None) -> None:
+    """The figures' work that needs no result (the scene, matplotlib, the skins), done ahead."""
     from davi.control.study_figures import prepare
-    prepare(_scene(preset, params), runs)
+    prepare(_scene(preset, params))
 
 
 def figures(out: Path, study: dict, preset: str, params=None, log=print, results: dict | None = None,
-            maps=None) -> list[Path]:
+            maps=None, histories=None) -> list[Path]:
     """Write the study's figures; ``results``: the runs' results by label (read from ``out`` when not
-    given); ``maps``: the RMS maps' :class:`~davi.control.prepared_maps.PreparedMaps` for ``study``.
+    given); ``maps``: the RMS maps' :class:`~davi.control.prepared_maps.PreparedMaps` for ``study``,
+    ``histories``: its :class:`~davi.control.time_histories.PreparedHistories`.
 
     The two are drawn at once, the shorter one (the prepared RMS maps, else the time histories) in
     a forked copy of this process (a core each); where the platform cannot fork, or the copy fails,
     one after the other."""
-    from davi.control.study_figures import rms_maps, time_histories
-    scene = _scene(preset, params)
-    draw = {"maps": (lambda: maps.save(out, study, results)) if maps is not None else
-            (lambda: rms_maps(out, study, scene, results)),
-            "histories": lambda: time_histories(out, study, results)}
+    from davi.control.study_figures import rms_maps
+    from davi.control.time_histories import time_histories
+    draw = {"maps": (lambda: maps.save(out, study, results)) if maps is not None else      # (maps knows its scene)
+            (lambda: rms_maps(out, study, _scene(preset, params), results)),
+            "histories": (lambda: histories.save(out, study, results)) if histories is not None else
+            (lambda: time_histories(out, study, results))}
     forked = "maps" if maps is not None else "histories"
     done = in_forked_process(draw[forked])
     draw["histories" if forked == "maps" else "maps"]()
@@ -102,21 +133,21 @@ class FigureProcess:
     and :meth:`result` waits for them. Forked before any Dask or Exudyn thread exists. Ctrl-C or
     SIGTERM end it (the command keeps what it computed); :meth:`close` ends it in any case."""
 
-    def __init__(self, preset: str, params=None, runs: int | None = None):
+    def __init__(self, preset: str, params=None):
         import multiprocessing
         context = multiprocessing.get_context("fork")
         self.connection, child_end = context.Pipe()
         self.process = context.Process(target=_quiet_child, name="davi-figures", daemon=False,   # it forks too
-                                       args=(lambda: _figure_child(child_end, preset, params, runs),))
+                                       args=(lambda: _figure_child(child_end, preset, params),))
         self.process.start()
         child_end.close()
         self.pending = False
 
     @classmethod
-    def start(cls, preset: str, params=None, runs: int | None = None) -> "FigureProcess | None":
+    def start(cls, preset: str, params=None) -> "FigureProcess | None":
         """A started figure process, or None where the platform cannot fork."""
         import multiprocessing
-        return cls(preset, params, runs) if "fork" in multiprocessing.get_all_start_methods() else None
+        return cls(preset, params) if "fork" in multiprocessing.get_all_start_methods() else None
 
     def expect(self, study: dict) -> None:
         """The figures will probably be those of ``study`` (study.json's header and the controllers'
@@ -159,13 +190,13 @@ class FigureProcess:
         self.connection.close()
 
 
-def _figure_child(connection, preset: str, params, runs) -> None:
+def _figure_child(connection, preset: str, params) -> None:
     """:class:`FigureProcess`'s work: set up, then answer its messages until "draw" or the end of the pipe."""
     try:
-        prepare_figures(preset, params, runs)
+        prepare_figures(preset, params)
     except Exception:        # noqa: BLE001 - only the set-up done ahead: figures() does it again and reports
         pass
-    prepared, results = None, {}
+    prepared, results = {}, {}          # {"maps": PreparedMaps, "histories": PreparedHistories} of the expected study
     while True:
         try:
             message = connection.recv()
@@ -175,26 +206,40 @@ def _figure_child(connection, preset: str, params, runs) -> None:
             try:
                 from davi.model.results import SimulationResult
                 results[message[1]] = SimulationResult.load(message[2])
-                if prepared is not None:
-                    prepared.add(message[1], results[message[1]])
+                for figure in prepared.values():
+                    figure.add(message[1], results[message[1]])
             except Exception:   # noqa: BLE001 - then the figures read it again and report
                 results.pop(message[1], None)
+                prepared.clear()
             continue
         if message[0] == "expect":
-            try:
-                from davi.control.prepared_maps import PreparedMaps
-                prepared = PreparedMaps(message[1], _scene(preset, params))
-            except Exception:   # noqa: BLE001 - then the maps are drawn in one go
-                prepared = None
+            prepared = _prepared_figures(message[1], preset, params)
             continue
         out, study = Path(message[1]), message[2]
         try:
-            maps = prepared if prepared is not None and prepared.fits(study) else None
-            paths = figures(out, study, preset, params, log=lambda m: None, results=results, maps=maps)
+            fitting = {name: figure for name, figure in prepared.items() if figure.fits(study)}
+            if "histories" in prepared and "histories" not in fitting:
+                prepared["histories"].close()
+            paths = figures(out, study, preset, params, log=lambda m: None, results=results, **fitting)
             connection.send({"paths": [str(p) for p in paths]})
         except Exception as exc:  # noqa: BLE001 - reported by the command, which then draws them itself
             connection.send({"error": f"{type(exc).__name__}: {exc}"})
         return
+
+
+def _prepared_figures(study: dict, preset: str, params) -> dict:
+    """{"maps": PreparedMaps, "histories": PreparedHistories} of the expected ``study``, each left out
+    when it cannot be prepared (then drawn in one go)."""
+    from davi.control.prepared_maps import PreparedMaps
+    from davi.control.time_histories import PreparedHistories
+    prepared = {}
+    for name, make in (("maps", lambda: PreparedMaps(study, _scene(preset, params))),
+                       ("histories", lambda: PreparedHistories(study))):
+        try:
+            prepared[name] = make()
+        except Exception:       # noqa: BLE001 - only work done ahead
+            pass
+    return prepared
 
 
 def in_forked_process(work):
