@@ -5,7 +5,7 @@ Measures: server-side time per animation frame (mode view and run playback; goal
 (message windows viser sends it), the tab's repaint rate, and start-up time of
 ``davi-view --scene`` until it prints its URL. Prints a table.
 
-    /work/venv/bin/python benchmarks/bench_viewer.py [--frames 300] [--seconds 5]
+    .venv/bin/python benchmarks/bench_viewer.py [--frames 300] [--seconds 5]
 """
 from __future__ import annotations
 
