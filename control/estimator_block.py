@@ -25,8 +25,6 @@ arithmetic is one compiled kernel (control/estimator_kernel.py).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from davi.control.estimator_kernel import read_block, tonal_commands
@@ -106,11 +104,12 @@ class EstimatorBlock:
             return
         phases, freqs, believed = self.phases, self.freqs, self.believed
         m, rows = est.model, est._rows[est._count:est._count + P]
-        Z, X = np.empty_like(est._Z), np.empty_like(self.X0 if est._X is None else est._X)
+        X0 = self.X0 if est._X is None else est._X                      # (no rigid block: zero rows)
+        Z, X = np.empty_like(est._Z), np.empty_like(X0)
         force, v = np.empty_like(est._force), np.empty_like(est._v)
         est._phase = read_block(phases[:P], freqs[:P], m.step_size, est._h, est.n_sources, est._v,
                                 believed[:P], est._force, *self.replica, self.yd_real, est._Z,
-                                self.kernel, self.X0 if est._X is None else est._X,
+                                self.kernel, X0,
                                 *self.rigid_tables, est._res_hub, est._res_u, est._sign, self.free_yz,
                                 est._free_z, self.free_ez, self.free_powers, est._x_prev,
                                 np.ascontiguousarray(errors, dtype=float), rows, self.in0, self.in1,

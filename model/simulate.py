@@ -21,8 +21,9 @@ from .exu import is_fast
 from .loads import RotorLoad
 from .provenance import record_provenance
 from .travel import installed_travel, reset_contacts, run_statistics, travel_facts
+from .engines import check_engine
 from .step_logic import (ACC_LIMIT, Controller, Progress, SimulationError, StepLogic,  # noqa: F401 (re-exported)
-                         assemble_result, check_engine, finish, second_moment)
+                         assemble_result, finish, second_moment)
 
 
 def channel_reader(plant: Plant, channels: Sequence[str]):

@@ -20,7 +20,6 @@ import numpy as np
 
 from . import interrupt
 from .actuator import coil_signals
-from .engines import ENGINES, check_engine  # noqa: F401 - apart, light: an --engine is checked before this loads
 from .results import SimulationResult
 
 ACC_LIMIT = 1.0e4      # m/s², an accelerometer beyond this means the run diverged
