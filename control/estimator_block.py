@@ -45,7 +45,6 @@ class EstimatorBlock:
         k1[0] += np.hstack([est._yu_hub, m.yu_act])                      # the feedthrough
         self.free_powers = np.ascontiguousarray(np.conj(est._free_ez[None, :] ** d[:max_block, None]))  # conj(ez^d)
         self.free_yz = np.ascontiguousarray(np.conj(est._free_yz))       # the rows carry conj(w) as (re, im)
-        self.free_ez = np.ascontiguousarray(est._free_ez, dtype=complex)
         E, cols = m.yz.shape[0], self.in0.shape[1]
         if est._rigid is not None:        # the same with the rigid-body block: x_j = phi_r x_j-1 + r0 v_j-1 + r1 v_j
             phi_r, r0, r1, ract, yr = est._rigid
@@ -111,7 +110,7 @@ class EstimatorBlock:
                                 believed[:P], est._force, *self.replica, self.yd_real, est._Z,
                                 self.kernel, X0,
                                 *self.rigid_tables, est._res_hub, est._res_u, est._sign, self.free_yz,
-                                est._free_z, self.free_ez, self.free_powers, est._x_prev,
+                                est._free_z, est._free_ez, self.free_powers, est._x_prev,
                                 np.ascontiguousarray(errors, dtype=float), rows, self.in0, self.in1,
                                 self.powers, Z, X, force, v)
         est._Z, est._force, est._v = Z, force, v

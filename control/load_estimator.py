@@ -137,7 +137,7 @@ class LoadEstimator(TonalCommand):
         self._lam = np.zeros((self.n_theta, self.n_theta))
         self._eye = np.eye(self.n_theta)
         self._beta = np.zeros(self.n_theta)
-        self._normal = (np.zeros((self.n_theta, self.n_theta)), np.zeros(self.n_theta))   # the update's Cholesky, solution
+        self._cholesky = (np.zeros((self.n_theta, self.n_theta)), np.zeros(self.n_theta))   # the update's factor, solution
         self._free_ez = model.ez[self._free] ** self.steps
         self._free_yz = np.ascontiguousarray(model.yz[:, self._free])
         self._free_z = np.zeros(len(self._free), dtype=complex)   # free decay of each mode since the start
@@ -362,7 +362,7 @@ class LoadEstimator(TonalCommand):
     def _update(self, frequency_hz: float, paths) -> None:
         rows = self._rows[:self._count].reshape(-1, self.n_theta + 2)
         periods = self._count * frequency_hz * self.sample_period
-        work, target = self._normal
+        work, target = self._cholesky
         rho, solved = normal_equations(rows, self._lam, self._beta, self._theta, math.exp(-periods / self.memory),
                                        self.source_reg, work, target)     # and their Cholesky solve
         self._elapsed += periods

@@ -81,6 +81,14 @@ class Tachometer:
         """ε: largest |captured - true| pulse time [s]."""
         return self.jitter_s + self.resolution_s
 
+    def quiet(self, t: float, phases: list) -> bool:
+        """Observe a stretch of samples ending at ``t`` with the ``phases`` when no pulse falls among
+        them (True; the state :meth:`observe` leaves there), else nothing (False)."""
+        if self._prev is None or max(phases) >= self._next * self.delta:
+            return False
+        self._prev = (t, phases[-1])
+        return True
+
     def observe(self, t: float, phase: float) -> list[tuple[int, float]]:
         """(k, captured time τ̃_k) of the pulses between the previous call and (t, phase)."""
         if self._prev is None:
@@ -119,6 +127,14 @@ class PulseTimingEstimator:
             self._before, self._last = self._last, self._pending.pop(0)
         if self._before is None:
             return None
+        return self.extrapolated(t)
+
+    def settled_until(self, t: float) -> bool:
+        """Whether it has an estimate and no captured pulse becomes known up to t."""
+        return self._before is not None and not (self._pending and self._pending[0][1] <= t)
+
+    def extrapolated(self, t: float) -> tuple[float, float]:
+        """(φ̂, f̂) at t from the last two pulses known (module docstring)."""
         (k, tk), (_, tb) = self._last, self._before
         w = self.delta / (tk - tb)
         return k * self.delta + w * (t - tk), w / (2.0 * math.pi)
@@ -140,15 +156,9 @@ class TachometerReference:
         """The estimates of one call per sample (t, phase, bΩ) in turn, as a list, when no pulse falls
         among them and no captured pulse becomes known (the estimate extrapolates the last two);
         None otherwise, nothing observed: call once per sample."""
-        tach, est = self.tachometer, self.estimator
-        if (tach._prev is None or est._before is None or max(phases) >= tach._next * tach.delta
-                or (est._pending and est._pending[0][1] <= ts[-1])):
+        if not (self.estimator.settled_until(ts[-1]) and self.tachometer.quiet(ts[-1], phases)):
             return None
-        tach._prev = (ts[-1], phases[-1])
-        (k, tk), (_, tb) = est._last, est._before
-        w = est.delta / (tk - tb)
-        f = w / (2.0 * math.pi)
-        return [(k * est.delta + w * (t - tk), f) for t in ts]
+        return [self.estimator.extrapolated(t) for t in ts]
 
 
 def phase_error_bound(delta: float, f_min: float, f_max: float, rate_hz_per_s: float, eps_s: float,
