@@ -120,6 +120,17 @@ def dask_client(scheduler: str | None = None, workers: int = 1, closing: list | 
         return
     if workers < 1:
         raise ParameterError(f"--jobs = {workers}: the local cluster needs at least 1 worker")
+    # its workers take the cores: this process's BLAS on one thread meanwhile (idle OpenBLAS threads
+    # spin on the cores the workers compute on: 0.4-0.8 s more for the linear engine's default study)
+    from davi.model.blas import one_thread
+    with one_thread(), _local_client(workers, closing) as client:
+        yield client
+
+
+@contextlib.contextmanager
+def _local_client(workers: int, closing: list | None):
+    """:func:`dask_client`'s local cluster and its client."""
+    from distributed import Client
     # the workers ignore Ctrl-C (inherited SIG_IGN): the client cancels their tasks and closes them
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:

@@ -227,16 +227,21 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
     """
     from davi.control import study_report
+    from davi.model.blas import one_thread
     from davi.model.engines import check_engine
     check_engine(engine)
-    # first: the figures' process sets them up on the core this one's own start leaves free
-    drawer = study_report.FigureProcess.start(preset, params) if figures else None
-    try:
-        return _study(out, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler, store,
-                      run_options, figures, drawer)
-    finally:
-        if drawer is not None:
-            drawer.close()
+    # this process, the figures' and the workers share the cores: BLAS on one thread in each (idle
+    # OpenBLAS threads spin on the cores the others compute on: 0.4-0.5 s of the linear engine's
+    # default study went to the warm-up's products beside the figures' set-up); the forks inherit it
+    with one_thread():
+        # first: the figures' process sets them up on the core this one's own start leaves free
+        drawer = study_report.FigureProcess.start(preset, params) if figures else None
+        try:
+            return _study(out, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler,
+                          store, run_options, figures, drawer)
+        finally:
+            if drawer is not None:
+                drawer.close()
 
 
 def _study(out: Path, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler, store,

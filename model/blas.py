@@ -11,34 +11,34 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import os
 
 _SETTERS = ("openblas_set_num_threads", "scipy_openblas_set_num_threads",
             "scipy_openblas_set_num_threads64_", "openblas_set_num_threads64_")
 _GETTERS = ("openblas_get_num_threads", "scipy_openblas_get_num_threads",
             "scipy_openblas_get_num_threads64_", "openblas_get_num_threads64_")
-_found: list | None = None
+THREADS_VARIABLE = "OPENBLAS_NUM_THREADS"
+_found: dict = {}          # library path -> (set, get), or None where it has neither
 
 
 def _pools() -> list[tuple]:
-    """(set, get) of each OpenBLAS library loaded in this process (found once some are loaded)."""
-    global _found
-    if not _found:
-        _found = []
+    """(set, get) of each OpenBLAS library loaded in this process (the maps read at each call: a
+    library loaded later, e.g. scipy's with scipy.linalg, is found then)."""
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as fh:
+            libs = {line.split()[-1] for line in fh if "openblas" in line.rsplit("/", 1)[-1] and ".so" in line}
+    except OSError:
+        libs = set()
+    for path in sorted(libs - _found.keys()):
         try:
-            with open("/proc/self/maps", encoding="utf-8") as fh:
-                libs = {line.split()[-1] for line in fh if "openblas" in line.rsplit("/", 1)[-1] and ".so" in line}
+            lib = ctypes.CDLL(path)
         except OSError:
-            libs = set()
-        for path in sorted(libs):
-            try:
-                lib = ctypes.CDLL(path)
-            except OSError:
-                continue
-            setter = next((getattr(lib, n) for n in _SETTERS if hasattr(lib, n)), None)
-            getter = next((getattr(lib, n) for n in _GETTERS if hasattr(lib, n)), None)
-            if setter is not None and getter is not None:
-                _found.append((setter, getter))
-    return _found
+            _found[path] = None
+            continue
+        setter = next((getattr(lib, n) for n in _SETTERS if hasattr(lib, n)), None)
+        getter = next((getattr(lib, n) for n in _GETTERS if hasattr(lib, n)), None)
+        _found[path] = (setter, getter) if setter is not None and getter is not None else None
+    return [_found[path] for path in sorted(libs) if _found[path] is not None]
 
 
 def set_threads(n: int) -> None:
@@ -49,9 +49,12 @@ def set_threads(n: int) -> None:
 
 @contextlib.contextmanager
 def one_thread():
-    """One BLAS thread inside the block, the previous counts restored after it."""
+    """One BLAS thread inside the block, the previous counts restored after it; a library loaded
+    inside the block (OpenBLAS reads OPENBLAS_NUM_THREADS when it loads) starts and stays with one."""
     pools = _pools()
     before = [getter() for _, getter in pools]
+    env = os.environ.get(THREADS_VARIABLE)
+    os.environ[THREADS_VARIABLE] = "1"
     for setter, _ in pools:
         setter(1)
     try:
@@ -59,3 +62,7 @@ def one_thread():
     finally:
         for (setter, _), n in zip(pools, before):
             setter(n)
+        if env is None:
+            os.environ.pop(THREADS_VARIABLE, None)
+        else:
+            os.environ[THREADS_VARIABLE] = env
