@@ -42,9 +42,16 @@ def _pools() -> list[tuple]:
 
 
 def set_threads(n: int) -> None:
-    """Every loaded OpenBLAS pool to ``n`` threads."""
+    """Every loaded OpenBLAS pool to ``n`` threads, for good (inside a :func:`one_thread` block also
+    the count :func:`released` gives: a worker forked inside one keeps to ``n``)."""
     for setter, _ in _pools():
         setter(int(n))
+    if _held:
+        _held[0] = int(n)
+
+
+# while a one_thread() block is active: [the thread count before its outermost one, released() depth]
+_held: list[int] = []
 
 
 @contextlib.contextmanager
@@ -54,9 +61,10 @@ def one_thread():
     pools = _pools()
     before = [getter() for _, getter in pools]
     env = os.environ.get(THREADS_VARIABLE)
-    os.environ[THREADS_VARIABLE] = "1"
-    for setter, _ in pools:
-        setter(1)
+    outermost = not _held
+    if outermost:
+        _held[:] = [max(before, default=1), 0]
+    _set_all(1)
     try:
         yield
     finally:
@@ -66,3 +74,30 @@ def one_thread():
             os.environ.pop(THREADS_VARIABLE, None)
         else:
             os.environ[THREADS_VARIABLE] = env
+        if outermost:
+            _held.clear()
+
+
+@contextlib.contextmanager
+def released():
+    """Inside a :func:`one_thread` block: the count from before it for a long computation this
+    process does alone (a cache miss, e.g. the plant's first build before a study's workers start),
+    one thread again after it; outside such a block, nothing changes."""
+    if not _held:
+        yield
+        return
+    _held[1] += 1
+    _set_all(_held[0])
+    try:
+        yield
+    finally:
+        _held[1] -= 1
+        if _held[1] == 0:
+            _set_all(1)
+
+
+def _set_all(n: int) -> None:
+    """Every loaded pool, and any loaded from now on, to ``n`` threads."""
+    os.environ[THREADS_VARIABLE] = str(n)
+    for setter, _ in _pools():
+        setter(n)

@@ -270,7 +270,9 @@ def _ensure(name: str, inputs, sources, compute: Callable[[], dict], log, folder
                 return entry.arrays, entry.load(material, arrays)
             except ValueError as why:
                 log(f"cache: {entry.arrays}: {why}; rebuilding it")
-        arrays = _plain(compute())
+        from .blas import released
+        with released():                     # a miss computes with the threads a study holds back
+            arrays = _plain(compute())
         entry.save(arrays, material)
         return entry.arrays, arrays
 

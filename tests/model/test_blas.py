@@ -43,3 +43,25 @@ print(len(first), len(later), before == [get() for _, get in first], inside,
     if out[0] == "0" or out[1] == "0":
         pytest.skip("numpy and scipy do not load OpenBLAS libraries of their own here")
     assert out[2:] == ["True", "1", "True", "None"]
+
+
+def test_released_gives_back_the_outer_count_inside_a_block_and_nothing_outside():
+    np.dot(np.ones((2, 2)), np.ones((2, 2)))
+    pools = blas._pools()
+    if not pools:
+        pytest.skip("no OpenBLAS library in this process")
+    get = pools[0][1]
+    outside = get()
+    with blas.released():                    # no block: nothing changes
+        assert get() == outside
+    with blas.one_thread():
+        with blas.released():
+            assert get() == outside
+            with blas.released():            # nested: the outer one still holds the count after
+                pass
+            assert get() == outside
+        assert get() == 1
+        blas.set_threads(1)                  # for good (a forked worker): released() keeps to it
+        with blas.released():
+            assert get() == 1
+    assert get() == outside
