@@ -121,7 +121,7 @@ def dask_client(scheduler: str | None = None, workers: int = 1, closing: list | 
     if workers < 1:
         raise ParameterError(f"--jobs = {workers}: the local cluster needs at least 1 worker")
     # its workers take the cores: this process's BLAS on one thread meanwhile (idle OpenBLAS threads
-    # spin on the cores the workers compute on: 0.4-0.8 s more for the linear engine's default study)
+    # spin on the cores the workers compute on; model/blas.py)
     from davi.model.blas import one_thread
     with one_thread(), _local_client(workers, closing) as client:
         yield client

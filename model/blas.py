@@ -2,10 +2,12 @@
 
 The linear engine's loop is thousands of small products, which a second BLAS thread slows down
 (its wake-up costs more than it shares); its output evaluation is a few large ones, which it
-speeds up. :func:`one_thread` holds the pool to one thread for a block of code; :func:`set_threads`
-sets it for good (a study's worker process: one worker per core). An environment variable set
-after numpy's import has no effect, and a forked process inherits its parent's count, hence the
-library calls.
+speeds up. :func:`one_thread` holds the pool to one thread for a block of code (also a whole study:
+its own process, the figures' and the workers share the cores), :func:`released` gives the count
+back inside such a block for a long computation the process does alone (a cache miss), and
+:func:`set_threads` sets it for good (a study's worker process: one worker per core). An
+environment variable set after numpy's import has no effect on it (a library loaded later reads
+it), and a forked process inherits its parent's count, hence the library calls.
 """
 from __future__ import annotations
 
