@@ -17,20 +17,6 @@ from davi.control.load_estimator import LoadEstimator, UnitResponseModel
 from davi.control.secondary_path import SecondaryPath
 
 
-_MODAL: dict = {}     # (id(lp), h) -> (lp, its ModalSystem): each controller of a study reuses the decomposition
-
-
-def _modal_system(lp, step_size: float):
-    """The modal form of ``lp`` at ``step_size``, decomposed once per plant in this process."""
-    from davi.model.state_space import ModalSystem
-    key = (id(lp), float(step_size))
-    if key not in _MODAL or _MODAL[key][0] is not lp:
-        if len(_MODAL) >= 4:
-            _MODAL.pop(next(iter(_MODAL)))
-        _MODAL[key] = (lp, ModalSystem(lp.M, lp.K, lp.D, step_size))     # lp kept: its id stays its own
-    return _MODAL[key][1]
-
-
 def unit_response_model(lp, channels, step_size: float, amplifier_gain: float = 1.0,
                         dynamic_hz: float | None = 100.0, force_hold: str = "foh") -> UnitResponseModel:
     """The controller's time-domain model of the linearised plant ``lp`` on ``channels`` at ``step_size``:
@@ -40,7 +26,8 @@ def unit_response_model(lp, channels, step_size: float, amplifier_gain: float = 
     the trapezoidal rule takes the load at both ends of a step), or held ("zoh").
     """
     from davi.model.engine_linear import HUB_HOLD, channel_rows
-    sys = _modal_system(lp, step_size)
+    from davi.model.state_space import ModalSystem
+    sys = ModalSystem.of(lp, step_size)
     hub = sys.inputs(lp.B_hub, HUB_HOLD)
     act = sys.inputs(lp.B_act, force_hold)
     n_hub = lp.B_hub.shape[1]
@@ -100,3 +87,10 @@ class EstimatorController(FxlmsController):
 
     def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
         return self.fxlms.step(phase_hat, f_hat, signals, lambda: self.paths_at(f_hat))
+
+    def stretches(self, plant):
+        """The compiled loop over the blocks between two tachometer pulses on the linear engine's
+        ``plant`` (model.engine_block.BlockPlant), or None where it does not apply
+        (control/estimator_stretch.py)."""
+        from davi.control.estimator_stretch import Stretches, eligible
+        return Stretches(self, plant) if eligible(self) else None

@@ -168,7 +168,7 @@ class LoadEstimator(TonalCommand):
         self._YY = np.zeros((2, H, R), dtype=complex)      # the command, then the model's belief of it
         self._res_hub = np.zeros((H, self.n_sensors, n), dtype=complex)   # the left-out modes, scaled columns
         self._res_u = np.zeros((H, self.n_sensors), dtype=complex)        # ... their response to the command
-        self._res_freq = self._res_lag_freq = None
+        self._res_freq = self._res_lag_freq = self._res_gains = self._res_act = None
         self._maps = (None, [])                           # (bΩ, the command map L of each harmonic there)
         self._weights = np.zeros((H, R, 2))
         self._block = None                                # the block kernels (control.estimator_block), when used
@@ -244,8 +244,17 @@ class LoadEstimator(TonalCommand):
         return out
 
     def _residual(self, frequency_hz: float) -> None:
-        """The left-out modes' gains at bΩ (recomputed when the estimate of bΩ moves by > 1e-4 Hz), and
-        their response to the command the model believes in, through the amplifier's loop."""
+        """The left-out modes' gains at bΩ (:meth:`residual_gains`), and their response to the command
+        the model believes in, through the amplifier's loop."""
+        if self.model.residual is None:
+            return
+        self.residual_gains(frequency_hz)
+        for i, g in enumerate(self._res_act):
+            self._res_u[i] = g @ self._YY[1, i]
+
+    def residual_gains(self, frequency_hz: float) -> None:
+        """The left-out modes' gains at bΩ to the hub load (recomputed when the estimate of bΩ moves by
+        > 1e-4 Hz) and to the command, through the loop's lag (at each new bΩ)."""
         if self.model.residual is None:
             return
         if self._res_freq is None or abs(frequency_hz - self._res_freq) > 1e-4:
@@ -259,8 +268,15 @@ class LoadEstimator(TonalCommand):
             for h, (_, g_act) in zip(self.harmonics, self._res_gains):
                 z1 = np.exp(-2j * math.pi * h * frequency_hz * self.model.step_size)
                 self._res_act.append(g_act * (a / (1.0 - (1.0 - a) * z1)))
-        for i, g in enumerate(self._res_act):
-            self._res_u[i] = g @ self._YY[1, i]
+
+    def residual_state(self) -> tuple:
+        """What :meth:`residual_gains` changes, for :meth:`restore_residual` (the last item: the hub gains)."""
+        return self._res_freq, self._res_gains, self._res_lag_freq, self._res_act, self._res_hub.copy()
+
+    def restore_residual(self, state: tuple) -> None:
+        """The left-out modes' gains as :meth:`residual_state` saw them."""
+        self._res_freq, self._res_gains, self._res_lag_freq, self._res_act, hub = state
+        self._res_hub[...] = hub
 
     # ------------------------------------------------------------------ the loop
     def step(self, phase: float, frequency_hz: float, error, paths) -> np.ndarray:
@@ -369,11 +385,16 @@ class LoadEstimator(TonalCommand):
         self._count = 0
         if self._elapsed < WARM_UP_PERIODS:      # the first fit waits for a full period of data
             return
+        self.finish_update(frequency_hz, paths, periods, rho, solved)
+
+    def finish_update(self, frequency_hz: float, paths, periods: float, rho: float, solved: bool) -> None:
+        """The update after its normal equations (the estimate's relaxation, the command, its limit):
+        ``periods`` of bΩ in the block, ``rho`` and ``solved`` as ``normal_equations`` returned them."""
+        target = self._cholesky[1]
         if not solved:                             # not positive definite to round-off: LU
             target = np.linalg.solve(self._lam + rho * self._eye, self._beta + rho * self._theta)
         if self._maps[0] != frequency_hz:          # the command maps at this bΩ (the estimate holds between pulses)
-            self._maps = (frequency_hz, np.array([np.linalg.solve(S.conj().T @ S + self.effort_weight(S) * np.eye(self.n_actuators),
-                                                                  S.conj().T @ P) for S, P in zip(*paths())]))
+            self._maps = (frequency_hz, self.command_maps(paths))
         big, top = relaxed_command(self._theta, target, 1.0 - (1.0 - self.gain_now) ** periods, self._scale,
                                    self.n_sources, self._maps[1], self._Y)
         if not big < self.max_source:
@@ -385,6 +406,12 @@ class LoadEstimator(TonalCommand):
         self._residual(frequency_hz)
         self._weights = None
         self.blocks += 1
+
+    def command_maps(self, paths) -> np.ndarray:
+        """(H, R, n) the command map L_h = (Ŝᴴ Ŝ + beta I)^-1 Ŝᴴ P of each harmonic for ``paths()`` (Ŝ and P
+        of each harmonic at one bΩ)."""
+        return np.array([np.linalg.solve(S.conj().T @ S + self.effort_weight(S) * np.eye(self.n_actuators),
+                                         S.conj().T @ P) for S, P in zip(*paths())])
 
     @property
     def weights(self) -> np.ndarray:

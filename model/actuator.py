@@ -104,13 +104,19 @@ class CurrentAmplifier:
     def unlimited(self, commands: np.ndarray) -> np.ndarray:
         """(P, n) currents [A] of the next P steps under the commanded forces (P, n) if no limit acts,
         the state unchanged (:meth:`commit` takes them): the recursion of :meth:`step` summed in closed form."""
-        P = len(commands)
+        commands = np.ascontiguousarray(commands, dtype=float)
+        currents = np.empty_like(commands)
+        unlimited_currents(*self.block_tables(len(commands)), commands, self.p.force_constant,
+                           np.ascontiguousarray(self.current, dtype=float), currents)
+        return currents
+
+    def block_tables(self, P: int) -> tuple[np.ndarray, np.ndarray]:
+        """(gain (>= P, >= P), decay (>= P,)) of :func:`unlimited_currents` for blocks of up to P steps."""
         if P > len(self._ahead[0]):           # I_j = (1 - a)^j I_0 + sum_l a (1 - a)^(j - l) I*_l, j, l = 1 .. P
             d = np.arange(2 * P)
             lag = d[:, None] - d[None, :]
             self._ahead = (np.where(lag >= 0, self.a * (1.0 - self.a) ** np.maximum(lag, 0), 0.0), (1.0 - self.a) ** (d + 1))
-        gain, decay = self._ahead
-        return gain[:P, :P] @ (commands / self.p.force_constant) + decay[:P, None] * self.current
+        return self._ahead
 
     def commit(self, currents: np.ndarray, velocity: np.ndarray) -> np.ndarray | None:
         """Take the P steps of :meth:`unlimited`'s ``currents`` with the coils' velocities (P, n) read before
@@ -126,9 +132,27 @@ class CurrentAmplifier:
         self.steps += len(currents)
         return voltage
 
+    def advance(self, current: np.ndarray, voltage: np.ndarray, steps: int) -> None:
+        """``steps`` steps taken elsewhere without a limit acting (a compiled loop's, as :meth:`commit`
+        takes them): the ``current`` and ``voltage`` (n,) after the last."""
+        self.current, self.voltage = np.array(current, dtype=float), np.array(voltage, dtype=float)
+        self.steps += steps
+
     def saturation_fraction(self) -> np.ndarray:
         """(n,) fraction of the controller's steps in which each coil saturated."""
         return self.saturated / max(self.steps, 1)
+
+
+@kernel("void(f8[:, ::1], f8[::1], f8[:, ::1], f8, f8[::1], f8[:, ::1])")
+def unlimited_currents(gain, decay, commands, kf, current0, currents):
+    """Into ``currents`` (P, n) the unlimited loop's currents under the commanded forces (P, n) from
+    ``current0`` (:meth:`CurrentAmplifier.unlimited`, with its :meth:`~CurrentAmplifier.block_tables`)."""
+    for j in range(commands.shape[0]):
+        for r in range(commands.shape[1]):
+            acc = 0.0
+            for i in range(j + 1):
+                acc += gain[j, i] * (commands[i, r] / kf)
+            currents[j, r] = acc + decay[j] * current0[r]
 
 
 @kernel("b1(f8[:, ::1], f8[::1], f8[:, :], f8, f8, f8, f8, f8, f8, f8[:, ::1])")

@@ -19,6 +19,9 @@ arithmetic is one compiled kernel (:func:`modal_block`, model/jit.py).
 """
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
 from .jit import kernel
@@ -133,3 +136,59 @@ class BlockSignals:
         modal_block(self.yd_re, self.yd_im, self.kernel, self.powers, self.g0, self.g1, *self.tables,
                     np.ascontiguousarray(z0), x0 if self.rigid else x, forces, S, z, x)
         return S, z, (x if self.rigid else None)
+
+
+@dataclass
+class Stretch:
+    """Blocks a controller took on its own (:class:`BlockPlant`): the ``steps`` taken, their delivered
+    ``forces`` and ``commands`` (steps, R), the amplifier's ``voltages`` (None without one), the channels
+    ``signals`` (steps + 1, E) read before each step and after the last, the engine's state after them
+    (``z``, ``x``) and the amplifier's ``current``; ``failure``: why the controller stops after them."""
+    steps: int
+    forces: np.ndarray
+    commands: np.ndarray
+    voltages: np.ndarray | None
+    signals: np.ndarray
+    z: np.ndarray
+    x: np.ndarray
+    current: np.ndarray | None
+    failure: Exception | None = None
+
+
+class BlockPlant:
+    """The linear engine's blocks as a controller's compiled loop takes them: the tables of
+    :class:`BlockSignals` (:func:`modal_block`'s arguments), ``e_hub`` (T, E) the hub load's part of the
+    channels (the controller's, then the coils' velocities), the number of controller channels, the
+    amplifier (model.actuator.CurrentAmplifier, or None), and the state now (:meth:`at`)."""
+
+    def __init__(self, blocks: BlockSignals, e_hub: np.ndarray, n_channels: int, amplifier=None):
+        self.tables = (blocks.yd_re, blocks.yd_im, blocks.kernel, blocks.powers, blocks.g0, blocks.g1, *blocks.tables)
+        self.e_hub, self.n_channels, self.amplifier = np.ascontiguousarray(e_hub), n_channels, amplifier
+        self._now = None
+
+    def at(self, z: np.ndarray, x: np.ndarray | None, u: np.ndarray) -> None:
+        """The engine's state before the next block: modal state, rigid-body state (None: none), force."""
+        self._now = (z, x, u)
+
+    def state(self) -> tuple:
+        """The compiled loop's state arguments, copies it may change: z, x, the force, then the
+        amplifier's (on, :meth:`~davi.model.actuator.CurrentAmplifier.block_tables`, force constant,
+        current, R, L, h, back-emf constant, supply and current limits; inert without an amplifier)."""
+        z, x, u = self._now
+        engine = (np.array(z, dtype=complex), np.zeros(0) if x is None else np.array(x, dtype=float),
+                  np.array(u, dtype=float))
+        amp = self.amplifier
+        if amp is None:
+            return engine + (False, np.zeros((0, 0)), np.zeros(0), 1.0, np.zeros(len(u)), 0.0, 0.0, 1.0, 0.0,
+                             math.inf, math.inf)
+        p = amp.p
+        limits = (p.supply_voltage_v, p.current_limit_a) if p.amplifier_limits else (math.inf, math.inf)
+        return engine + (True, *amp.block_tables(MAX_BLOCK), p.force_constant, np.array(amp.current, dtype=float),
+                         p.resistance, p.inductance, amp.h, p.back_emf_constant, *limits)
+
+    def stretch(self, steps: int, logs: tuple, state: tuple) -> Stretch:
+        """The :class:`Stretch` of ``steps`` from the compiled loop's ``logs`` (forces, commands, voltages,
+        signals) and its ``state`` after them (as :meth:`state` gave it)."""
+        forces, commands, voltages, signals = logs[:4]
+        return Stretch(steps, forces[:steps], commands[:steps], voltages[:steps] if self.amplifier is not None else None,
+                       signals[:steps + 1], state[0], state[1], state[7] if self.amplifier is not None else None)

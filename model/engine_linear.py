@@ -36,7 +36,7 @@ from .blas import one_thread
 from .jit import kernel
 from .linear import LinearPlant
 from .state_space import ModalSystem, Outputs
-from .engine_block import MAX_BLOCK, BlockSignals
+from .engine_block import MAX_BLOCK, BlockPlant, BlockSignals
 from .step_logic import StepLogic, second_moment
 
 ROTATION_LIMIT = 0.01   # rad: the neglected terms of a rotation are O(θ) relative, 1 % here
@@ -63,7 +63,7 @@ class LinearEngine:
 
     def __init__(self, lp: LinearPlant, step_size: float, rotation_index: np.ndarray | None = None):
         self.lp, self.h = lp, step_size
-        self.sys = ModalSystem(lp.M, lp.K, lp.D, step_size)
+        self.sys = ModalSystem.of(lp, step_size)
         self.hub = self.sys.inputs(lp.B_hub, HUB_HOLD)
         self.act = self.sys.inputs(lp.B_act, ACTUATOR_HOLD)
         self.rotation_index = rotation_index
@@ -138,6 +138,10 @@ class LinearEngine:
         blocks = BlockSignals(ez, rows.Yz, yu, self.act.Gz1, self.act.Gz0, MAX_BLOCK,
                               (phi_r, gr1, self.act.Gr0, yr) if rigid else None) if self.block_steps else None
         used = False
+        # a controller's own compiled loop over several blocks (model.engine_block.BlockPlant), where it has one
+        plant = BlockPlant(blocks, e_hub, n_ch, logic.amplifier) if blocks is not None else None
+        stretches = getattr(logic.controller, "stretches", None)
+        stretches = stretches(plant) if stretches is not None and plant is not None else None
 
         def signals_at(k):                       # the channels of the state at t_k
             signals = hub_rows[k] + dot(yc, v_rows[k])
@@ -178,6 +182,20 @@ class LinearEngine:
 
         k = 0
         while k < n_steps:
+            if stretches is not None:
+                plant.at(Z[k], X[k] if rigid else None, U[k])
+                out = logic.stretch(stretches, k + 1, n_steps - k)
+                if out is not None:
+                    n = out.steps
+                    U[k + 1:k + n + 1] = out.forces
+                    Z[k + n] = out.z
+                    if rigid:
+                        X[k + n] = out.x
+                    used = True
+                    k += n
+                    if out.failure is not None:
+                        break
+                    continue
             commands = logic.plan(k + 1, min(MAX_BLOCK, n_steps - k)) if blocks is not None else None
             if commands is not None:             # steps whose commands do not depend on their signals
                 taken, go_on = block(k, commands)

@@ -10,7 +10,7 @@ Compiling at import, not at the first call, means that a process that forks work
 study's local cluster) hands them compiled code. numba's cache lives in davi's private cache
 folder (``$DAVI_CACHE/numba``, created 0700: its index is a pickle, never read from a folder that
 others may write), so nothing generated lands in the source tree; numba rebuilds it when the
-source or numba changes.
+source or numba changes (:func:`kernel_sources_digest`).
 """
 from __future__ import annotations
 
@@ -19,10 +19,27 @@ import os
 from .params_base import ParameterError
 from .paths import cache_dir
 
+def kernel_sources_digest() -> str:
+    """A digest of every source file of davi's kernels (the files of model/ and control/ that define
+    one): the key of the numba cache's folder. numba checks a cached kernel against its own file
+    only, and a kernel that calls kernels of other files (control/estimator_stretch.py) holds their
+    compiled code too: any kernel source that changes starts a new folder."""
+    import hashlib
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for folder in ("model", "control"):
+        for path in sorted((root / folder).glob("*.py")):
+            text = path.read_bytes()
+            if b"@kernel(" in text:
+                digest.update(path.name.encode() + b"\0" + text)
+    return digest.hexdigest()[:16]
+
+
 _CACHED = True
 if "NUMBA_CACHE_DIR" not in os.environ:           # read by numba at its import
     try:
-        os.environ["NUMBA_CACHE_DIR"] = str(cache_dir() / "numba")
+        os.environ["NUMBA_CACHE_DIR"] = str(cache_dir() / "numba" / kernel_sources_digest())
     except ParameterError:                          # the cache folder's users report it; here: compile anew
         _CACHED = False
 

@@ -84,11 +84,26 @@ class Discrete:
     Gr1: np.ndarray
 
 
+_MODAL: dict = {}     # (id(plant), h) -> (plant, its ModalSystem): the engine and each controller share one
+
+
 class ModalSystem:
     """The modal form of (M, K, D) stepped with h [s]; see the module docstring."""
 
+    @classmethod
+    def of(cls, lp, h: float) -> "ModalSystem":
+        """The modal form of a linearised plant ``lp`` (its M, K, D) at ``h``, decomposed once per plant
+        in this process: the linear engine and every controller model of its runs share it."""
+        key = (id(lp), float(h))
+        if key not in _MODAL or _MODAL[key][0] is not lp:
+            if len(_MODAL) >= 4:
+                _MODAL.pop(next(iter(_MODAL)))
+            _MODAL[key] = (lp, cls(lp.M, lp.K, lp.D, h))     # lp kept: its id stays its own
+        return _MODAL[key][1]
+
     def __init__(self, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float):
         self.h, self.n = h, M.shape[0]
+        self._inputs: dict = {}
         w2, phi = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
         rigid = np.abs(w2) < (2 * np.pi * RIGID_HZ) ** 2
         self.phi_r, phi_e = phi[:, rigid], phi[:, ~rigid]
@@ -123,7 +138,16 @@ class ModalSystem:
         self.m, self.r = len(self.lam), r
 
     def inputs(self, B: np.ndarray, hold: str) -> Discrete:
-        """The exact step of the inputs B (n, n_u) under ``hold``."""
+        """The exact step of the inputs B (n, n_u) under ``hold`` (kept for the same B, unchanged, and hold)."""
+        key = (id(B), hold)
+        known = self._inputs.get(key)
+        if known is not None and known[0] is B and np.array_equal(known[1], B):
+            return known[2]
+        d = self._discrete(B, hold)
+        self._inputs[key] = (B, B.copy(), d)
+        return d
+
+    def _discrete(self, B: np.ndarray, hold: str) -> Discrete:
         bz = self._left @ (self.phi_e.T @ B)                   # (m, n_u)
         p1, p2 = phi_functions(self.lam * self.h)
         br = np.vstack([np.zeros((self.r, B.shape[1])), self.phi_r.T @ B])

@@ -203,17 +203,43 @@ class StepLogic:
             if voltage is None:
                 return -1
         n_read = min(n_ok + 1, len(signals))       # a signal out of bounds is logged, as by a single step
-        h = self.h                                 # the logs take the block's rows as one array
-        self.signal_t.extend([t - h for t in times[k:k + n_read]])
-        self.signals.append(signals[:n_read])
-        if voltage is not None:
-            self.commands.append(commands[:n_ok])
-            self.voltages.append(voltage)
-        self.force_t.extend(times[k:k + n_ok])
-        self.forces.append(forces[:n_ok])
+        self._log_steps(k, signals[:n_read], commands[:n_ok], voltage, forces[:n_ok])
         if n_ok < len(signals):
             self._out_of_bounds(times[k + n_ok] - self.h, np.abs(signals[n_ok]).max(initial=0.0))
         return n_ok
+
+    def _log_steps(self, k: int, signals: np.ndarray, commands: np.ndarray, voltage: np.ndarray | None,
+                   forces: np.ndarray) -> None:
+        """The logs of the steps ending at the grid times k, k + 1, ..: the signals read one step before
+        each, and (when ``voltage`` is given: the amplifier's) commands, voltages, delivered forces; the
+        logs take the rows as one array."""
+        times, h = self._grid[0], self.h
+        self.signal_t.extend([t - h for t in times[k:k + len(signals)]])
+        self.signals.append(signals)
+        if voltage is not None:
+            self.commands.append(commands)
+            self.voltages.append(voltage)
+        self.force_t.extend(times[k:k + len(forces)])
+        self.forces.append(forces)
+
+    def stretch(self, runner, k: int, limit: int):
+        """The steps ending at the grid times k, k + 1, .. (at most ``limit``) that the controller's
+        ``runner`` takes on its own (its compiled loop over several blocks, model.engine_block.BlockPlant):
+        the :class:`~davi.model.engine_block.Stretch` taken, logged and the amplifier advanced, or None
+        (none taken: :meth:`plan` goes on). After a Stretch whose ``failure`` says why, :attr:`stop` does."""
+        if interrupt.requested() is not None:
+            return None
+        self.bar.update(self._grid[0][k])
+        out = runner(k, limit, self._grid)
+        if out is None:
+            return None
+        n = out.steps
+        self._log_steps(k, out.signals[:n], out.commands, out.voltages, out.forces)
+        if self.amplifier is not None:
+            self.amplifier.advance(out.current, out.voltages[-1], n)
+        if out.failure is not None:                # as end_block says it: on the signals read after the last step
+            self._read_failed(k + n, out.signals[n], out.failure)
+        return out
 
     def take_planned(self, j: int, signals: np.ndarray, velocity: np.ndarray | None) -> np.ndarray | None:
         """Step j of the planned block taken alone (the amplifier's limits act in the block): as
@@ -236,13 +262,18 @@ class StepLogic:
         try:
             self.controller.read_ahead(signals)
         except Exception as exc:          # as a single step would say it, at the step that read the last signals
-            t = self._grid[0][k + len(signals) - 1]
-            if len(signals) > len(commands):
-                self.signal_t.append(t - self.h)
-                self.signals.append(signals[-1])
-            self.stop.append(f"controller stopped at t = {t:.4f} s: {exc}")
+            self._read_failed(k + len(signals) - 1, signals[-1] if len(signals) > len(commands) else None, exc)
             return False
         return True
+
+    def _read_failed(self, k: int, signals: np.ndarray | None, exc: Exception) -> None:
+        """The controller failed on the signals read for the step ending at the grid time k (``signals``:
+        those read there for a step not yet logged, else None): logged, and :attr:`stop` says why."""
+        t = self._grid[0][k]
+        if signals is not None:
+            self.signal_t.append(t - self.h)
+            self.signals.append(signals)
+        self.stop.append(f"controller stopped at t = {t:.4f} s: {exc}")
 
     def last_signals(self, t: float, signals: np.ndarray) -> None:
         """The channels at the end of the run (read by no controller step), so the log covers every time."""

@@ -14,6 +14,7 @@ from davi.model.engine_block import BlockSignals
 from davi.model.engine_linear import LinearEngine
 from davi.model.simulate import simulate
 from davi.model.step_logic import SimulationError, StepLogic
+from short_runs import short
 
 KEYS = ("sensor_acc", "actuator_force", "voltage", "current", "error_signals", "strut_force")
 
@@ -66,24 +67,31 @@ def test_amplifier_block_is_its_steps(coarse_scenario):
 
 
 def _both(plant, make, engine: LinearEngine, **kw):
-    """The run with and without blocks: (single-step result or error, block result or error, blocks taken)."""
+    """The run with and without blocks: (single-step result or error, block result or error, the steps
+    of each block taken: one by one, or in a controller's compiled stretch of several)."""
     out, taken = [], []
-    original = StepLogic.take_block
+    original, stretch = StepLogic.take_block, StepLogic.stretch
 
     def counted(self, *args):
         n = original(self, *args)
         taken.append(n)
         return n
 
+    def counted_stretch(self, *args):
+        done = stretch(self, *args)
+        if done is not None:
+            taken.append(done.steps)
+        return done
+
     for blocks in (False, True):
         engine.block_steps = blocks
-        StepLogic.take_block = counted
+        StepLogic.take_block, StepLogic.stretch = counted, counted_stretch
         try:
             out.append(simulate(plant, make(), label="block", engine="linear", linear_model=engine, **kw))
         except SimulationError as exc:
             out.append(exc)
         finally:
-            StepLogic.take_block = original
+            StepLogic.take_block, StepLogic.stretch = original, stretch
     return out[0], out[1], taken
 
 
@@ -94,14 +102,6 @@ def _assert_same(a, b, rtol=1e-9):
         np.testing.assert_allclose(y, x, rtol=rtol, atol=rtol * max(np.abs(x).max(), 1e-300), err_msg=key)
 
 
-def _short(plant, duration=2.5, **actuator):
-    s = plant.scenario
-    sc = dataclasses.replace(s, rotor_load=dataclasses.replace(s.rotor_load, duration=duration),
-                             solver=dataclasses.replace(s.solver, progress=False),
-                             actuator=dataclasses.replace(s.actuator, **actuator))
-    return dataclasses.replace(plant, scenario=sc), sc
-
-
 @pytest.mark.parametrize("controller, algorithm, switch_on, changes", [
     ("3", "estimator", 0.0, {}),
     ("1", "estimator", 0.5, {"harmonics": (1, 2), "computation_delay_samples": 2}),
@@ -110,7 +110,7 @@ def test_runs_in_blocks_equal_single_steps(coarse_plant, coarse_linear, controll
     """The estimator between its updates (most steps in blocks; also with two harmonics and a
     computation delay, switched on later) and an FXLMS off before its switch-on (the first second in
     blocks): the same run to round-off, the controller's history included."""
-    plant, sc = _short(coarse_plant)
+    plant, sc = short(coarse_plant)
     base = load_control()
     control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, algorithm=algorithm, **changes))
     engine = LinearEngine.for_plant(plant, coarse_linear)
@@ -126,7 +126,7 @@ def test_runs_in_blocks_equal_single_steps(coarse_plant, coarse_linear, controll
 
 def test_a_slower_controller_steps_one_by_one(coarse_plant, coarse_linear):
     """Two integration steps per controller sample: no blocks once on (its hold), the same run."""
-    plant, sc = _short(coarse_plant, 1.0)
+    plant, sc = short(coarse_plant, 1.0)
     base = load_control()
     control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, sample_rate_hz=500.0))
     engine = LinearEngine.for_plant(plant, coarse_linear)
@@ -137,7 +137,7 @@ def test_a_slower_controller_steps_one_by_one(coarse_plant, coarse_linear):
 
 def test_amplifier_limits_fall_back_to_single_steps(coarse_plant, coarse_linear):
     """A 3 V supply: the blocks where the voltage would pass it are stepped one by one, the same run."""
-    plant, sc = _short(coarse_plant, supply_voltage_v=3.0, amplifier_limits=True)
+    plant, sc = short(coarse_plant, supply_voltage_v=3.0, amplifier_limits=True)
     engine = LinearEngine.for_plant(plant, coarse_linear)
     single, block, taken = _both(plant, lambda: make_controller(coarse_linear, sc, load_control(), "3"), engine)
     _assert_same(single, block)
@@ -165,7 +165,7 @@ class _Runaway:
 
 
 def test_a_run_that_diverges_in_a_block_stops_where_single_steps_stop(coarse_plant, coarse_linear):
-    plant, sc = _short(coarse_plant, 0.5, amplifier_limits=False)
+    plant, sc = short(coarse_plant, 0.5, amplifier_limits=False)
     engine = LinearEngine.for_plant(plant, coarse_linear)
     channels = make_controller(coarse_linear, sc, load_control(), "3").channels
     single, block, taken = _both(plant, lambda: _Runaway(channels), engine)

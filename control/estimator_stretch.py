@@ -1,0 +1,321 @@
+"""The linear engine and the hub-load estimator between two tachometer pulses, in one compiled call.
+
+Between two pulses the tachometer's estimate extrapolates the last two (control/reference.py), so
+the estimated phase of every sample is known in advance and bΩ is constant. The engine's blocks of
+one estimator update each (model/engine_block.py, control/estimator_block.py) then follow each other
+without anything the interpreter has to decide: :func:`stretch_blocks` takes them in a row, each as
+the Python path takes it (:meth:`LinearEngine._loop`'s ``block``, the step logic's checks and logs,
+the adapter's ``commands_ahead`` / ``read_ahead``, the estimator's read and update), by calling the
+same compiled kernels (the engine's :func:`~davi.model.engine_block.modal_block`, the amplifier's
+:func:`~davi.model.actuator.coil_voltages` and :func:`~davi.model.actuator.unlimited_currents`, the
+estimator's :func:`~davi.control.estimator_kernel.read_block`, ``normal_equations``,
+``relaxed_command``, ``tonal_commands``). The same numbers as the Python path up to round-off
+(tests/control/test_estimator_stretch.py); about 0.15-0.2 s less of a 10 s run's 0.4-0.55 s.
+
+Where anything would take another turn the kernel stops: before the block where an accelerometer
+or the amplifier would leave its limits (the Python path takes it and says what happened); after the
+normal equations of an update whose matrix is not positive definite (the estimator finishes that
+update in Python, :meth:`LoadEstimator.finish_update`); after the update whose estimate passes its
+bound, with the value to report. Only the configuration it covers is taken this way (:func:`eligible`:
+one harmonic, one integration step per sample, no computation delay, no band-pass, the tachometer
+reference); everything else, and the samples around each pulse, take the Python path.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from davi.control.load_estimator import WARM_UP_PERIODS as WARM_UP
+from davi.control.estimator_kernel import normal_equations, read_block, relaxed_command, tonal_commands
+from davi.model.actuator import coil_voltages, unlimited_currents
+from davi.model.engine_block import modal_block
+from davi.model.jit import kernel
+from davi.model.step_logic import ACC_LIMIT
+
+__all__ = ["DIVERGED", "DONE", "FINISH", "REDO", "Stretches", "eligible", "stretch_blocks"]
+
+# stretch_blocks' codes: all blocks taken; block b not taken; block b taken, its estimate beyond its bound;
+# block b taken but for its update after the normal equations
+DONE, REDO, DIVERGED, FINISH = 0, 1, 2, 3
+MAX_BLOCKS = 32       # blocks looked ahead at most (a tachometer pulse every 6-8 blocks of 8 ms at bΩ = 15-19 Hz)
+
+_SIGNATURE = (
+    "Tuple((i8, i8, f8, f8, f8, i8))("
+    # the stretch: estimated phases, bΩ, blocks, first engine step
+    "f8[::1], f8, i8, i8, "
+    # the engine's block tables, its hub part of the channels, the channels' count, its state
+    "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], c16[:, ::1], c16[:, ::1], c16[:, ::1], "
+    "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], i8, c16[::1], f8[::1], f8[::1], "
+    # the amplifier: on, tables, force constant, current, R, L, h, K_s, supply and current limits
+    "b1, f8[:, ::1], f8[::1], f8, f8[::1], f8, f8, f8, f8, f8, f8, "
+    # the estimator's block tables
+    "f8[:, ::1], f8[::1], f8[:, :, ::1], f8[:, :, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], "
+    "c16[:, ::1], c16[:, ::1], c16[:, ::1], c16[:, ::1], c16[:, ::1], c16[::1], f8[::1], f8[::1], i8, f8, "
+    # its state
+    "c16[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[:, ::1], c16[::1], f8[:, :, ::1], f8[:, ::1], f8[::1], "
+    "f8[::1], f8[:, ::1], f8[::1], c16[:, ::1], c16[:, :, ::1], c16[:, :, ::1], c16[:, :, ::1], c16[:, :, ::1], "
+    "c16[:, ::1], b1, f8[::1], f8[::1], c16[:, :, ::1], f8[::1], "
+    # its parameters: elapsed periods, sample period, memory, source_reg, gains, warm-up, bound, limit, path error
+    "f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, c16, "
+    # the logs
+    "f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], c16[:, :, ::1])")
+
+
+@kernel(_SIGNATURE)
+def stretch_blocks(ph, f_hat, n_blocks, k0,
+                   yd_re, yd_im, ekern, epowers, eg0, eg1, eyr_pw, epw, eq0, eq1, e_hub, n_ch, z, x, u_last,
+                   amp, a_gain, a_decay, kf, current, resistance, inductance, h, back_emf, v_supply, i_limit,
+                   rep_lag, rep_decay, yd_real, kern, pw, q0, q1, in0, in1, powers, free_yz, free_powers, free_ez,
+                   sign, harmonics, n, step,
+                   Z, X, force, v, x_prev, free_z, rows, lam, beta, theta, work, target, Y, YY, res_hub,
+                   res_hub_after, res_act, res_u, has_res, due, believed, maps, scale,
+                   elapsed, sample_period, memory, source_reg, gain, start_gain, start_periods, warm_up,
+                   max_source, force_limit, path_error,
+                   F_out, C_out, V_out, S_out, Y_out):
+    """``n_blocks`` estimator updates of P = len(rows) samples each, from the engine's step ``k0``.
+
+    ``ph`` (P n_blocks + 1,): the estimated phase of each sample, [0] the one whose command ``due``
+    is made (the last update's); bΩ estimate ``f_hat`` throughout. The engine's tables are those of
+    :class:`~davi.model.engine_block.BlockSignals`, ``e_hub`` (T, n_ch + R) the hub load's part of
+    its channels and the coils' velocities; the estimator's those of
+    :class:`~davi.control.estimator_block.EstimatorBlock` with its state (updated in place);
+    ``res_hub_after`` the left-out modes' gains its first update switches to; ``maps`` (H, R, n) its
+    command maps at ``f_hat``. Into the logs, per sample: delivered forces ``F_out``, commands
+    ``C_out``, coil voltages ``V_out``, the channels read ``S_out``; per block the command ``Y_out``
+    before its update. Returns (blocks taken, code, value, elapsed periods, read phase, updates):
+    code DONE, REDO (block ``blocks taken`` not taken, nothing of it changed), DIVERGED (the last
+    block taken, its estimate ``value`` beyond ``max_source``) or FINISH (the last block taken up to
+    its normal equations, not positive definite: ``value`` is their rho, LoadEstimator.finish_update
+    takes the rest)."""
+    P, E, ncol = rows.shape
+    R, m, H = u_last.shape[0], z.shape[0], Y.shape[0]
+    forces = np.empty((P + 1, R))                       # the engine's block: f_0 .. f_P
+    S = np.empty((P + 1, n_ch + R))
+    z_end, x_end = np.empty_like(z), np.empty_like(x)
+    commands = np.empty((P, R))
+    both = np.empty((2, P - 1, R))                     # the commands and beliefs of the samples before the update
+    peek = np.empty((2, 1, R))                         # ... and of the update's own sample
+    currents = np.empty((P, R))
+    voltage = np.empty((P, R))
+    velocity = np.empty((P, R))
+    read_believed = np.empty((P, R))
+    errors = np.empty((P, E))
+    freqs = np.full(P, f_hat)
+    Z_out, X_out = np.empty_like(Z), np.empty_like(X)
+    force_out, v_out = np.empty_like(force), np.empty_like(v)
+    flat = rows.reshape((P * E, ncol))
+    periods = P * f_hat * sample_period
+    decay = math.exp(-periods / memory)
+    read_phase = 0.0
+    updates = 0
+    for b in range(n_blocks):
+        s0, kk = P * b, k0 + P * b
+        # the commands: the due one, then the P - 1 before the next update (estimator_block.commands)
+        commands[0] = due
+        read_believed[0] = believed
+        tonal_commands(ph[s0 + 1:s0 + P], harmonics, YY, both)
+        commands[1:] = both[0]
+        read_believed[1:] = both[1]
+        # the engine: delivered forces, channels before each step and after the last (engine_linear's block)
+        if amp:
+            unlimited_currents(a_gain, a_decay, commands, kf, current, currents)
+            for j in range(P):
+                for r in range(R):
+                    forces[j + 1, r] = kf * currents[j, r]
+        else:
+            forces[1:] = commands
+        forces[0] = u_last
+        modal_block(yd_re, yd_im, ekern, epowers, eg0, eg1, eyr_pw, epw, eq0, eq1, z, x, forces, S, z_end, x_end)
+        for j in range(P + 1):
+            for c in range(n_ch + R):
+                S[j, c] += e_hub[kk + j, c]
+        for j in range(P + 1):                          # the step logic's bounds (NaN fails them too)
+            for c in range(n_ch):
+                if not abs(S[j, c]) <= ACC_LIMIT:
+                    return b, REDO, 0.0, elapsed, read_phase, updates
+        if amp:
+            velocity[:, :] = S[:P, n_ch:]
+            if not coil_voltages(currents, current, velocity, resistance, inductance, h, back_emf, v_supply,
+                                 i_limit, voltage):
+                return b, REDO, 0.0, elapsed, read_phase, updates
+        # taken: the engine's and the amplifier's state, the logs
+        z[:] = z_end
+        x[:] = x_end
+        u_last[:] = forces[P]
+        F_out[s0:s0 + P] = forces[1:]
+        C_out[s0:s0 + P] = commands
+        S_out[s0:s0 + P + 1] = S[:, :n_ch]              # [s0 + P]: the next block's first, or the last read
+        if amp:
+            current[:] = currents[P - 1]
+            V_out[s0:s0 + P] = voltage
+        Y_out[b] = Y
+        # the estimator reads the block's errors and the next update's (estimator_block.read)
+        errors[:, :] = S[1:, :n_ch]
+        read_phase = read_block(ph[s0 + 1:s0 + P + 1], freqs, step, harmonics, n, v, read_believed, force,
+                                rep_lag, rep_decay, yd_real, Z, kern, X, pw, q0, q1, res_hub, res_u, sign,
+                                free_yz, free_z, free_ez, free_powers, x_prev, errors, rows, in0, in1, powers,
+                                Z_out, X_out, force_out, v_out)
+        Z[:, :] = Z_out
+        X[:, :] = X_out
+        force[:] = force_out
+        v[:] = v_out
+        # ... and updates (LoadEstimator._update)
+        rho, solved = normal_equations(flat, lam, beta, theta, decay, source_reg, work, target)
+        elapsed += periods
+        if elapsed >= warm_up:
+            if not solved:                              # not positive definite to round-off: LU, in Python
+                return b + 1, FINISH, rho, elapsed, read_phase, updates
+            g = gain if start_gain < 0.0 else gain + (start_gain - gain) * math.exp(-elapsed / start_periods)
+            big, top = relaxed_command(theta, target, 1.0 - (1.0 - g) ** periods, scale, n, maps, Y)
+            if not big < max_source:
+                return b + 1, DIVERGED, big, elapsed, read_phase, updates
+            if top > force_limit:                       # one harmonic: onto the circle (project_amplitude_sum)
+                for r in range(R):
+                    mag = abs(Y[0, r])
+                    if mag > force_limit:
+                        Y[0, r] = Y[0, r] * (max(mag - (mag - force_limit), 0.0) / mag)
+            for hi in range(H):
+                for r in range(R):
+                    YY[0, hi, r] = Y[hi, r]
+                    YY[1, hi, r] = path_error * Y[hi, r]
+            if has_res:
+                res_hub[:, :, :] = res_hub_after
+                for hi in range(H):
+                    for e in range(E):
+                        acc = 0j
+                        for r in range(R):
+                            acc += res_act[hi, e, r] * YY[1, hi, r]
+                        res_u[hi, e] = acc
+            updates += 1
+        # the next block's due command (LoadEstimator._command at the peek)
+        tonal_commands(ph[s0 + P:s0 + P + 1], harmonics, YY, peek)
+        due[:] = peek[0, 0]
+        believed[:] = peek[1, 0]
+    return n_blocks, DONE, 0.0, elapsed, read_phase, updates
+
+
+def eligible(controller) -> bool:
+    """Whether :class:`Stretches` can take ``controller``'s blocks (the module docstring's configuration)."""
+    from davi.control.load_estimator import LoadEstimator
+    from davi.control.reference import TachometerReference
+    law = getattr(controller, "fxlms", None)
+    return (isinstance(law, LoadEstimator) and isinstance(controller.reference, TachometerReference)
+            and controller.m == 1 and controller.delay == 0 and len(law.harmonics) == 1
+            and law.steps == 1 and law._filter is None and not law._queue)
+
+
+class Stretches:
+    """The stretches between tachometer pulses of one run of an
+    :class:`~davi.control.estimator_adapter.EstimatorController` (module docstring): :meth:`__call__`
+    takes as many whole estimator updates as there are before the next pulse."""
+
+    def __init__(self, controller, plant):
+        self.controller, self.plant = controller, plant
+        self.P = controller.fxlms.update_samples
+
+    def __call__(self, first: int, limit: int, grid):
+        """The blocks from the grid's sample ``first`` (the one whose command is due) up to the next
+        pulse, at most ``limit`` samples on: a :class:`~davi.model.engine_block.Stretch`, or None
+        (nothing taken: the Python path goes on)."""
+        ctl, est = self.controller, self.controller.fxlms
+        pending = ctl._pending
+        if not (ctl._on and est._due is not None and est._count == 0 and est._block is not None
+                and pending is not None and pending[0] == grid[0][first] and pending[1] is not None):
+            return None
+        times, true_phase = grid[0], grid[1]
+        blocks = self._quiet_blocks(first, limit, times, true_phase)
+        if blocks < 1:
+            return None
+        P, n = self.P, self.P * blocks
+        ph = np.empty(n + 1)
+        ph[0] = pending[1][0]
+        ph[1:], f_hat = ctl.reference.estimator.extrapolated(np.asarray(times[first + 1:first + n + 1]))
+        run = self._kernel(first, ph, f_hat, blocks)
+        if run is None:
+            return None
+        taken, code, value, steps = run
+        failure = None
+        if code == FINISH:                           # the last update's rest, and its command, in Python
+            try:
+                periods = self.P * f_hat * est.sample_period
+                est.finish_update(f_hat, lambda: ctl.paths_at(f_hat), periods, value, False)
+                est._due = est._command(float(ph[steps]))
+            except Exception as exc:                 # noqa: BLE001 - as the Python path's read_ahead reports it
+                failure = exc
+        elif code == DIVERGED:
+            from davi.control.fxlms import ControllerDiverged
+            failure = ControllerDiverged("hub-load estimate |F| (N)", value, est.max_source)
+        ctl._pending = (times[first + steps], (float(ph[steps]), f_hat))
+        ctl.reference.tachometer._prev = (times[first + steps], true_phase[first + steps])
+        ctl._on = True
+        ctl._ahead = (True, times[first + steps - P:first + steps])
+        ctl.log_t.extend(times[first:first + steps])
+        for Yb in self._Y_out[:taken]:
+            ctl.log_w.extend([Yb.conj().view(float).reshape(Yb.shape + (2,))] * P)
+        out = self.plant.stretch(steps, self._logs, self._state)
+        ctl._held = out.commands[-1]
+        out.failure = failure
+        return out
+
+    def _quiet_blocks(self, first: int, limit: int, times: list, true_phase: list) -> int:
+        """How many whole blocks (P samples and the next update's) from ``first`` see no tachometer
+        pulse and no captured pulse become known (what ``TachometerReference.ahead`` checks)."""
+        tach, pulses = self.controller.reference.tachometer, self.controller.reference.estimator
+        if tach._prev is None or pulses._before is None:
+            return 0
+        most = min((limit - 1) // self.P, MAX_BLOCKS)
+        if most < 1:
+            return 0
+        last = first + self.P * most
+        phases = np.asarray(true_phase[first + 1:last + 1])
+        crossed = np.flatnonzero(np.maximum.accumulate(phases) >= tach._next * tach.delta)
+        quiet = len(phases) if not len(crossed) else int(crossed[0])          # samples before the pulse
+        if pulses._pending:                                                    # a capture becomes known
+            known = np.flatnonzero(np.asarray(times[first + 1:last + 1]) >= pulses._pending[0][1])
+            quiet = min(quiet, int(known[0]) if len(known) else quiet)
+        return quiet // self.P
+
+    def _kernel(self, first: int, ph: np.ndarray, f_hat: float, blocks: int):
+        """:func:`stretch_blocks` on the estimator's and the plant's state: (blocks taken, code, value,
+        steps), or None when not one was taken."""
+        ctl, est, P = self.controller, self.controller.fxlms, self.P
+        blk, model, plant = est._block, est.model, self.plant
+        n = P * blocks
+        R = est.n_actuators
+        if est._maps[0] != f_hat:
+            est._maps = (f_hat, est.command_maps(lambda: ctl.paths_at(f_hat)))
+        saved = est.residual_state()
+        est.residual_gains(f_hat)
+        res_after = est._res_hub.copy()
+        est._res_hub[...] = saved[-1]
+        res_act = np.array(est._res_act) if model.residual is not None else np.zeros((1, est.n_sensors, R), complex)
+        logs = (np.empty((n, R)), np.empty((n, R)), np.empty((n, R)), np.empty((n + 1, len(ctl.channels))),
+                np.empty((blocks,) + est._Y.shape, dtype=complex))
+        state = plant.state()
+        X = est._X if est._X is not None else blk.X0
+        due, believed = est._due.copy(), np.array(est._believed, dtype=float)
+        limit = est.force_limit if est.force_limit is not None else math.inf
+        start_gain = est.start_gain if est.start_gain is not None else -1.0
+        taken, code, value, elapsed, read_phase, updates = stretch_blocks(
+            ph, f_hat, blocks, first - 1, *plant.tables, plant.e_hub, plant.n_channels, *state,
+            *blk.replica, blk.yd_real, blk.kernel, *blk.rigid_tables, blk.in0, blk.in1, blk.powers, blk.free_yz,
+            blk.free_powers, est._free_ez, est._sign, est._h, est.n_sources, model.step_size,
+            est._Z, X, est._force, est._v, est._x_prev, est._free_z, est._rows, est._lam, est._beta, est._theta,
+            *est._cholesky, est._Y, est._YY, est._res_hub, res_after, res_act, est._res_u, model.residual is not None,
+            due, believed, est._maps[1], est._scale,
+            est._elapsed, est.sample_period, est.memory, est.source_reg, est.gain, start_gain, est.start_periods,
+            WARM_UP, est.max_source, limit, est.path_error, *logs)
+        if not updates:
+            est.restore_residual(saved)
+        if not taken:
+            return None
+        est._elapsed, est._phase, est._count = elapsed, read_phase, 0
+        est.blocks += updates
+        est._weights = None
+        est._due = due if code in (DONE, REDO) else None      # FINISH: made after the update, DIVERGED: none
+        est._believed = believed
+        est._ahead = (1, None)
+        self._logs, self._state, self._Y_out = logs, state, logs[4]
+        return taken, code, value, P * taken
+
