@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from davi.control.adapter import FxlmsController
+from davi.control.estimator_stretch import Stretches, eligible      # its kernel loaded with the module (model/jit.py)
 from davi.control.load_estimator import LoadEstimator, UnitResponseModel
 from davi.control.secondary_path import SecondaryPath
 
@@ -92,5 +93,4 @@ class EstimatorController(FxlmsController):
         """The compiled loop over the blocks between two tachometer pulses on the linear engine's
         ``plant`` (model.engine_block.BlockPlant), or None where it does not apply
         (control/estimator_stretch.py)."""
-        from davi.control.estimator_stretch import Stretches, eligible
         return Stretches(self, plant) if eligible(self) else None

@@ -42,8 +42,8 @@ MAX_BLOCKS = 32       # blocks looked ahead at most (a tachometer pulse every 6-
 
 _SIGNATURE = (
     "Tuple((i8, i8, f8, f8, f8, i8))("
-    # the stretch: estimated phases, bΩ, blocks, first engine step
-    "f8[::1], f8, i8, i8, "
+    # the stretch: estimated phases and bΩ, blocks, first engine step
+    "f8[::1], f8[::1], i8, i8, "
     # the engine's block tables, its hub part of the channels, the channels' count, its state
     "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], c16[:, ::1], c16[:, ::1], c16[:, ::1], "
     "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], i8, c16[::1], f8[::1], f8[::1], "
@@ -54,8 +54,8 @@ _SIGNATURE = (
     "c16[:, ::1], c16[:, ::1], c16[:, ::1], c16[:, ::1], c16[:, ::1], c16[::1], f8[::1], f8[::1], i8, f8, "
     # its state
     "c16[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8[:, ::1], c16[::1], f8[:, :, ::1], f8[:, ::1], f8[::1], "
-    "f8[::1], f8[:, ::1], f8[::1], c16[:, ::1], c16[:, :, ::1], c16[:, :, ::1], c16[:, :, ::1], c16[:, :, ::1], "
-    "c16[:, ::1], b1, f8[::1], f8[::1], c16[:, :, ::1], f8[::1], "
+    "f8[::1], f8[:, ::1], f8[::1], c16[:, ::1], c16[:, :, ::1], c16[:, :, ::1], c16[:, :, :, ::1], "
+    "c16[:, :, :, ::1], c16[:, ::1], b1, f8[::1], f8[::1], c16[:, :, :, ::1], f8[::1], "
     # its parameters: elapsed periods, sample period, memory, source_reg, gains, warm-up, bound, limit, path error
     "f8, f8, f8, f8, f8, f8, f8, f8, f8, f8, c16, "
     # the logs
@@ -63,25 +63,25 @@ _SIGNATURE = (
 
 
 @kernel(_SIGNATURE)
-def stretch_blocks(ph, f_hat, n_blocks, k0,
+def stretch_blocks(ph, fr, n_blocks, k0,
                    yd_re, yd_im, ekern, epowers, eg0, eg1, eyr_pw, epw, eq0, eq1, e_hub, n_ch, z, x, u_last,
                    amp, a_gain, a_decay, kf, current, resistance, inductance, h, back_emf, v_supply, i_limit,
                    rep_lag, rep_decay, yd_real, kern, pw, q0, q1, in0, in1, powers, free_yz, free_powers, free_ez,
                    sign, harmonics, n, step,
                    Z, X, force, v, x_prev, free_z, rows, lam, beta, theta, work, target, Y, YY, res_hub,
-                   res_hub_after, res_act, res_u, has_res, due, believed, maps, scale,
+                   res_hub_u, res_act_u, res_u, has_res, due, believed, maps_u, scale,
                    elapsed, sample_period, memory, source_reg, gain, start_gain, start_periods, warm_up,
                    max_source, force_limit, path_error,
                    F_out, C_out, V_out, S_out, Y_out):
     """``n_blocks`` estimator updates of P = len(rows) samples each, from the engine's step ``k0``.
 
-    ``ph`` (P n_blocks + 1,): the estimated phase of each sample, [0] the one whose command ``due``
-    is made (the last update's); bΩ estimate ``f_hat`` throughout. The engine's tables are those of
+    ``ph``, ``fr`` (P n_blocks + 1,): the estimated phase and bΩ of each sample, [0] the one whose
+    command ``due`` is made (the last update's). The engine's tables are those of
     :class:`~davi.model.engine_block.BlockSignals`, ``e_hub`` (T, n_ch + R) the hub load's part of
     its channels and the coils' velocities; the estimator's those of
-    :class:`~davi.control.estimator_block.EstimatorBlock` with its state (updated in place);
-    ``res_hub_after`` the left-out modes' gains its first update switches to; ``maps`` (H, R, n) its
-    command maps at ``f_hat``. Into the logs, per sample: delivered forces ``F_out``, commands
+    :class:`~davi.control.estimator_block.EstimatorBlock` with its state (updated in place); for the
+    update of each block (past the warm-up), at the bΩ of its last sample: ``maps_u`` (B, H, R, n) the
+    command maps, ``res_hub_u`` (B, H, E, n) and ``res_act_u`` (B, H, E, R) the left-out modes' gains. Into the logs, per sample: delivered forces ``F_out``, commands
     ``C_out``, coil voltages ``V_out``, the channels read ``S_out``; per block the command ``Y_out``
     before its update. Returns (blocks taken, code, value, elapsed periods, read phase, updates):
     code DONE, REDO (block ``blocks taken`` not taken, nothing of it changed), DIVERGED (the last
@@ -101,16 +101,14 @@ def stretch_blocks(ph, f_hat, n_blocks, k0,
     velocity = np.empty((P, R))
     read_believed = np.empty((P, R))
     errors = np.empty((P, E))
-    freqs = np.full(P, f_hat)
     Z_out, X_out = np.empty_like(Z), np.empty_like(X)
     force_out, v_out = np.empty_like(force), np.empty_like(v)
     flat = rows.reshape((P * E, ncol))
-    periods = P * f_hat * sample_period
-    decay = math.exp(-periods / memory)
     read_phase = 0.0
     updates = 0
     for b in range(n_blocks):
         s0, kk = P * b, k0 + P * b
+        periods = P * fr[s0 + P] * sample_period       # the update's, at the bΩ of its sample
         # the commands: the due one, then the P - 1 before the next update (estimator_block.commands)
         commands[0] = due
         read_believed[0] = believed
@@ -152,7 +150,7 @@ def stretch_blocks(ph, f_hat, n_blocks, k0,
         Y_out[b] = Y
         # the estimator reads the block's errors and the next update's (estimator_block.read)
         errors[:, :] = S[1:, :n_ch]
-        read_phase = read_block(ph[s0 + 1:s0 + P + 1], freqs, step, harmonics, n, v, read_believed, force,
+        read_phase = read_block(ph[s0 + 1:s0 + P + 1], fr[s0 + 1:s0 + P + 1], step, harmonics, n, v, read_believed, force,
                                 rep_lag, rep_decay, yd_real, Z, kern, X, pw, q0, q1, res_hub, res_u, sign,
                                 free_yz, free_z, free_ez, free_powers, x_prev, errors, rows, in0, in1, powers,
                                 Z_out, X_out, force_out, v_out)
@@ -161,13 +159,13 @@ def stretch_blocks(ph, f_hat, n_blocks, k0,
         force[:] = force_out
         v[:] = v_out
         # ... and updates (LoadEstimator._update)
-        rho, solved = normal_equations(flat, lam, beta, theta, decay, source_reg, work, target)
+        rho, solved = normal_equations(flat, lam, beta, theta, math.exp(-periods / memory), source_reg, work, target)
         elapsed += periods
         if elapsed >= warm_up:
             if not solved:                              # not positive definite to round-off: LU, in Python
                 return b + 1, FINISH, rho, elapsed, read_phase, updates
             g = gain if start_gain < 0.0 else gain + (start_gain - gain) * math.exp(-elapsed / start_periods)
-            big, top = relaxed_command(theta, target, 1.0 - (1.0 - g) ** periods, scale, n, maps, Y)
+            big, top = relaxed_command(theta, target, 1.0 - (1.0 - g) ** periods, scale, n, maps_u[b], Y)
             if not big < max_source:
                 return b + 1, DIVERGED, big, elapsed, read_phase, updates
             if top > force_limit:                       # one harmonic: onto the circle (project_amplitude_sum)
@@ -180,12 +178,12 @@ def stretch_blocks(ph, f_hat, n_blocks, k0,
                     YY[0, hi, r] = Y[hi, r]
                     YY[1, hi, r] = path_error * Y[hi, r]
             if has_res:
-                res_hub[:, :, :] = res_hub_after
+                res_hub[:, :, :] = res_hub_u[b]
                 for hi in range(H):
                     for e in range(E):
                         acc = 0j
                         for r in range(R):
-                            acc += res_act[hi, e, r] * YY[1, hi, r]
+                            acc += res_act_u[b, hi, e, r] * YY[1, hi, r]
                         res_u[hi, e] = acc
             updates += 1
         # the next block's due command (LoadEstimator._command at the peek)
@@ -206,48 +204,49 @@ def eligible(controller) -> bool:
 
 
 class Stretches:
-    """The stretches between tachometer pulses of one run of an
-    :class:`~davi.control.estimator_adapter.EstimatorController` (module docstring): :meth:`__call__`
-    takes as many whole estimator updates as there are before the next pulse."""
+    """The stretches of one run of an :class:`~davi.control.estimator_adapter.EstimatorController`
+    (module docstring): :meth:`__call__` takes up to ``MAX_BLOCKS`` whole estimator updates at once,
+    tachometer pulses among them included."""
 
     def __init__(self, controller, plant):
         self.controller, self.plant = controller, plant
         self.P = controller.fxlms.update_samples
+        self._maps: dict = {}                        # bΩ estimate -> the estimator's command maps there
 
     def __call__(self, first: int, limit: int, grid):
-        """The blocks from the grid's sample ``first`` (the one whose command is due) up to the next
-        pulse, at most ``limit`` samples on: a :class:`~davi.model.engine_block.Stretch`, or None
-        (nothing taken: the Python path goes on)."""
-        ctl, est = self.controller, self.controller.fxlms
-        pending = ctl._pending
-        if not (ctl._on and est._due is not None and est._count == 0 and est._block is not None
-                and pending is not None and pending[0] == grid[0][first] and pending[1] is not None):
+        """The blocks from the grid's sample ``first`` (the one whose command is due), at most ``limit``
+        samples on: a :class:`~davi.model.engine_block.Stretch`, or None (nothing taken: the Python
+        path goes on)."""
+        ctl, est, P = self.controller, self.controller.fxlms, self.P
+        pending, ref = ctl._pending, ctl.reference
+        most = min((limit - 1) // P, MAX_BLOCKS)
+        if not (most >= 1 and ctl._on and est._due is not None and est._count == 0 and est._block is not None
+                and pending is not None and pending[0] == grid[0][first] and pending[1] is not None
+                and ref.tachometer._prev is not None and ref.estimator._before is not None):
             return None
-        times, true_phase = grid[0], grid[1]
-        blocks = self._quiet_blocks(first, limit, times, true_phase)
-        if blocks < 1:
-            return None
-        P, n = self.P, self.P * blocks
-        ph = np.empty(n + 1)
-        ph[0] = pending[1][0]
-        ph[1:], f_hat = ctl.reference.estimator.extrapolated(np.asarray(times[first + 1:first + n + 1]))
-        run = self._kernel(first, ph, f_hat, blocks)
+        checkpoint = ref.checkpoint()
+        ph, fr, ops = self._estimates(first, most, grid, pending[1])
+        run = self._kernel(first, ph, fr, len(ops)) if ops else None
+        if run is None or run[0] < len(ops):         # the reference as far as the blocks taken
+            ref.restore(checkpoint)
+            for op in ops[:0 if run is None else run[0]]:
+                self._replay(op, grid)
         if run is None:
             return None
         taken, code, value, steps = run
         failure = None
         if code == FINISH:                           # the last update's rest, and its command, in Python
+            f = float(fr[steps])
             try:
-                periods = self.P * f_hat * est.sample_period
-                est.finish_update(f_hat, lambda: ctl.paths_at(f_hat), periods, value, False)
+                est.finish_update(f, lambda: ctl.paths_at(f), P * f * est.sample_period, value, False)
                 est._due = est._command(float(ph[steps]))
             except Exception as exc:                 # noqa: BLE001 - as the Python path's read_ahead reports it
                 failure = exc
         elif code == DIVERGED:
             from davi.control.fxlms import ControllerDiverged
             failure = ControllerDiverged("hub-load estimate |F| (N)", value, est.max_source)
-        ctl._pending = (times[first + steps], (float(ph[steps]), f_hat))
-        ctl.reference.tachometer._prev = (times[first + steps], true_phase[first + steps])
+        times = grid[0]
+        ctl._pending = (times[first + steps], (float(ph[steps]), float(fr[steps])))
         ctl._on = True
         ctl._ahead = (True, times[first + steps - P:first + steps])
         ctl.log_t.extend(times[first:first + steps])
@@ -258,38 +257,99 @@ class Stretches:
         out.failure = failure
         return out
 
-    def _quiet_blocks(self, first: int, limit: int, times: list, true_phase: list) -> int:
-        """How many whole blocks (P samples and the next update's) from ``first`` see no tachometer
-        pulse and no captured pulse become known (what ``TachometerReference.ahead`` checks)."""
+    def _estimates(self, first: int, most: int, grid, due: tuple):
+        """The reference's (phase, bΩ) estimates (ph, fr) of the samples from ``first`` (its ``due`` one)
+        over up to ``most`` blocks, the reference stepped as the Python path steps it: in one go over
+        the blocks without a pulse (``TachometerReference.ahead``), sample by sample over those with
+        one. Also, per block, what it did (:meth:`_replay`)."""
+        ref, P = self.controller.reference, self.P
+        times, true_phase, true_freq = grid
+        ph, fr = np.empty(P * most + 1), np.empty(P * most + 1)
+        ph[0], fr[0] = due
+        ops, b = [], 0
+        while b < most:
+            lo = first + P * b + 1                   # the block's first sample
+            quiet = self._quiet_blocks(lo, most - b, times, true_phase)
+            if quiet:
+                n = P * quiet
+                ph[P * b + 1:P * b + n + 1], fr[P * b + 1:P * b + n + 1] = ref.estimator.extrapolated(
+                    np.asarray(times[lo:lo + n]))
+                ops += [("quiet", lo + P * (i + 1) - 1) for i in range(quiet)]
+                self._replay(ops[-1], grid)
+                b += quiet
+                continue
+            for j in range(P):                       # a pulse in the block: one sample at a time
+                estimate = ref(times[lo + j], true_phase[lo + j], true_freq[lo + j])
+                if estimate is None:                 # (not once it has two pulses)
+                    return ph, fr, ops
+                ph[P * b + 1 + j], fr[P * b + 1 + j] = estimate
+            ops.append(("samples", lo))
+            b += 1
+        return ph, fr, ops
+
+    def _replay(self, op: tuple, grid) -> None:
+        """One block's reference steps again, as :meth:`_estimates` took them."""
+        ref, (times, true_phase, true_freq) = self.controller.reference, grid
+        if op[0] == "quiet":                         # what TachometerReference.ahead leaves
+            ref.tachometer._prev = (times[op[1]], true_phase[op[1]])
+            return
+        for k in range(op[1], op[1] + self.P):
+            ref(times[k], true_phase[k], true_freq[k])
+
+    def _quiet_blocks(self, lo: int, most: int, times: list, true_phase: list) -> int:
+        """How many whole blocks of P samples from the sample ``lo`` on (at most ``most``) see no
+        tachometer pulse and no captured pulse become known (what ``TachometerReference.ahead`` checks)."""
         tach, pulses = self.controller.reference.tachometer, self.controller.reference.estimator
-        if tach._prev is None or pulses._before is None:
-            return 0
-        most = min((limit - 1) // self.P, MAX_BLOCKS)
-        if most < 1:
-            return 0
-        last = first + self.P * most
-        phases = np.asarray(true_phase[first + 1:last + 1])
+        hi = lo + self.P * most
+        phases = np.asarray(true_phase[lo:hi])
         crossed = np.flatnonzero(np.maximum.accumulate(phases) >= tach._next * tach.delta)
         quiet = len(phases) if not len(crossed) else int(crossed[0])          # samples before the pulse
         if pulses._pending:                                                    # a capture becomes known
-            known = np.flatnonzero(np.asarray(times[first + 1:last + 1]) >= pulses._pending[0][1])
+            known = np.flatnonzero(np.asarray(times[lo:hi]) >= pulses._pending[0][1])
             quiet = min(quiet, int(known[0]) if len(known) else quiet)
         return quiet // self.P
 
-    def _kernel(self, first: int, ph: np.ndarray, f_hat: float, blocks: int):
+    def _update_tables(self, fr: np.ndarray, blocks: int):
+        """Per update of the ``blocks`` (past the warm-up, at the bΩ of its last sample): the command
+        maps (B, H, R, n), the left-out modes' gains (B, H, E, n), (B, H, E, R), as the estimator's
+        own updates would find them; and the estimator's residual state after each (the state itself
+        back as it was: the kernel applies them)."""
+        ctl, est, P = self.controller, self.controller.fxlms, self.P
+        H, R, E, n = len(est.harmonics), est.n_actuators, est.n_sensors, est.n_sources
+        maps = np.zeros((blocks, H, R, n), dtype=complex)
+        res_hub, res_act = np.zeros((blocks, H, E, n), dtype=complex), np.zeros((blocks, H, E, R), dtype=complex)
+        saved = est.residual_state()
+        states, elapsed, has_res = [], est._elapsed, est.model.residual is not None
+        state, last = saved, None                    # (the residual state, its bΩ) after the last update
+        for b in range(blocks):
+            f = float(fr[P * b + P])
+            elapsed += P * f * est.sample_period
+            if elapsed >= WARM_UP:
+                if f == last:                        # the same bΩ as the update before: the same tables
+                    maps[b], res_hub[b], res_act[b] = maps[b - 1], res_hub[b - 1], res_act[b - 1]
+                else:
+                    if f not in self._maps:
+                        if len(self._maps) > 64:
+                            self._maps.clear()
+                        self._maps[f] = (est._maps[1] if est._maps[0] == f else
+                                         est.command_maps(lambda: ctl.paths_at(f)))
+                    maps[b] = self._maps[f]
+                    if has_res:
+                        est.residual_gains(f)
+                        res_hub[b], res_act[b] = est._res_hub, est._res_act
+                        state = est.residual_state()
+                    last = f
+            states.append((f, state))
+        est.restore_residual(saved)
+        return maps, res_hub, res_act, states, saved
+
+    def _kernel(self, first: int, ph: np.ndarray, fr: np.ndarray, blocks: int):
         """:func:`stretch_blocks` on the estimator's and the plant's state: (blocks taken, code, value,
         steps), or None when not one was taken."""
         ctl, est, P = self.controller, self.controller.fxlms, self.P
         blk, model, plant = est._block, est.model, self.plant
-        n = P * blocks
-        R = est.n_actuators
-        if est._maps[0] != f_hat:
-            est._maps = (f_hat, est.command_maps(lambda: ctl.paths_at(f_hat)))
-        saved = est.residual_state()
-        est.residual_gains(f_hat)
-        res_after = est._res_hub.copy()
-        est._res_hub[...] = saved[-1]
-        res_act = np.array(est._res_act) if model.residual is not None else np.zeros((1, est.n_sensors, R), complex)
+        n, R = P * blocks, est.n_actuators
+        maps, res_hub, res_act, states, saved = self._update_tables(fr, blocks)
         logs = (np.empty((n, R)), np.empty((n, R)), np.empty((n, R)), np.empty((n + 1, len(ctl.channels))),
                 np.empty((blocks,) + est._Y.shape, dtype=complex))
         state = plant.state()
@@ -298,16 +358,19 @@ class Stretches:
         limit = est.force_limit if est.force_limit is not None else math.inf
         start_gain = est.start_gain if est.start_gain is not None else -1.0
         taken, code, value, elapsed, read_phase, updates = stretch_blocks(
-            ph, f_hat, blocks, first - 1, *plant.tables, plant.e_hub, plant.n_channels, *state,
+            ph, fr, blocks, first - 1, *plant.tables, plant.e_hub, plant.n_channels, *state,
             *blk.replica, blk.yd_real, blk.kernel, *blk.rigid_tables, blk.in0, blk.in1, blk.powers, blk.free_yz,
             blk.free_powers, est._free_ez, est._sign, est._h, est.n_sources, model.step_size,
             est._Z, X, est._force, est._v, est._x_prev, est._free_z, est._rows, est._lam, est._beta, est._theta,
-            *est._cholesky, est._Y, est._YY, est._res_hub, res_after, res_act, est._res_u, model.residual is not None,
-            due, believed, est._maps[1], est._scale,
+            *est._cholesky, est._Y, est._YY, est._res_hub, res_hub, res_act, est._res_u, model.residual is not None,
+            due, believed, maps, est._scale,
             est._elapsed, est.sample_period, est.memory, est.source_reg, est.gain, start_gain, est.start_periods,
             WARM_UP, est.max_source, limit, est.path_error, *logs)
-        if not updates:
-            est.restore_residual(saved)
+        applied = taken if code in (DONE, REDO) else taken - 1        # the updates the kernel finished
+        est.restore_residual(states[applied - 1][1] if applied > 0 else saved)
+        if applied > 0 and states[applied - 1][0] in self._maps:
+            f = states[applied - 1][0]
+            est._maps = (f, self._maps[f])
         if not taken:
             return None
         est._elapsed, est._phase, est._count = elapsed, read_phase, 0
@@ -318,4 +381,3 @@ class Stretches:
         est._ahead = (1, None)
         self._logs, self._state, self._Y_out = logs, state, logs[4]
         return taken, code, value, P * taken
-

@@ -160,6 +160,20 @@ class TachometerReference:
             return None
         return [self.estimator.extrapolated(t) for t in ts]
 
+    def checkpoint(self) -> tuple:
+        """The sensor's and the estimator's state now, for :meth:`restore` (the jitter's generator included)."""
+        t, e = self.tachometer, self.estimator
+        return (t._prev, t._next, t.rng.bit_generator.state, len(t.true_times), len(t.captured_times),
+                list(e._pending), e._last, e._before)
+
+    def restore(self, state: tuple) -> None:
+        """Back to the state of a :meth:`checkpoint`: the calls since then can be made again, the same."""
+        t, e = self.tachometer, self.estimator
+        t._prev, t._next, generator, n_true, n_captured, pending, e._last, e._before = state
+        t.rng.bit_generator.state = generator
+        del t.true_times[n_true:], t.captured_times[n_captured:]
+        e._pending = list(pending)
+
 
 def phase_error_bound(delta: float, f_min: float, f_max: float, rate_hz_per_s: float, eps_s: float,
                       sample_period_s: float) -> float:

@@ -99,3 +99,21 @@ def test_bad_tachometer_settings(kwargs, pattern):
     args = {"pulses_per_rev": 4, "blades": 4, **kwargs}
     with pytest.raises(ValueError, match=pattern):
         Tachometer(**args)
+
+
+def test_a_checkpoint_replays_the_same_pulses():
+    """restore(checkpoint()) puts the sensor (its jitter's generator included) and the estimator back:
+    the same calls after it give the same estimates and the same captured pulses."""
+    load = ramp_load(1.0)
+    ref = TachometerReference(Tachometer(4, 4, jitter_s=1e-5, resolution_s=1e-6, seed=3))
+    t = np.arange(0.0, 1.0, H)
+    phase, freq = load.phase_rad(t), load.frequency_hz(t)
+    for k in range(400):
+        ref(t[k], phase[k], freq[k])
+    state = ref.checkpoint()
+    first = [ref(t[k], phase[k], freq[k]) for k in range(400, 1200)]
+    captured = list(ref.tachometer.captured_times)
+    ref.restore(state)
+    again = [ref(t[k], phase[k], freq[k]) for k in range(400, 1200)]
+    assert again == first and ref.tachometer.captured_times == captured
+    assert len(captured) >= state[4] + 5                      # pulses (with jitter) in between
