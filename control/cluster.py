@@ -22,22 +22,6 @@ NO_FORK_MODULES = ("exudyn", "ngsolve")
 _FORKING = {"on": False}       # True while this process forks the local cluster's workers
 
 
-_IMPORTING: list = []          # the thread of import_ahead(), joined before a cluster starts
-
-
-def import_ahead() -> None:
-    """Start importing ``distributed`` in a thread (a fifth of a second of a study's start, of which
-    the command's own work beside it, its compiled kernels' loading and its plant's linear algebra,
-    leaves the interpreter free for much); :func:`dask_client` waits for it (no thread may be in an
-    import when the cluster forks its workers)."""
-    if "distributed" in sys.modules or _IMPORTING:
-        return
-    import importlib
-    thread = threading.Thread(target=importlib.import_module, args=("distributed",), name="davi-import", daemon=True)
-    thread.start()
-    _IMPORTING.append(thread)
-
-
 def start_method() -> str:
     """How the local cluster starts its worker processes: "fork" where the platform has it and no
     module of ``NO_FORK_MODULES`` is loaded here, otherwise "spawn". A forked worker starts in
@@ -102,8 +86,11 @@ def _local_cluster(workers: int):
     method = start_method()
     _FORKING["on"] = method == "fork"
     try:
+        # the workers' statistical profiler (a thread sampling each task's stack every 10 ms, for the
+        # dashboard a local cluster does not have) off
         with dask.config.set({"distributed.worker.multiprocessing-method": method,
-                              "distributed.scheduler.worker-saturation": 1.0}):
+                              "distributed.scheduler.worker-saturation": 1.0,
+                              "distributed.worker.profile.enabled": False}):
             # no dashboard; the scheduler's health endpoint on a free port rather than 8787. Workers log
             # only critical errors: a task's failure comes back through its future, and a heartbeat that
             # meets the scheduler closing (a study interrupted by Ctrl-C) is no error of the study
@@ -122,8 +109,6 @@ def dask_client(scheduler: str | None = None, workers: int = 1, closing: list | 
     ``closing``: a list that gets the thread closing the local cluster, which then runs in the
     background (stopping the worker processes takes about a second: the caller writes its tables
     and figures meanwhile and joins the thread at the end); None: closed before the exit returns."""
-    for thread in _IMPORTING:
-        thread.join()
     from distributed import Client
     from davi.model.params_base import ParameterError
     if scheduler:

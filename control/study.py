@@ -248,7 +248,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
            run_options, figures, drawer) -> dict:
     """:func:`run_study`'s work, ``drawer``: its :class:`~davi.control.study_report.FigureProcess` or None."""
     from davi.control import study_report
-    from davi.control.cluster import SHORT_TASK_PRIORITY, dask_client, import_ahead, run_tasks, task_key
+    from davi.control.cluster import SHORT_TASK_PRIORITY, dask_client, run_tasks, task_key
     from davi.control.config import controller_config
     from davi.model.provenance import record_provenance
     control = load_control(control_file)
@@ -272,7 +272,6 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     from davi.control.study_reductions import Reductions
     reductions = Reductions(load_harmonics(scenario), control.zones)
     try:
-        import_ahead()                       # beside the plant's warm-up (its kernels' loading, its linear algebra)
         if not scheduler:                    # before the local workers start: forked, they inherit it
             sensor_names = warm_tasks(scenario, engine, control, controllers)
             if drawer is not None and sensor_names is not None:
