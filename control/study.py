@@ -273,9 +273,10 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     reductions = Reductions(load_harmonics(scenario), control.zones)
     try:
         if not scheduler:                    # before the local workers start: forked, they inherit it
-            sensor_names = warm_tasks(scenario, engine, control, controllers)
-            if drawer is not None and sensor_names is not None:
-                drawer.expect(study_report.expected_figures(scenario, control, sensor_names, controllers))
+            def expect(sensor_names):    # the figures' process renders what it can of them meanwhile
+                if drawer is not None:
+                    drawer.expect(study_report.expected_figures(scenario, control, sensor_names, controllers))
+            warm_tasks(scenario, engine, control, controllers, on_plant=expect)
             clock.mark("plant")
         with dask_client(scheduler, jobs, closing) as client:       # a scheduler that does not answer fails here, first
             clock.mark("cluster_start")
