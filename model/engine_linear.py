@@ -19,6 +19,9 @@ those read at the block's end: the estimator updates on them). The amplifier's l
 on the whole block, and a block in which one acts is stepped one by one. The same run as single
 steps to round-off (tests/control/test_block_steps.py); the trajectory inside the blocks is rebuilt
 from the force history after the run.
+Stretches: a controller that can take many blocks in a row itself (its ``stretches``: the hub-load
+estimator, control/estimator_stretch.py) gets the blocks' tables and the state (engine_block.BlockPlant)
+and takes them in one compiled call, up to where a limit would act; the step logic logs them alike.
 
 What the linear engine leaves out: large motion (rotations where the small-angle model stops
 being true, see ``ROTATION_LIMIT``) and the arm stops (a run whose travel passes the stop clearance,
