@@ -233,7 +233,7 @@ class Stretches:
                 self._replay(op, grid)
         if run is None:
             return None
-        taken, code, value, steps = run
+        taken, code, value, steps, logs, state = run
         failure = None
         if code == FINISH:                           # the last update's rest, and its command, in Python
             f = float(fr[steps])
@@ -243,16 +243,15 @@ class Stretches:
             except Exception as exc:                 # noqa: BLE001 - as the Python path's read_ahead reports it
                 failure = exc
         elif code == DIVERGED:
-            from davi.control.fxlms import ControllerDiverged
-            failure = ControllerDiverged("hub-load estimate |F| (N)", value, est.max_source)
+            failure = est.source_diverged(value)
         times = grid[0]
         ctl._pending = (times[first + steps], (float(ph[steps]), float(fr[steps])))
         ctl._on = True
         ctl._ahead = (True, times[first + steps - P:first + steps])
         ctl.log_t.extend(times[first:first + steps])
-        for Yb in self._Y_out[:taken]:
-            ctl.log_w.extend([Yb.conj().view(float).reshape(Yb.shape + (2,))] * P)
-        out = self.plant.stretch(steps, self._logs, self._state)
+        for Y in logs[4][:taken]:                    # the command before each block's update
+            ctl.log_w.extend([est.as_weights(Y)] * P)
+        out = self.plant.stretch(steps, logs, state)
         ctl._held = out.commands[-1]
         out.failure = failure
         return out
@@ -345,7 +344,7 @@ class Stretches:
 
     def _kernel(self, first: int, ph: np.ndarray, fr: np.ndarray, blocks: int):
         """:func:`stretch_blocks` on the estimator's and the plant's state: (blocks taken, code, value,
-        steps), or None when not one was taken."""
+        steps, the logs, the plant's state after them), or None when not one was taken."""
         ctl, est, P = self.controller, self.controller.fxlms, self.P
         blk, model, plant = est._block, est.model, self.plant
         n, R = P * blocks, est.n_actuators
@@ -379,5 +378,4 @@ class Stretches:
         est._due = due if code in (DONE, REDO) else None      # FINISH: made after the update, DIVERGED: none
         est._believed = believed
         est._ahead = (1, None)
-        self._logs, self._state, self._Y_out = logs, state, logs[4]
-        return taken, code, value, P * taken
+        return taken, code, value, P * taken, logs, state

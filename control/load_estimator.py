@@ -398,7 +398,7 @@ class LoadEstimator(TonalCommand):
         big, top = relaxed_command(self._theta, target, 1.0 - (1.0 - self.gain_now) ** periods, self._scale,
                                    self.n_sources, self._maps[1], self._Y)
         if not big < self.max_source:
-            raise ControllerDiverged("hub-load estimate |F| (N)", big, self.max_source)
+            raise self.source_diverged(big)
         if self.force_limit is not None and (len(self.harmonics) > 1 or top > self.force_limit):
             self._Y[...] = project_amplitude_sum(self._Y, self.force_limit)
         self._YY[0] = self._Y

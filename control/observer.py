@@ -96,7 +96,16 @@ class TonalCommand:
     @property
     def weights(self) -> np.ndarray:
         """(H, R, 2) the commands as FXLMS weights [N] (``y = w0 cos + w1 sin``)."""
-        return self._Y.conj().view(float).reshape(self._Y.shape + (2,))   # amplitudes_to_weights: (Re, -Im) of each
+        return self.as_weights(self._Y)
+
+    @staticmethod
+    def as_weights(amplitudes: np.ndarray) -> np.ndarray:
+        """(H, R, 2) FXLMS weights of the command amplitudes (H, R): amplitudes_to_weights, (Re, -Im) of each."""
+        return amplitudes.conj().view(float).reshape(amplitudes.shape + (2,))
+
+    def source_diverged(self, big: float) -> ControllerDiverged:
+        """The error for a hub-load estimate ``big`` [N] that is not below ``max_source``."""
+        return ControllerDiverged("hub-load estimate |F| (N)", big, self.max_source)
 
     def effort_weight(self, s_hat) -> float:
         """beta = effort_reg tr(Ŝ^H Ŝ) / R of one harmonic's Ŝ (E, R)."""
@@ -246,7 +255,7 @@ class PhasorObserver(TonalCommand):
             self._ring += 0.5 * ((self._Y - kept) @ tr.b.T) / a
         big = float(np.abs(self._F).max())
         if not big < self.max_source:
-            raise ControllerDiverged("hub-load estimate |F| (N)", big, self.max_source)
+            raise self.source_diverged(big)
         self._acc[...] = 0.0
         self._count = 0
         self.blocks += 1
