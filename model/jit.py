@@ -8,9 +8,9 @@ the tests hold it to (the single-step loops, which take the same steps one at a 
 
 Compiling at import, not at the first call, means that a process that forks workers (the linear
 study's local cluster) hands them compiled code. numba's cache lives in davi's private cache
-folder (``$DAVI_CACHE/numba``, created 0700: its index is a pickle, never read from a folder that
-others may write), so nothing generated lands in the source tree; numba rebuilds it when the
-source or numba changes (:func:`kernel_sources_digest`).
+folder (``$DAVI_CACHE/numba/<digest of the kernels' sources>``, created 0700: its index is a pickle,
+never read from a folder that others may write), so nothing generated lands in the source tree;
+numba rebuilds it when a kernel's source or numba changes (:func:`kernel_sources_digest`).
 """
 from __future__ import annotations
 
@@ -19,15 +19,18 @@ import os
 from .params_base import ParameterError
 from .paths import cache_dir
 
+
 def kernel_sources_digest() -> str:
     """A digest of every source file of davi's kernels (the files of model/ and control/ that define
-    one): the key of the numba cache's folder. numba checks a cached kernel against its own file
-    only, and a kernel that calls kernels of other files (control/estimator_stretch.py) holds their
-    compiled code too: any kernel source that changes starts a new folder."""
+    one, and this one, which compiles them): the key of the numba cache's folder. numba checks a
+    cached kernel against its own file only, and a kernel that calls kernels of other files
+    (control/estimator_stretch.py) holds their compiled code too: any kernel source that changes
+    starts a new folder."""
     import hashlib
     from pathlib import Path
-    root = Path(__file__).resolve().parent.parent
-    digest = hashlib.sha256()
+    here = Path(__file__).resolve()
+    root = here.parent.parent
+    digest = hashlib.sha256(here.read_bytes())
     for folder in ("model", "control"):
         for path in sorted((root / folder).glob("*.py")):
             text = path.read_bytes()
