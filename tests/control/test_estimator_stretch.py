@@ -4,6 +4,7 @@ stretches, the amplifier's limits (the block where one acts goes back to the Pyt
 run whose estimate passes its bound inside a stretch (the same stop, at the same time)."""
 import dataclasses
 import re
+import sys
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from davi.control.config import load_control
 from davi.control.estimator_adapter import EstimatorController
 from davi.control.estimator_stretch import eligible
+from davi.control.load_estimator import LoadEstimator
 from davi.control.runs import make_controller
 from davi.model.engine_linear import LinearEngine
 from davi.model.simulate import simulate
@@ -110,3 +112,34 @@ def test_what_the_stretches_leave_to_the_python_path(coarse_linear, coarse_scena
                     {"algorithm": "fxlms"}):
         control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, **changes))
         assert not eligible(make_controller(coarse_linear, coarse_scenario, control, "3")), changes
+
+
+def test_an_update_without_cholesky_is_finished_as_the_python_path(coarse_plant, coarse_linear, monkeypatch):
+    """A negative source regularisation (not a setting a user can give: set on the controller) makes
+    every update's matrix indefinite: the kernel stops after the normal equations and the estimator
+    finishes the update with LU, as its own update does; the same run, up to where the estimate
+    passes its bound inside such an update."""
+    plant, sc = short(coarse_plant, 1.0)
+    engine = LinearEngine.for_plant(plant, coarse_linear)
+    finished = []                  # (solved, finished by a stretch) of each update
+    original = LoadEstimator.finish_update
+
+    def counted(self, *args):
+        finished.append((args[-1], sys._getframe(1).f_globals["__name__"] == "davi.control.estimator_stretch"))
+        return original(self, *args)
+
+    monkeypatch.setattr(LoadEstimator, "finish_update", counted)
+
+    def make():
+        ctl = make_controller(coarse_linear, sc, load_control(), "3")
+        ctl.fxlms.source_reg = -0.5
+        return ctl
+
+    off, on, share, _ = _with_and_without(plant, engine, make, monkeypatch)
+    assert finished and not any(solved for solved, _ in finished)          # every update went to LU
+    assert sum(by_stretch for _, by_stretch in finished) > 5                # the stretches' among them
+    assert share > 0.3, share
+    # the estimate then runs away (-0.5: measured, past its bound at 0.35 s): the same stop, the same partial run
+    assert isinstance(off, SimulationError) and isinstance(on, SimulationError), (off, on)
+    assert on.t_reached == off.t_reached and "hub-load estimate" in str(on)
+    _assert_same(off.partial, on.partial, rtol=1e-7)
