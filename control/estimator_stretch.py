@@ -26,7 +26,8 @@ import math
 
 import numpy as np
 
-from davi.control.load_estimator import WARM_UP_PERIODS as WARM_UP
+from davi.control.load_estimator import WARM_UP_PERIODS as WARM_UP, LoadEstimator
+from davi.control.reference import TachometerReference
 from davi.control.estimator_kernel import normal_equations, read_block, relaxed_command, tonal_commands
 from davi.model.actuator import coil_voltages, unlimited_currents
 from davi.model.engine_block import modal_block
@@ -195,8 +196,6 @@ def stretch_blocks(ph, fr, n_blocks, k0,
 
 def eligible(controller) -> bool:
     """Whether :class:`Stretches` can take ``controller``'s blocks (the module docstring's configuration)."""
-    from davi.control.load_estimator import LoadEstimator
-    from davi.control.reference import TachometerReference
     law = getattr(controller, "fxlms", None)
     return (isinstance(law, LoadEstimator) and isinstance(controller.reference, TachometerReference)
             and controller.m == 1 and controller.delay == 0 and len(law.harmonics) == 1
@@ -211,7 +210,6 @@ class Stretches:
     def __init__(self, controller, plant):
         self.controller, self.plant = controller, plant
         self.P = controller.fxlms.update_samples
-        self._maps: dict = {}                        # bΩ estimate -> the estimator's command maps there
 
     def __call__(self, first: int, limit: int, grid):
         """The blocks from the grid's sample ``first`` (the one whose command is due), at most ``limit``
@@ -268,7 +266,8 @@ class Stretches:
         ops, b = [], 0
         while b < most:
             lo = first + P * b + 1                   # the block's first sample
-            quiet = self._quiet_blocks(lo, most - b, times, true_phase)
+            hi = lo + P * (most - b)
+            quiet = ref.quiet_samples(times[lo:hi], true_phase[lo:hi]) // P      # whole blocks without a pulse
             if quiet:
                 n = P * quiet
                 ph[P * b + 1:P * b + n + 1], fr[P * b + 1:P * b + n + 1] = ref.estimator.extrapolated(
@@ -290,23 +289,10 @@ class Stretches:
         """One block's reference steps again, as :meth:`_estimates` took them."""
         ref, (times, true_phase, true_freq) = self.controller.reference, grid
         if op[0] == "quiet":                         # what TachometerReference.ahead leaves
-            ref.tachometer._prev = (times[op[1]], true_phase[op[1]])
+            ref.tachometer.quiet(times[op[1]], [true_phase[op[1]]])
             return
         for k in range(op[1], op[1] + self.P):
             ref(times[k], true_phase[k], true_freq[k])
-
-    def _quiet_blocks(self, lo: int, most: int, times: list, true_phase: list) -> int:
-        """How many whole blocks of P samples from the sample ``lo`` on (at most ``most``) see no
-        tachometer pulse and no captured pulse become known (what ``TachometerReference.ahead`` checks)."""
-        tach, pulses = self.controller.reference.tachometer, self.controller.reference.estimator
-        hi = lo + self.P * most
-        phases = np.asarray(true_phase[lo:hi])
-        crossed = np.flatnonzero(np.maximum.accumulate(phases) >= tach._next * tach.delta)
-        quiet = len(phases) if not len(crossed) else int(crossed[0])          # samples before the pulse
-        if pulses._pending:                                                    # a capture becomes known
-            known = np.flatnonzero(np.asarray(times[lo:hi]) >= pulses._pending[0][1])
-            quiet = min(quiet, int(known[0]) if len(known) else quiet)
-        return quiet // self.P
 
     def _update_tables(self, fr: np.ndarray, blocks: int):
         """Per update of the ``blocks`` (past the warm-up, at the bΩ of its last sample): the command
@@ -327,18 +313,15 @@ class Stretches:
                 if f == last:                        # the same bΩ as the update before: the same tables
                     maps[b], res_hub[b], res_act[b] = maps[b - 1], res_hub[b - 1], res_act[b - 1]
                 else:
-                    if f not in self._maps:
-                        if len(self._maps) > 64:
-                            self._maps.clear()
-                        self._maps[f] = (est._maps[1] if est._maps[0] == f else
-                                         est.command_maps(lambda: ctl.paths_at(f)))
-                    maps[b] = self._maps[f]
+                    if est._maps[0] != f:            # the estimator's own memo of them (a function of bΩ)
+                        est._maps = (f, est.command_maps(lambda: ctl.paths_at(f)))
+                    maps[b] = est._maps[1]
                     if has_res:
                         est.residual_gains(f)
                         res_hub[b], res_act[b] = est._res_hub, est._res_act
                         state = est.residual_state()
                     last = f
-            states.append((f, state))
+            states.append(state)
         est.restore_residual(saved)
         return maps, res_hub, res_act, states, saved
 
@@ -366,10 +349,7 @@ class Stretches:
             est._elapsed, est.sample_period, est.memory, est.source_reg, est.gain, start_gain, est.start_periods,
             WARM_UP, est.max_source, limit, est.path_error, *logs)
         applied = taken if code in (DONE, REDO) else taken - 1        # the updates the kernel finished
-        est.restore_residual(states[applied - 1][1] if applied > 0 else saved)
-        if applied > 0 and states[applied - 1][0] in self._maps:
-            f = states[applied - 1][0]
-            est._maps = (f, self._maps[f])
+        est.restore_residual(states[applied - 1] if applied > 0 else saved)
         if not taken:
             return None
         est._elapsed, est._phase, est._count = elapsed, read_phase, 0

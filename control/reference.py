@@ -160,6 +160,20 @@ class TachometerReference:
             return None
         return [self.estimator.extrapolated(t) for t in ts]
 
+    def quiet_samples(self, ts, phases) -> int:
+        """How many of the samples (t, phase) in turn :meth:`ahead` would find quiet, at once: those
+        before the next pulse and before a captured pulse becomes known (0 without an estimate yet)."""
+        t, e = self.tachometer, self.estimator
+        if t._prev is None or e._before is None:
+            return 0
+        phases = np.asarray(phases)
+        crossed = np.flatnonzero(np.maximum.accumulate(phases) >= t._next * t.delta)
+        quiet = len(phases) if not len(crossed) else int(crossed[0])
+        if e._pending:
+            known = np.flatnonzero(np.asarray(ts) >= e._pending[0][1])
+            quiet = min(quiet, int(known[0]) if len(known) else quiet)
+        return quiet
+
     def checkpoint(self) -> tuple:
         """The sensor's and the estimator's state now, for :meth:`restore` (the jitter's generator included)."""
         t, e = self.tachometer, self.estimator
