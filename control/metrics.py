@@ -78,10 +78,21 @@ def demodulate_signals(phi: np.ndarray, y: np.ndarray, harmonic: int = 1, period
                           np.cumsum(0.5 * (z[1:] + z[:-1]) * np.diff(phi)[:, None], axis=0)])
     half = np.pi * periods
     lo, hi = np.maximum(phi - half, phi[0]), np.minimum(phi + half, phi[-1])
-    def window(c):
-        return np.interp(hi, phi, c) - np.interp(lo, phi, c)
+    flat = cum.view(float)                  # (T, 2 k): each column's real and imaginary parts
+    window = interp_columns(hi, phi, flat) - interp_columns(lo, phi, flat)
+    return window.view(complex) / (hi - lo)[:, None]
 
-    return np.stack([window(c.real) + 1j * window(c.imag) for c in cum.T], axis=1) / (hi - lo)[:, None]
+
+def interp_columns(x: np.ndarray, xp: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """(len(x), k): ``np.interp(x, xp, fp[:, i])`` for every column i of fp (T, k) at once (the
+    bracket of each x found once for all columns; the same to round-off); xp increasing, x within
+    [xp[0], xp[-1]]."""
+    j = np.clip(np.searchsorted(xp, x, side="right") - 1, 0, len(xp) - 2)
+    below, out = np.take(fp, j, axis=0), np.take(fp, j + 1, axis=0)
+    out -= below
+    out *= ((x - xp[j]) / (xp[j + 1] - xp[j]))[:, None]
+    out += below
+    return out
 
 
 def harmonic_zone_rms(res: SimulationResult, zones: dict[str, list[str]], harmonic: int) -> dict[str, float]:

@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from davi.control.metrics import demodulate, harmonic_zone_rms
+from davi.control.metrics import demodulate, harmonic_zone_rms, interp_columns
 from davi.model.loads import RotorLoad
 from davi.model.params import load_scenario
 from davi.model.results import SimulationResult
@@ -25,6 +25,15 @@ def synthetic_result(load, amps, t_end=4.0, h=5e-4, noise=0.0):
                             frequency_hz=np.array([load.frequency_hz(x) for x in t]), phase=phi,
                             error_sensor_names=[], error_signals=np.zeros((T, 0)), q=np.zeros((T, 1), np.float32),
                             qdd_second_moment=np.zeros((1, 1)))
+
+
+def test_interp_columns_is_np_interp_on_each_column():
+    rng = np.random.default_rng(3)
+    xp = np.cumsum(rng.uniform(0.01, 1.0, 40))
+    fp = rng.normal(size=(40, 5))
+    x = np.concatenate([xp, rng.uniform(xp[0], xp[-1], 200), [xp[0], xp[-1]]])    # grid points, inside, ends
+    expected = np.stack([np.interp(x, xp, fp[:, i]) for i in range(fp.shape[1])], axis=1)
+    np.testing.assert_allclose(interp_columns(x, xp, fp), expected, rtol=0, atol=1e-13)
 
 
 def test_demodulation_separates_the_harmonics_during_a_speed_change():
