@@ -109,12 +109,13 @@ class LinearEngine:
         return self._hub_cache[1], self._hub_cache[2]
 
     def _loop(self, logic: StepLogic, t: np.ndarray, hub: np.ndarray, z_hub, r_hub):
-        """Step the actuator-driven part with the controller: (forces U (T, 4), its modal trajectory
-        (Z, X_r) or None when passive, last step index reached)."""
+        """Step the actuator-driven part with the controller: (forces U (T, 4), last step index reached).
+        The loop keeps the modal states only where it needs them (not inside the blocks): the run's
+        trajectory is made from the forces after it (:meth:`run`)."""
         n_steps = len(t) - 1
         U = np.zeros((len(t), self.lp.B_act.shape[1]))
         if logic.controller is None:
-            return U, None, n_steps
+            return U, n_steps
         n_hub, n_ch = self.lp.B_hub.shape[1], len(logic.channels)
         ch = channel_rows(self.lp, logic.channels)        # the channels, then the coils' velocities (amplifier)
         ch = {"Cq": np.vstack([ch["Cq"], 0.0 * self.lp.C_act]), "Cv": np.vstack([ch["Cv"], self.lp.C_act]),
@@ -140,7 +141,6 @@ class LinearEngine:
         v_rows, z_rows, u_rows, hub_rows = list(V), list(Z), list(U), list(e_hub)
         blocks = BlockSignals(ez, rows.Yz, yu, self.act.Gz1, self.act.Gz0, MAX_BLOCK,
                               (phi_r, gr1, self.act.Gr0, yr) if rigid else None) if self.block_steps else None
-        used = False
         # a controller's own compiled loop over several blocks (model.engine_block.BlockPlant), where it has one
         plant = BlockPlant(blocks, e_hub, n_ch, logic.amplifier) if blocks is not None else None
         stretches = getattr(logic.controller, "stretches", None)
@@ -157,11 +157,8 @@ class LinearEngine:
                 X[k + 1] = phi_r @ X[k] + gr1 @ f + self.act.Gr0 @ U[k]
 
         def block(k, commands):                  # P steps at once: the steps taken, and whether to go on
-            nonlocal used
             P = len(commands)
             F = logic.block_forces(commands)
-            # a block from rest under no force leaves the zero states in place: no trajectory to rebuild
-            used = used or F.any() or U[k].any() or Z[k].any() or (rigid and X[k].any())
             S, z_end, x_end = blocks.signals(Z[k], X[k] if rigid else None, U[k], F)
             S += e_hub[k:k + P + 1]              # the channels before each step, and after the last
             taken = logic.take_block(F, S[:P, :n_ch], S[:P, n_ch:])
@@ -194,7 +191,6 @@ class LinearEngine:
                     Z[k + n] = out.z
                     if rigid:
                         X[k + n] = out.x
-                    used = True
                     k += n
                     if out.failure is not None:
                         break
@@ -215,15 +211,10 @@ class LinearEngine:
             step(k, f)
             k += 1
         if k < n_steps:
-            return U[:k + 1], self._trajectory(U[:k + 1], Z[:k + 1], X[:k + 1], used), k
+            return U[:k + 1], k
         signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
         logic.last_signals(float(t[n_steps]), signals[:n_ch])
-        return U, self._trajectory(U, Z, X, used), n_steps
-
-    def _trajectory(self, U: np.ndarray, Z: np.ndarray, X: np.ndarray, blocks_used: bool):
-        """The actuators' modal trajectory (Z, X_r): the loop's own, or rebuilt from the forces U when
-        blocks left the states inside them out."""
-        return self.sys.trajectory([(self.act, U)]) if blocks_used else (Z, X)
+        return U, n_steps
 
     def run(self, logic: StepLogic, duration: float) -> dict:
         """The run of ``duration`` [s]: the result's arrays, ``meta`` (hold, warnings) and ``wall_time_s``."""
@@ -233,10 +224,12 @@ class LinearEngine:
         hub = logic.hub_load(t).reshape(-1, 6)
         z_hub, r_hub = self._hub_response(hub)
         with one_thread():                     # thousands of small products: a second BLAS thread only waits
-            U, act, reached = self._loop(logic, t, hub, z_hub, r_hub)
-        t, hub, z, x_r = t[:reached + 1], hub[:reached + 1], z_hub[:reached + 1], r_hub[:reached + 1]
-        if act is not None:                    # superposition: the actuators' part on top of the hub load's
-            z, x_r = z + act[0], x_r + act[1]
+            U, reached = self._loop(logic, t, hub, z_hub, r_hub)
+        t, hub = t[:reached + 1], hub[:reached + 1]
+        if U.any():      # the trajectory under both loads (in one recursion, from the forces), else the hub load's
+            z, x_r = self.sys.trajectory([(self.hub, hub), (self.act, U)])
+        else:
+            z, x_r = z_hub[:reached + 1], r_hub[:reached + 1]
         u = np.hstack([hub, U])
         y = self.sys.evaluate(self.out, z, x_r, u)            # every output in one pass over the trajectory
         out = {k: y[:, rows] for k, rows in self.out_rows.items()}

@@ -184,12 +184,15 @@ class ModalSystem:
         T = len(groups[0][1])
         force = np.zeros((T, self.m), dtype=complex)       # force[k] drives the step t_{k-1} -> t_k
         force_r = np.zeros((T, 2 * self.r))
-        for d, u in groups:
-            force[1:] += u[1:] @ d.Gz1.T
-            force_r[1:] += u[1:] @ d.Gr1.T
-            if d.hold == "foh":
-                force[1:] += u[:-1] @ d.Gz0.T
-                force_r[1:] += u[:-1] @ d.Gr0.T
+        for i, (d, u) in enumerate(groups):                # [u_k, u_{k-1}] [G1; G0]: one product per group
+            both = d.hold == "foh"
+            uu = np.hstack([u[1:], u[:-1]]) if both else u[1:]
+            for f, g1, g0 in ((force, d.Gz1, d.Gz0), (force_r, d.Gr1, d.Gr0)):
+                g = np.vstack([g1.T, g0.T]) if both else g1.T
+                if i == 0:
+                    np.matmul(uu, g, out=f[1:])
+                else:
+                    f[1:] += uu @ g
         diagonal_recursion(np.ascontiguousarray(self.Ez, dtype=complex), force)   # z_k = Ez z_{k-1} + force_k
         return force, self._rigid_trajectory(force_r)
 
@@ -210,12 +213,31 @@ class ModalSystem:
         return np.stack([Yz.real, -Yz.imag], axis=2).reshape(len(Yz), -1)
 
     @classmethod
-    def evaluate(cls, out: Outputs, z: np.ndarray, x_r: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
-        """(T, p) outputs along a trajectory (Z, X_r); ``u`` (T, n_u): the inputs of the feedthrough."""
-        y = z.view(float) @ cls.interleaved(out.Yz).T + x_r @ out.Yr.T
-        if out.Yu.shape[1]:
-            y += u @ out.Yu.T
-        return y
+    def evaluate(cls, out: Outputs, z, x_r, u: np.ndarray | None = None) -> np.ndarray:
+        """(T, p) outputs along a trajectory (Z (T, m) complex, X_r (T, 2 r)), or the sum of several
+        (``z`` and ``x_r`` lists of them: superposition); ``u`` (T, n_u): the inputs of the feedthrough.
+        The state rows [z as (re, im) floats, x_r, u] are gathered once and multiplied once by the
+        outputs' rows (no temporary of the outputs' size per term)."""
+        zs, xs = (z, x_r) if isinstance(z, (list, tuple)) else ([z], [x_r])
+        feed = out.Yu.shape[1] > 0
+        if len(zs) == 1 and len(out.Yz) <= zs[0].shape[1]:     # few outputs: their products without the copy
+            y = zs[0].view(float) @ cls.interleaved(out.Yz).T + xs[0] @ out.Yr.T
+            if feed:
+                y += u @ out.Yu.T
+            return y
+        m2, r2 = 2 * zs[0].shape[1], xs[0].shape[1]
+        state = np.empty((len(zs[0]), m2 + r2 + (out.Yu.shape[1] if feed else 0)))
+        for i, (zi, xi) in enumerate(zip(zs, xs)):
+            if i == 0:
+                state[:, :m2], state[:, m2:m2 + r2] = np.ascontiguousarray(zi).view(float), xi
+            else:
+                state[:, :m2] += np.ascontiguousarray(zi).view(float)
+                state[:, m2:m2 + r2] += xi
+        rows = [cls.interleaved(out.Yz), out.Yr]
+        if feed:
+            state[:, m2 + r2:] = u
+            rows.append(out.Yu)
+        return state @ np.hstack(rows).T
 
 
 @kernel("void(c16[::1], c16[:, ::1])")

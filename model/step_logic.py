@@ -321,7 +321,8 @@ def assemble_result(logic: StepLogic, actuator, time: np.ndarray, sensor_names, 
 
 def second_moment(qdd: np.ndarray) -> np.ndarray:
     """(n, n) mean of q̈ q̈ᵀ over the finite rows of ``qdd`` (T, n)."""
-    ok = qdd[np.all(np.isfinite(qdd), axis=1)]
+    finite = np.all(np.isfinite(qdd), axis=1)
+    ok = qdd if finite.all() else qdd[finite]
     return ok.T @ ok / max(len(ok), 1)
 
 
