@@ -152,7 +152,15 @@ def optimal_amplitudes(G, d, sensor_weights=None, effort_weights=None) -> np.nda
     beta = np.zeros(len(G)) if effort_weights is None else np.asarray(effort_weights, dtype=float)
     if beta.shape != (len(G),) or not (np.all(np.isfinite(beta)) and np.all(beta >= 0)):
         raise ValueError(f"effort_weights must be {len(G)} finite values >= 0")
-    return np.array([_optimal_u(G[t], d[t], q, float(beta[t])) for t in range(len(G))]).reshape(len(G), G.shape[2])
+    if not len(G):
+        return np.zeros((0, G.shape[2]), dtype=complex)
+    # the stacked problems of _optimal_u, solved together: [√q G; √β I] u = [-√q d; 0] (rows of zeros
+    # where β = 0 change nothing), by the pseudo-inverse with lstsq's cut-off (the minimum-norm optimum)
+    R, sq = G.shape[2], np.sqrt(q)
+    A = np.concatenate([sq[None, :, None] * G, np.sqrt(beta)[:, None, None] * np.eye(R)[None]], axis=1)
+    b = np.concatenate([-sq[None, :] * d, np.zeros((len(G), R), dtype=complex)], axis=1)
+    cutoff = max(A.shape[1:]) * np.finfo(float).eps
+    return (np.linalg.pinv(A, rtol=cutoff) @ b[..., None])[..., 0]
 
 
 @dataclass(frozen=True)

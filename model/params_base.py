@@ -9,6 +9,7 @@ the dotted key and the allowed range. Nested dataclass fields are nested TOML ta
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
 from pathlib import Path
@@ -142,12 +143,18 @@ def _convert(value: Any, m: dict, where: str):
     raise AssertionError(kind)
 
 
+@functools.lru_cache(maxsize=None)
+def _schema(cls) -> tuple[dict, dict]:
+    """(type hints, {name: field}) of dataclass ``cls``, resolved once per class (typing's resolution
+    of the annotations costs more than reading the table)."""
+    return get_type_hints(cls), {f.name: f for f in dataclasses.fields(cls)}
+
+
 def from_table(cls, table: dict, file: str | Path, prefix: str = ""):
     """Build dataclass ``cls`` from a TOML ``table``; errors name ``file`` and the dotted key."""
     if not isinstance(table, dict):
         raise ParameterError(f"{file}: [{prefix.rstrip('.')}] must be a table")
-    hints = get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    hints, fields = _schema(cls)
     unknown = sorted(set(table) - set(fields))
     if unknown:
         raise ParameterError(f"{file}: unknown key {prefix}{unknown[0]} (allowed keys in "

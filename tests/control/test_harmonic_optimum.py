@@ -201,3 +201,19 @@ def test_amplitude_sum_projection_is_the_weighted_nearest_point():
         best = a[np.argmin(np.where(2.0 - a >= 0, cost, np.inf))]
         assert abs(P[0, r]) == pytest.approx(best, abs=2e-5)
     assert np.allclose(np.angle(P[0, 0]), np.angle(Y[0, 0]))
+
+
+def test_batched_optimum_is_each_problem_s_own():
+    """optimal_amplitudes solves its problems together: each one's optimal_harmonic_control (lstsq),
+    with sensor and effort weights, zero effort and an underdetermined plant among them."""
+    from davi.control.harmonic_optimum import optimal_amplitudes
+    rng = np.random.default_rng(7)
+    for E in (6, 2):                             # more sensors than actuators, and fewer
+        G = rng.normal(size=(9, E, 4)) + 1j * rng.normal(size=(9, E, 4))
+        d = rng.normal(size=(9, E)) + 1j * rng.normal(size=(9, E))
+        q = rng.uniform(0.5, 2.0, E)
+        beta = np.where(np.arange(9) % 3 == 0, 0.0, rng.uniform(0.01, 1.0, 9))
+        u = optimal_amplitudes(G, d, q, beta)
+        for t in range(9):
+            one = optimal_harmonic_control(G[t], d[t], q, beta[t]).u
+            np.testing.assert_allclose(u[t], one, rtol=1e-10, atol=1e-12 * np.abs(one).max())
