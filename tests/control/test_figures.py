@@ -160,10 +160,11 @@ def test_skin_face_images_from_the_cache_are_the_drawn_ones(study):
     assert np.array_equal(again.face_image(views, 300, 140), drawn)
 
 
-def test_prepared_histories_draw_the_one_shot_picture(study, tmp_path):
-    """The time histories' axes made and each run's curves reduced as its result comes (the study's
-    figure process) give the very pixels of the one-shot drawing; a study with other titles or
-    zones does not fit."""
+def test_prepared_histories_draw_the_one_shot_picture(study, tmp_path, monkeypatch):
+    """The time histories' axes made, their frame rendered with the first curves (or read from the
+    cache) and each run's curves reduced as its result comes (the study's figure process), the rest
+    blitted over the frame, give the very pixels of the one-shot drawing; a study with other titles
+    or zones does not fit."""
     import matplotlib.image
     from davi.control.time_histories import PreparedHistories
     from davi.model.results import SimulationResult
@@ -173,8 +174,18 @@ def test_prepared_histories_draw_the_one_shot_picture(study, tmp_path):
     assert prepared.fits(data)
     other = {**data, "controllers": {**data["controllers"], "1": {**data["controllers"]["1"], "label": "other set"}}}
     assert not prepared.fits(other) and not prepared.fits({**data, "zones": {**data["zones"], "cabin": []}})
-    for label in ("passive", "controller_1"):          # reduced as they come, the last one read at the end
+    for label in ("controller_1", "passive"):          # as they come (not in the study's order), the last
+        # one read at the end
         prepared.add(label, SimulationResult.load(folder / f"{label}.npz"))
+    assert prepared.frame is not None                  # rendered with the first curves
     drawn = matplotlib.image.imread(prepared.save(tmp_path, data, {"controller_5": SimulationResult.load(
         folder / "controller_5.npz")}))
     assert drawn.shape == one_shot.shape and np.array_equal(drawn, one_shot)
+    again = PreparedHistories(data)                    # its frame's picture from the cache this time
+    again.figure[0].canvas.draw = lambda *a, **k: pytest.fail("the frame drawn again although cached")
+    for label in ("controller_1", "passive", "controller_5"):
+        again.add(label, SimulationResult.load(folder / f"{label}.npz"))
+    (tmp_path / "again").mkdir()
+    import davi.control.time_histories as histories    # blitted over the frame, not drawn in one go
+    monkeypatch.setattr(histories, "save_figure", lambda *a, **k: pytest.fail("drawn in one go"))
+    assert np.array_equal(matplotlib.image.imread(again.save(tmp_path / "again", data)), one_shot)
