@@ -47,6 +47,19 @@ def pyplot():
     return plt
 
 
+def write_canvas(fig, path, dpi: int):
+    """Write ``fig``'s Agg canvas as it stands (drawn or blitted) to the PNG ``path``, as
+    ``savefig(path, dpi=dpi)`` writes it (zlib level 1: :func:`save_figure`), close the figure,
+    return the path."""
+    import matplotlib.image
+    import matplotlib.pyplot as plt
+    import numpy as np
+    matplotlib.image.imsave(path, np.asarray(fig.canvas.buffer_rgba()), format="png", origin="upper", dpi=dpi,
+                            pil_kwargs={"compress_level": 1})
+    plt.close(fig)
+    return path
+
+
 def save_figure(fig, path, dpi: int = 110, tight: bool = True):
     """Save ``fig`` as PNG, close it, return the path. ``tight``: cropped to its bounding box (one
     more drawing of the figure); False for a figure laid out to fill its canvas."""

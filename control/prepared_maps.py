@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from davi.control.figure_style import write_canvas
 from davi.control.study_figures import MAP_DPI, map_inputs, map_rms, rms_maps_fill, rms_maps_frame, scene_digest
 
 
@@ -37,20 +38,13 @@ class PreparedMaps:
 
     def save(self, out: Path, study: dict, results: dict | None = None) -> Path:
         """Write ``out/rms_maps.png`` of ``study`` (which :meth:`fits`) once; the figure is closed after."""
-        import matplotlib.image
-        import matplotlib.pyplot as plt
         fig = self.frame["figure"]
         canvas = fig.canvas
         np.asarray(canvas.get_renderer().buffer_rgba())[...] = self.background
         images, bars = rms_maps_fill(self.frame, out, study, self.scene_file, results, self.rms)
         for artist in images + self.frame["markers"] + bars:       # in the one-shot drawing's order
             fig.draw_artist(artist)
-        path = out / "rms_maps.png"
-        # as Figure.savefig(path, dpi=MAP_DPI) writes the canvas (zlib level 1: figure_style.save_figure)
-        matplotlib.image.imsave(path, np.asarray(canvas.buffer_rgba()), format="png", origin="upper", dpi=MAP_DPI,
-                                pil_kwargs={"compress_level": 1})
-        plt.close(fig)
-        return path
+        return write_canvas(fig, out / "rms_maps.png", MAP_DPI)
 
 
 def frame_picture(frame: dict, inputs: tuple, scene_file: Path) -> np.ndarray:

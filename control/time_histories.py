@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from davi.control.figure_style import PASSIVE_STYLE, pyplot, run_style, save_figure
+from davi.control.figure_style import PASSIVE_STYLE, pyplot, run_style, save_figure, write_canvas
 from davi.control.metrics import moving_rms
 from davi.control.study_figures import ZONES, _controllers, _result, load_case_text, run_title
 
@@ -100,8 +100,7 @@ def run_lines(axes, k: int, lab: str, entry: dict | None, run: dict) -> list:
 def history_legend(axes, handles=None):
     """The legend of the runs (``handles``: the cockpit axes' lines in the study's order, when they
     were not drawn in that order)."""
-    return axes[0].legend(handles=handles, fontsize=8, ncol=2, loc="upper left") if handles is not None else \
-        axes[0].legend(fontsize=8, ncol=2, loc="upper left")
+    return axes[0].legend(handles=handles, fontsize=8, ncol=2, loc="upper left")
 
 
 def history_lines(axes, study: dict, curves: dict):
@@ -184,8 +183,6 @@ class PreparedHistories:
         """Write ``out/time_histories.png`` of ``study`` (which :meth:`fits`) once; the figure is closed after.
         Over the frame's picture where the passive run has its time grid and bΩ and the lines give
         its x limits; else drawn in one go."""
-        import matplotlib.image
-        import matplotlib.pyplot as plt
         fig, axes = self.figure
         curves = _all_curves(out, study, results, self.curves)
         passive = curves["passive"]
@@ -216,9 +213,7 @@ class PreparedHistories:
         if not same:                             # another frame: drawn in one go
             legend.remove()
             return in_one_go()
-        canvas = fig.canvas
-        renderer = canvas.get_renderer()
-        np.asarray(renderer.buffer_rgba())[...] = picture
+        np.asarray(fig.canvas.get_renderer().buffer_rgba())[...] = picture
         for ax in axes:
             ax.get_ylim()                        # autoscaled on the lines now there
             # in the one-shot drawing's order: by zorder, then lines (in the study's order), spines,
@@ -227,11 +222,7 @@ class PreparedHistories:
                     + [ax.yaxis] + ([legend] if ax is axes[0] else []))
             for artist in sorted(late, key=lambda a: a.get_zorder()):
                 fig.draw_artist(artist)
-        # as Figure.savefig(path, dpi=SAVE_DPI) writes the canvas (zlib level 1: figure_style.save_figure)
-        matplotlib.image.imsave(path, np.asarray(canvas.buffer_rgba()), format="png", origin="upper", dpi=SAVE_DPI,
-                                pil_kwargs={"compress_level": 1})
-        plt.close(fig)
-        return path
+        return write_canvas(fig, path, SAVE_DPI)
 
     def close(self) -> None:
         """Close the figure (when it is not used)."""
