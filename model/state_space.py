@@ -213,26 +213,19 @@ class ModalSystem:
         return np.stack([Yz.real, -Yz.imag], axis=2).reshape(len(Yz), -1)
 
     @classmethod
-    def evaluate(cls, out: Outputs, z, x_r, u: np.ndarray | None = None) -> np.ndarray:
-        """(T, p) outputs along a trajectory (Z (T, m) complex, X_r (T, 2 r)), or the sum of several
-        (``z`` and ``x_r`` lists of them: superposition); ``u`` (T, n_u): the inputs of the feedthrough.
-        The state rows [z as (re, im) floats, x_r, u] are gathered once and multiplied once by the
-        outputs' rows (no temporary of the outputs' size per term)."""
-        zs, xs = (z, x_r) if isinstance(z, (list, tuple)) else ([z], [x_r])
+    def evaluate(cls, out: Outputs, z: np.ndarray, x_r: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        """(T, p) outputs along a trajectory (Z (T, m) complex, X_r (T, 2 r)); ``u`` (T, n_u): the inputs
+        of the feedthrough. Many outputs: the state rows [z as (re, im) floats, x_r, u] are gathered
+        once and multiplied once by the outputs' rows (no temporary of the outputs' size per term)."""
         feed = out.Yu.shape[1] > 0
-        if len(zs) == 1 and len(out.Yz) <= zs[0].shape[1]:     # few outputs: their products without the copy
-            y = zs[0].view(float) @ cls.interleaved(out.Yz).T + xs[0] @ out.Yr.T
+        if len(out.Yz) <= z.shape[1]:           # few outputs: their products without the copy
+            y = z.view(float) @ cls.interleaved(out.Yz).T + x_r @ out.Yr.T
             if feed:
                 y += u @ out.Yu.T
             return y
-        m2, r2 = 2 * zs[0].shape[1], xs[0].shape[1]
-        state = np.empty((len(zs[0]), m2 + r2 + (out.Yu.shape[1] if feed else 0)))
-        for i, (zi, xi) in enumerate(zip(zs, xs)):
-            if i == 0:
-                state[:, :m2], state[:, m2:m2 + r2] = np.ascontiguousarray(zi).view(float), xi
-            else:
-                state[:, :m2] += np.ascontiguousarray(zi).view(float)
-                state[:, m2:m2 + r2] += xi
+        m2, r2 = 2 * z.shape[1], x_r.shape[1]
+        state = np.empty((len(z), m2 + r2 + (out.Yu.shape[1] if feed else 0)))
+        state[:, :m2], state[:, m2:m2 + r2] = z.view(float), x_r
         rows = [cls.interleaved(out.Yz), out.Yr]
         if feed:
             state[:, m2 + r2:] = u
