@@ -7,6 +7,7 @@ names the missing runs.
 """
 from __future__ import annotations
 
+import functools
 import os
 import time
 from pathlib import Path
@@ -39,8 +40,8 @@ def study_scenario(preset: str, params=None, control_file=None, duration=None, r
 
 
 def bound_entry(preset: str, params, control_file, duration, run_options, controller_id: str) -> dict:
-    """The optimal bounds of one controller over the study's run (a Dask task: it builds, or reuses
-    in its process, the linearised plant).
+    """The optimal bounds of one controller over the study's run (control/study_bounds.py computes
+    them beside the runs; it builds, or reuses in its process, the linearised plant).
 
     Taken over the run's time window (bΩ at 201 instants to the run's end): the bound under the
     controller's own constraints (force limit, the effort weight of its leak or regularisation:
@@ -199,24 +200,6 @@ def complete_entries(study: dict) -> dict:
     return {**study, "controllers": keep}
 
 
-def gather_bounds(client, futures: dict, interrupted: bool, log=print) -> tuple[dict, bool]:
-    """({controller id: bound entry} of the bound tasks that succeeded, interrupted?); failures are
-    reported, and after (or on) Ctrl-C only the finished ones are kept."""
-    bounds = {}
-    try:
-        for cid, fut in futures.items():
-            if interrupted and fut.status != "finished":
-                continue
-            try:
-                bounds[cid] = fut.result()
-            except Exception as exc:
-                log(f"optimal bound of controller {cid} failed: {type(exc).__name__}: {exc}")
-    except KeyboardInterrupt:
-        interrupted = True
-    client.cancel([f for f in futures.values() if not f.done()])
-    return bounds, interrupted
-
-
 def run_study(out: Path, preset="default", params=None, control_file=None, jobs=None, controllers=CONTROLLER_IDS,
               duration=None, log=print, engine="exudyn", scheduler=None, store="compact", run_options=None,
               figures=True) -> dict:
@@ -249,6 +232,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     """:func:`run_study`'s work, ``drawer``: its :class:`~davi.control.study_report.FigureProcess` or None."""
     from davi.control import study_report
     from davi.control.cluster import SHORT_TASK_PRIORITY, dask_client, run_tasks, task_key
+    from davi.control.study_bounds import BoundsProcess, gather_bounds, submit_bounds
     from davi.control.config import controller_config
     from davi.model.provenance import record_provenance
     control = load_control(control_file)
@@ -271,13 +255,16 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     closing: list = []                       # the local cluster closes while the tables and figures are made
     from davi.control.study_reductions import Reductions
     reductions = Reductions(load_harmonics(scenario), control.zones)
+    bounder = None                           # the bounds' process (local cluster), else their Dask tasks
     try:
+        bound_of = functools.partial(bound_entry, preset, params, control_file, duration, run_options)
         if not scheduler:                    # before the local workers start: forked, they inherit it
             def expect(sensor_names):    # the figures' process renders what it can of them meanwhile
                 if drawer is not None:
                     drawer.expect(study_report.expected_figures(scenario, control, sensor_names, controllers))
             warm_tasks(scenario, engine, control, controllers, on_plant=expect)
             clock.mark("plant")
+            bounder = BoundsProcess.start(bound_of, controllers)   # on the core the cluster's start leaves idle
         with dask_client(scheduler, jobs, closing) as client:       # a scheduler that does not answer fails here, first
             clock.mark("cluster_start")
             if scheduler:
@@ -285,10 +272,9 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
                 clock.mark("plant")
             bounds = {}
 
-            def meanwhile():            # the bounds after the runs (short tasks: they fill the end), then the figures' set-up
-                bounds.update({cid: client.submit(bound_entry, preset, params, control_file, duration, run_options,
-                                                  cid, pure=False, key=task_key(f"bound-{cid}"),
-                                                  priority=SHORT_TASK_PRIORITY) for cid in controllers})
+            def meanwhile():            # the bounds' tasks after the runs (short: they fill the end), the figures' set-up
+                if bounder is None:
+                    bounds.update(submit_bounds(client, bound_of, controllers, task_key, SHORT_TASK_PRIORITY))
                 if figures and drawer is None:
                     study_report.prepare_figures(preset, params)
 
@@ -305,7 +291,8 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
                 requested = study_report.expected_figures(scenario, control, reductions.results["passive"].sensor_names,
                                                           study_report.completed(infos, reductions.results))
                 drawer.request(out, requested)
-            bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
+            bounds, interrupted = (bounder.gather(interrupted, log) if bounder is not None else
+                                   gather_bounds(client, bounds, interrupted, log))
             clock.mark("bounds")
         clock.mark("cluster_close")
         results = load_results(infos, reductions.results)     # once, for the tables and the figures
@@ -352,6 +339,8 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
         log(format_timing(study["timing_s"]))
         return study
     finally:
+        if bounder is not None:
+            bounder.close()
         from davi.control.secondary_path import persist_responses
         persist_responses(False)             # warm_tasks' switch: for this study's plant only
         for thread in closing:

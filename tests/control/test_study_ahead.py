@@ -103,3 +103,43 @@ def test_figures_drawn_ahead_are_drawn_again_when_a_bound_fails(tmp_path, monkey
     assert "rms_change_pct" in result["controllers"]["1"] and "rms_change_pct" not in result["controllers"]["3"]
     height = matplotlib.image.imread(out / "rms_maps.png").shape[0]
     assert abs(height - (MAP_ROW_IN * 2 + 1.6) * MAP_DPI) <= 1, height
+
+
+def _bound_or_fail(cid):
+    if cid == "2":
+        raise ValueError("no bound for 2")
+    return {"controller": cid, "values": [float(cid)] * 3}
+
+
+def test_bounds_process_gives_each_bound_and_reports_the_failing_one():
+    """The bounds computed beside the runs (a forked process) come back as computed, in the
+    controllers' order; a failing one is reported with its controller and left out."""
+    from davi.control.study_bounds import BoundsProcess
+    messages = []
+    process = BoundsProcess.start(_bound_or_fail, ("1", "2", "3"))
+    bounds, interrupted = process.gather(False, messages.append)
+    assert bounds == {"1": _bound_or_fail("1"), "3": _bound_or_fail("3")} and not interrupted
+    assert messages == ["optimal bound of controller 2 failed: ValueError: no bound for 2"]
+    assert not process.process.is_alive()
+    assert BoundsProcess.start(_bound_or_fail, ()) is None          # nothing to compute
+
+
+def _ends_the_process(cid):
+    if cid == "2":
+        import os
+        os._exit(3)
+    return {"controller": cid}
+
+
+def test_bounds_process_that_ends_reports_the_missing_bounds():
+    """A process that dies half-way: the bounds it sent are kept, the others reported with its exit code;
+    after Ctrl-C the missing ones are not reported as failures."""
+    from davi.control.study_bounds import BoundsProcess
+    messages = []
+    bounds, _ = BoundsProcess.start(_ends_the_process, ("1", "2", "3")).gather(False, messages.append)
+    assert bounds == {"1": {"controller": "1"}}
+    assert messages == [f"optimal bound of controller {c} failed: the bounds' process ended before it (exit code 3)"
+                        for c in ("2", "3")]
+    messages.clear()
+    bounds, interrupted = BoundsProcess.start(_ends_the_process, ("1", "2", "3")).gather(True, messages.append)
+    assert interrupted and set(bounds) <= {"1"} and messages == []
