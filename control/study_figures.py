@@ -2,6 +2,7 @@
 control/time_histories.py)."""
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -228,7 +229,45 @@ def _skin_image(ax, skins: SkinGeometry, values, views, norm, cmap):
     scale = ScalarMappable(norm=norm, cmap=cmap)
     colours = scale.to_rgba(values[skins.faces].mean(axis=1), bytes=True)
     image = np.vstack([colours, np.zeros((1, 4), np.uint8)])[ids]       # no face (-1): the last row, transparent
-    return scale, ax.imshow(image, extent=(*xlim, *ylim), origin="upper", interpolation="none")
+    return scale, ax.add_artist(panel_picture(image))
+
+
+def panel_picture(image: np.ndarray):
+    """An artist that draws the (H, W, 4) uint8 ``image`` (top row first), made at the size of its
+    axes' box in pixels (:func:`_panel_pixels`), pixel for pixel over that box: what ``imshow`` with
+    the axes' limits as extent shows, without its resampling and masking (4 ms a panel). Saved at
+    another resolution, it takes the nearest of its pixels."""
+    return _panel_picture_class()(image)
+
+
+@functools.cache
+def _panel_picture_class():
+    """:func:`panel_picture`'s artist class (made once matplotlib is imported)."""
+    from matplotlib.artist import Artist
+
+    class PanelPicture(Artist):
+        def __init__(self, image: np.ndarray):
+            super().__init__()
+            self.rows = np.ascontiguousarray(image[::-1])     # Agg's draw_image takes the bottom row first
+
+        def get_array(self) -> np.ndarray:
+            """The picture, top row first."""
+            return self.rows[::-1]
+
+        def draw(self, renderer):
+            box, fig = self.axes.get_position(), self.figure
+            height, width = (max(int(round(box.height * fig.bbox.height)), 1),
+                             max(int(round(box.width * fig.bbox.width)), 1))
+            rows = self.rows
+            if (height, width) != rows.shape[:2]:       # saved at another resolution: the nearest pixels
+                rows = rows[(2 * np.arange(height) + 1) * rows.shape[0] // (2 * height)][
+                    :, (2 * np.arange(width) + 1) * rows.shape[1] // (2 * width)]
+                rows = np.ascontiguousarray(rows)
+            gc = renderer.new_gc()
+            renderer.draw_image(gc, int(round(box.x0 * fig.bbox.width)), int(round(box.y0 * fig.bbox.height)), rows)
+            gc.restore()
+            self.stale = False
+    return PanelPicture
 
 
 def _change_limit(changes) -> float:

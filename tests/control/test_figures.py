@@ -52,7 +52,7 @@ def test_rms_maps_show_every_run_with_sensor_sets_and_load_case(study):
     assert "RMS change vs passive" in text and "error accelerometer" in text and "strut-force sensor" in text
     # the passive row's second panel is coloured by its RMS (not a blank change map)
     passive_change_panel = fig.axes[1]
-    skin = np.asarray(passive_change_panel.images[0].get_array())
+    skin = np.asarray(passive_change_panel.artists[0].get_array())
     drawn = skin[..., 3] > 0
     assert 0.2 < drawn.mean() < 0.9                      # the skins, not the whole panel
     assert len(np.unique(skin[drawn][:, :3], axis=0)) > 2     # coloured by the RMS, not flat
@@ -189,3 +189,52 @@ def test_prepared_histories_draw_the_one_shot_picture(study, tmp_path, monkeypat
     import davi.control.time_histories as histories    # blitted over the frame, not drawn in one go
     monkeypatch.setattr(histories, "save_figure", lambda *a, **k: pytest.fail("drawn in one go"))
     assert np.array_equal(matplotlib.image.imread(again.save(tmp_path / "again", data)), one_shot)
+
+
+def test_png_writer_keeps_every_pixel_and_the_resolution(tmp_path):
+    """The blitted figures' PNG writer: Pillow reads back the very pixels (transparency included),
+    the resolution and the software; matplotlib reads it as its own files."""
+    import matplotlib.image
+    from PIL import Image
+    from davi.control.figure_style import write_png
+    rgba = np.random.default_rng(4).integers(0, 256, (37, 53, 4), dtype=np.uint8)
+    rgba[:3] = (255, 255, 255, 255)
+    path = write_png(tmp_path / "p.png", rgba, 110, "davi test")
+    with Image.open(path) as im:
+        assert im.mode == "RGBA" and im.size == (53, 37)
+        assert np.array_equal(np.asarray(im), rgba)
+        assert im.info["Software"] == "davi test" and np.allclose(im.info["dpi"], 110, atol=0.01)
+    assert np.array_equal(np.round(matplotlib.image.imread(path) * 255).astype(np.uint8), rgba)
+
+
+def test_skin_panel_picture_is_drawn_pixel_for_pixel_over_its_axes():
+    """A skin panel's picture, made at its axes' size in pixels, lands on that box (up to the rounding
+    of its corner) with its top row on top; saved at another resolution it is scaled, not dropped."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from davi.control.study_figures import panel_picture
+    fig = Figure(figsize=(4, 3), dpi=90)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.2, 0.25, 0.6, 0.5))
+    ax.set_axis_off()
+    w, h = round(0.6 * 4 * 90), round(0.5 * 3 * 90)
+    picture = np.zeros((h, w, 4), np.uint8)
+    picture[..., 3] = 255
+    picture[: h // 2, :, 0] = 255                              # top half red, bottom half black
+    ax.add_artist(panel_picture(picture))
+    fig.canvas.draw()
+    pixels = np.asarray(fig.canvas.buffer_rgba())
+    red = np.all(pixels == (255, 0, 0, 255), axis=2)
+    black = np.all(pixels == (0, 0, 0, 255), axis=2)
+    assert red.sum() == (h // 2) * w and black.sum() == (h - h // 2) * w
+    rows_red, rows_black = np.nonzero(red.any(axis=1))[0], np.nonzero(black.any(axis=1))[0]
+    assert rows_red.max() < rows_black.min()                   # the top row on top
+    top, left = np.nonzero(red)[0].min(), np.nonzero(red)[1].min()
+    assert abs(left - 0.2 * 4 * 90) <= 1 and abs(top - (1 - 0.75) * 3 * 90) <= 1
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=45)
+    import matplotlib.image
+    small = matplotlib.image.imread(io.BytesIO(buf.getvalue()))
+    assert np.all(small[..., :3] == (1, 0, 0), axis=2).sum() > 0.8 * (h // 4) * (w // 2)
