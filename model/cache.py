@@ -112,10 +112,22 @@ def _store_scans() -> None:
             write_atomic(cache_dir() / SCANS_FILE, lambda fh: fh.write(text))
 
 
+def _parse(source: str, attempts: int = 3) -> ast.Module:
+    """``ast.parse``, again where it fails with Python 3.11's spurious "AST constructor recursion depth
+    mismatch" SystemError (CPython gh-106905: another thread building an AST meanwhile, e.g. 3.11's
+    traceback formatting of an exception Dask logs while a local cluster closes)."""
+    for attempt in range(attempts):
+        try:
+            return ast.parse(source)
+        except SystemError:
+            if attempt == attempts - 1:
+                raise
+
+
 def _parse_imports(module: str, path: Path) -> set[str]:
     package = module.rsplit(".", 1)[0]
     found = set()
-    for node in _statements(ast.parse(path.read_text(encoding="utf-8")).body):
+    for node in _statements(_parse(path.read_text(encoding="utf-8")).body):
         if isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
