@@ -109,32 +109,45 @@ def harmonic_zone_rms(res: SimulationResult, zones: dict[str, list[str]], harmon
 WINDOW_S, WINDOW_STEP_S, WINDOW_START_S = 0.5, 0.125, 1.0    # worst_window_change_db's windows
 
 
+def window_levels(res: SimulationResult, zones: dict[str, list[str]], window: float = WINDOW_S,
+                  step: float = WINDOW_STEP_S, start: float = WINDOW_START_S):
+    """(window start times (W,), {zone: (W,) mean |a|² over the zone's points, three axes summed}) of one
+    run over windows of ``window`` s starting every ``step`` s from ``start`` while they fit in the
+    run (its stored histories): :func:`window_change_db`'s part that needs no other run."""
+    t = res.time
+    starts = np.arange(start, t[-1] - window + 1e-9, step) if len(t) >= 2 else np.zeros(0)
+    lo, hi = np.searchsorted(t, starts), np.searchsorted(t, starts + window)
+    levels = {}
+    for zone, points in zones.items():
+        idx = [res.sensor_names.index(p) for p in points]
+        power = np.sum(res.sensor_acc[:, idx, :].astype(float) ** 2, axis=(1, 2)) / len(idx)
+        cum = np.concatenate([[0.0], np.cumsum(power)])
+        levels[zone] = (cum[hi] - cum[lo]) / np.maximum(hi - lo, 1)
+    return starts, levels
+
+
 def window_change_db(res: SimulationResult, passive: SimulationResult, zones: dict[str, list[str]],
-                     window: float = WINDOW_S, step: float = WINDOW_STEP_S, start: float = WINDOW_START_S):
+                     window: float = WINDOW_S, step: float = WINDOW_STEP_S, start: float = WINDOW_START_S,
+                     levels=None):
     """(window start times (W,), {zone: (W,) 20 log10(RMS controlled / RMS passive) [dB]}) over windows of
     ``window`` s starting every ``step`` s from ``start`` while they fit in both runs; the zone RMS as in
     :func:`zone_rms` (mean over the zone's points and the window of |a|², three axes), from the stored
-    histories (both runs must share their time stamps)."""
+    histories (both runs must share their time stamps). ``levels``: the two runs' :func:`window_levels`
+    (controlled, passive) when already made."""
     t = res.time
     n = min(len(t), len(passive.time))
     if n < 2 or not np.allclose(t[:n], passive.time[:n], atol=1e-9):
         raise ValueError("window_change_db: the controlled and passive runs must share their time stamps")
-    t = t[:n]
-    starts = np.arange(start, t[-1] - window + 1e-9, step)
-    out = {}
-    for zone, points in zones.items():
-        levels = []
-        for r in (res, passive):
-            idx = [r.sensor_names.index(p) for p in points]
-            power = np.sum(r.sensor_acc[:n, idx, :].astype(float) ** 2, axis=(1, 2)) / len(idx)
-            cum = np.concatenate([[0.0], np.cumsum(power)])
-            lo, hi = np.searchsorted(t, starts), np.searchsorted(t, starts + window)
-            levels.append((cum[hi] - cum[lo]) / np.maximum(hi - lo, 1))
-        out[zone] = 10.0 * np.log10(np.maximum(levels[0], 1e-300) / np.maximum(levels[1], 1e-300))
-    return starts, out
+    (starts, controlled), (starts_p, reference) = levels or (window_levels(r, zones, window, step, start)
+                                                            for r in (res, passive))
+    w = min(len(starts), len(starts_p))          # the windows in both runs (the same start times)
+    return starts[:w], {zone: 10.0 * np.log10(np.maximum(controlled[zone][:w], 1e-300) /
+                                              np.maximum(reference[zone][:w], 1e-300)) for zone in zones}
 
 
-def worst_window_change_db(res: SimulationResult, passive: SimulationResult, zones: dict[str, list[str]]) -> dict:
-    """{zone: the largest :func:`window_change_db` [dB]} (None when the run is too short for a window)."""
-    _, changes = window_change_db(res, passive, zones)
+def worst_window_change_db(res: SimulationResult, passive: SimulationResult, zones: dict[str, list[str]],
+                           levels=None) -> dict:
+    """{zone: the largest :func:`window_change_db` [dB]} (None when the run is too short for a window);
+    ``levels``: as for :func:`window_change_db`."""
+    _, changes = window_change_db(res, passive, zones, levels=levels)
     return {z: (float(np.max(c)) if len(c) else None) for z, c in changes.items()}

@@ -101,7 +101,7 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
     figures already.
     """
     from davi.control.config import controller_config
-    from davi.control.metrics import actuator_figures, rms_change_pct, worst_window_change_db
+    from davi.control.metrics import actuator_figures, rms_change_pct
     from davi.control.study_reductions import Reductions
     from davi.model.loads import HARMONICS
     control = load_control(control_file)
@@ -134,7 +134,7 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
         entry = {**figure_fields(cfg, b), "status": res.meta["status"], "reference": b["reference"],
                  "harmonics": b["harmonics"], "algorithm": b.get("algorithm"),
                  "rms_m_s2": rms, "rms_change_pct": rms_change_pct(rms, rms_passive),
-                 "worst_window_change_db": worst_window_change_db(res, passive, zones),
+                 "worst_window_change_db": red.worst_window_change_db(info["label"], res, passive, zones),
                  "optimal_rms_change_pct": b["optimal_rms_change_pct"],
                  "unconstrained_optimal_rms_change_pct": b["unconstrained_optimal_rms_change_pct"],
                  "optimal_max_force_n": b["optimal_max_force_n"],

@@ -1,7 +1,7 @@
 """The study tables' per-run figures that need no other run, computed as each result is saved.
 
 While the workers compute, the command itself waits: :class:`Reductions` reads each result as it
-comes (:meth:`Reductions.add`) and reduces it to its zones' RMS and demodulated harmonic RMS (the
+comes (:meth:`Reductions.add`) and reduces it to its zones' RMS, demodulated harmonic RMS and windowed levels (the
 bulk of the tables' work), so that at the end :func:`davi.control.study.tables` only combines them.
 Asked again with the same run and zones, it answers the same arrays' numbers; asked otherwise it
 computes them then.
@@ -32,6 +32,7 @@ class Reductions:
                 self.zone_rms(label, res, zones)
                 for h in self.harmonics:
                     self.harmonic_zone_rms(label, res, zones, h)
+                self.window_levels(label, res, zones)
         except Exception:           # noqa: BLE001 - only work done ahead
             return
         self.results[label] = res
@@ -43,6 +44,17 @@ class Reductions:
     def harmonic_zone_rms(self, label: str, res, zones: dict, harmonic: int) -> dict:
         from davi.control.metrics import harmonic_zone_rms
         return self._memo((label, harmonic, _key(zones)), lambda: harmonic_zone_rms(res, zones, harmonic))
+
+    def window_levels(self, label: str, res, zones: dict):
+        """The run's :func:`~davi.control.metrics.window_levels` (its part of the worst window's change)."""
+        from davi.control.metrics import window_levels
+        return self._memo((label, "windows", _key(zones)), lambda: window_levels(res, zones))
+
+    def worst_window_change_db(self, label: str, res, passive, zones: dict) -> dict:
+        """:func:`~davi.control.metrics.worst_window_change_db` of run ``label`` against the passive run."""
+        from davi.control.metrics import worst_window_change_db
+        levels = (self.window_levels(label, res, zones), self.window_levels("passive", passive, zones))
+        return worst_window_change_db(res, passive, zones, levels=levels)
 
     def _memo(self, key, compute):
         if key not in self._values:

@@ -35,6 +35,25 @@ def test_worst_window_sees_a_short_excess():
     assert whole_run < 0 < worst["global"]                            # the whole-run figure hides it
 
 
+def test_a_run_that_stopped_early_is_compared_over_the_windows_it_has():
+    """The windows are those that fit in both runs, each run's levels made on its own (the study makes
+    them as the results come): the same as comparing the passive run cut to the shorter one."""
+    from davi.control.metrics import window_levels
+    passive = sweep_result("passive", 1.0, [], duration=4.0)
+    factor = np.where(passive.time < 2.0, 0.5, 2.0)[:, None, None]
+    cut = len(passive.time) * 4 // 5
+    short = dataclasses.replace(scaled(passive, factor), time=passive.time[:cut],
+                                sensor_acc=(passive.sensor_acc * factor)[:cut])
+    starts, changes = window_change_db(short, passive, ZONES)
+    cut_passive = dataclasses.replace(passive, time=passive.time[:cut], sensor_acc=passive.sensor_acc[:cut])
+    starts_cut, changes_cut = window_change_db(short, cut_passive, ZONES)
+    assert np.array_equal(starts, starts_cut) and 5 < len(starts) < len(window_change_db(passive, passive, ZONES)[0])
+    ahead = window_levels(short, ZONES), window_levels(passive, ZONES)
+    for z in ZONES:
+        assert np.allclose(changes[z], changes_cut[z], rtol=0, atol=1e-12)
+        assert worst_window_change_db(short, passive, ZONES, levels=ahead)[z] == pytest.approx(np.max(changes[z]), abs=1e-12)
+
+
 def test_worst_window_needs_the_same_time_stamps():
     passive = sweep_result("passive", 1.0, [], duration=2.0)
     other = sweep_result("passive", 1.0, [], duration=2.0, dt=1e-3)

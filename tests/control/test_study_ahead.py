@@ -43,16 +43,20 @@ def test_reductions_made_ahead_are_the_tables_own(tmp_path, monkeypatch):
     groups = SimpleNamespace(cockpit=["pilot_seat", "copilot_seat"], cabin=["deck_1"])      # control.toml's [zones]
     zones = metrics.zone_points(groups, list(synthetic_results.SENSORS))
     res = SimulationResult.load(tmp_path / "controller_1.npz")
-    expected = metrics.zone_rms(res, zones), metrics.harmonic_zone_rms(res, zones, 1)
+    passive = SimulationResult.load(tmp_path / "passive.npz")
+    expected = (metrics.zone_rms(res, zones), metrics.harmonic_zone_rms(res, zones, 1),
+                metrics.worst_window_change_db(res, passive, zones))
     ahead = Reductions((1,), groups)
     ahead.add("controller_1", tmp_path / "controller_1.npz")
+    ahead.add("passive", tmp_path / "passive.npz")
     ahead.add("controller_9", tmp_path / "missing.npz")          # unreadable: left to the tables
-    assert set(ahead.results) == {"controller_1"} and study["controllers"]["1"]
-    monkeypatch.setattr(metrics, "zone_rms", lambda *a: pytest.fail("computed again"))
-    monkeypatch.setattr(metrics, "harmonic_zone_rms", lambda *a: pytest.fail("computed again"))
+    assert set(ahead.results) == {"controller_1", "passive"} and study["controllers"]["1"]
+    for name in ("zone_rms", "harmonic_zone_rms", "window_levels"):
+        monkeypatch.setattr(metrics, name, lambda *a, **k: pytest.fail("computed again"))
     read = ahead.results["controller_1"]
     assert ahead.zone_rms("controller_1", read, zones) == expected[0]
     assert ahead.harmonic_zone_rms("controller_1", read, zones, 1) == expected[1]
+    assert ahead.worst_window_change_db("controller_1", read, ahead.results["passive"], zones) == expected[2]
 
 
 def test_the_hub_response_ahead_is_the_engines_own(session_cache):
