@@ -192,9 +192,9 @@ def main(argv=None) -> int:
             return getattr(cli_scale, f"cmd_{a.cmd}")(a, options)
         return {"study": cmd_study, "tone": cmd_tone, "run": cmd_run}[a.cmd](a)
     code = run_main("davi-simulate", command, a.debug)
-    if argv is None:         # the process is the command and ends now: the interpreter's teardown then skips
-        import gc            # the cyclic collections over its objects (exit handlers still run; 0.1 s)
-        gc.freeze()
+    if argv is None:         # the process is the command: it ends here
+        from davi.model.cli_args import end_process
+        end_process(code)
     return code
 
 
