@@ -93,13 +93,48 @@ class ModalSystem:
     @classmethod
     def of(cls, lp, h: float) -> "ModalSystem":
         """The modal form of a linearised plant ``lp`` (its M, K, D) at ``h``, decomposed once per plant
-        in this process: the linear engine and every controller model of its runs share it."""
+        in this process (the linear engine and every controller model of its runs share it) and kept
+        in the on-disk cache (:meth:`cached`)."""
         key = (id(lp), float(h))
         if key not in _MODAL or _MODAL[key][0] is not lp:
             if len(_MODAL) >= 4:
                 _MODAL.pop(next(iter(_MODAL)))
-            _MODAL[key] = (lp, cls(lp.M, lp.K, lp.D, h))     # lp kept: its id stays its own
+            _MODAL[key] = (lp, cls.cached(lp.M, lp.K, lp.D, h))     # lp kept: its id stays its own
         return _MODAL[key][1]
+
+    @classmethod
+    def cached(cls, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float) -> "ModalSystem":
+        """``ModalSystem(M, K, D, h)`` from the cache (``modal-system`` in ``$DAVI_CACHE``, keyed by the
+        matrices, h and this code): the eigen-decomposition a study's command otherwise makes before
+        it starts its workers (0.05-0.13 s), read back in a few milliseconds."""
+        import hashlib
+        import sys
+        from .cache import get_or_compute, source_files
+        digest = hashlib.sha256()
+        for a in (M, K, D):
+            a = np.ascontiguousarray(a, dtype=float)
+            digest.update(str(a.shape).encode() + a.tobytes())
+        arrays = get_or_compute("modal-system", {"matrices": digest.hexdigest(), "step_s": float(h)},
+                                source_files("davi.model.state_space"), lambda: cls(M, K, D, h).arrays(),
+                                log=lambda m: print(m, file=sys.stderr, flush=True))
+        return cls.from_arrays(arrays)
+
+    _ARRAYS = ("phi_r", "A_r", "Phi_r", "lam", "Ez", "_w_top", "_w_bot", "_left", "phi_e", "minv")
+    _SCALARS = ("h", "n", "m", "r", "coupling", "rigid_residual_hz", "free")
+
+    def arrays(self) -> dict:
+        """The decomposition as plain arrays (:meth:`from_arrays` makes the same system of them)."""
+        return {**{k: getattr(self, k) for k in self._ARRAYS}, **{k: np.asarray(getattr(self, k)) for k in self._SCALARS}}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict) -> "ModalSystem":
+        out = cls.__new__(cls)
+        out._inputs = {}
+        for k in cls._ARRAYS:
+            setattr(out, k, np.asarray(arrays[k]))
+        for k, kind in zip(cls._SCALARS, (float, int, int, int, float, float, bool)):
+            setattr(out, k, kind(arrays[k]))
+        return out
 
     def __init__(self, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float):
         self.h, self.n = h, M.shape[0]

@@ -116,3 +116,28 @@ def test_free_body_split_matches_the_dense_exact_system(hold):
     qd = s.evaluate(s.outputs(Cv=np.eye(2)), z, x_r)
     want = np.linalg.solve(m, b @ u[None, :] - d @ qd.T - k @ q.T).T
     assert np.max(np.abs(qdd - want)) < 1e-8 * np.abs(want).max()
+
+
+def test_modal_system_from_the_cache_is_the_decomposed_one(session_cache, monkeypatch):
+    """The modal form kept in the on-disk cache steps as the one decomposed here, to the bit: the same
+    arrays, inputs and trajectories; the second time it is read back, not decomposed again."""
+    m = np.diag([3.0, 1.0, 2.0])
+    k = 4e4 * np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
+    k[0, 0] += 7.0e-2                           # a weak restraint: a rigid-body mode that is not free
+    d = 3e-4 * k
+    b = np.array([[1.0], [0.0], [-0.5]])
+    direct = ModalSystem(m, k, d, H)
+    before = set(session_cache.glob("modal-system-*.npz"))
+    stored = ModalSystem.cached(m, k, d, H)                  # decomposed, then written
+    assert len(set(session_cache.glob("modal-system-*.npz")) - before) == 1
+    monkeypatch.setattr(ModalSystem, "__init__", lambda *a: pytest.fail("decomposed again"))
+    read = ModalSystem.cached(m, k, d, H)
+    assert direct.r == read.r == 1 and direct.free == read.free and not read.free
+    for name in ModalSystem._ARRAYS + ModalSystem._SCALARS:
+        for other in (stored, read):
+            assert np.array_equal(getattr(other, name), getattr(direct, name)), name
+    u = np.random.default_rng(3).normal(size=(200, 1)) * 50.0
+    for hold in ("zoh", "foh"):
+        z0, x0 = direct.trajectory([(direct.inputs(b, hold), u)])
+        z1, x1 = read.trajectory([(read.inputs(b, hold), u)])
+        assert np.array_equal(z0, z1) and np.array_equal(x0, x1)
