@@ -4,8 +4,9 @@ On the local cluster a process forked from the command once its warm-up is done 
 (:class:`BoundsProcess`): it inherits the linear model, the compiled kernels and the secondary
 paths the warm-up loaded, and it takes the core that the command's own start (Dask's import, the
 cluster's start) leaves idle, where as tasks they came after the runs, on the workers, at the end
-of the study. On an existing cluster, or where the platform cannot fork, they are Dask tasks
-(:func:`submit_bounds`, :func:`gather_bounds`). Either way a failing bound is reported with its
+of the study. On an existing cluster, or where the command may not fork (no fork on the platform,
+or Exudyn loaded: the Exudyn engine's study), they are Dask tasks (:func:`submit_bounds`,
+:func:`gather_bounds`). Either way a failing bound is reported with its
 controller and the others are kept; after Ctrl-C only those already computed are.
 """
 from __future__ import annotations
@@ -62,8 +63,11 @@ class BoundsProcess:
 
     @classmethod
     def start(cls, compute, controllers) -> "BoundsProcess | None":
-        """A started process, or None where the platform cannot fork or there is no controller."""
-        if not controllers or "fork" not in multiprocessing.get_all_start_methods():
+        """A started process, or None where there is no controller or the command may not fork
+        (:func:`davi.control.cluster.start_method`: the platform cannot, or Exudyn or NGsolve is
+        loaded, as after the Exudyn engine's plant is built)."""
+        from davi.control.cluster import start_method
+        if not controllers or start_method() != "fork":
             return None
         return cls(compute, controllers)
 

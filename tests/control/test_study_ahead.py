@@ -120,7 +120,7 @@ def test_bounds_process_gives_each_bound_and_reports_the_failing_one():
     controllers' order; a failing one is reported with its controller and left out."""
     from davi.control.study_bounds import BoundsProcess
     messages = []
-    process = BoundsProcess.start(_bound_or_fail, ("1", "2", "3"))
+    process = BoundsProcess(_bound_or_fail, ("1", "2", "3"))      # (start() declines once Exudyn is loaded)
     bounds, interrupted = process.gather(False, messages.append)
     assert bounds == {"1": _bound_or_fail("1"), "3": _bound_or_fail("3")} and not interrupted
     assert messages == ["optimal bound of controller 2 failed: ValueError: no bound for 2"]
@@ -140,10 +140,28 @@ def test_bounds_process_that_ends_reports_the_missing_bounds():
     after Ctrl-C the missing ones are not reported as failures."""
     from davi.control.study_bounds import BoundsProcess
     messages = []
-    bounds, _ = BoundsProcess.start(_ends_the_process, ("1", "2", "3")).gather(False, messages.append)
+    bounds, _ = BoundsProcess(_ends_the_process, ("1", "2", "3")).gather(False, messages.append)
     assert bounds == {"1": {"controller": "1"}}
     assert messages == [f"optimal bound of controller {c} failed: the bounds' process ended before it (exit code 3)"
                         for c in ("2", "3")]
     messages.clear()
-    bounds, interrupted = BoundsProcess.start(_ends_the_process, ("1", "2", "3")).gather(True, messages.append)
+    bounds, interrupted = BoundsProcess(_ends_the_process, ("1", "2", "3")).gather(True, messages.append)
     assert interrupted and set(bounds) <= {"1"} and messages == []
+
+
+def test_a_study_command_s_bounds_from_its_process_are_the_bounds(tmp_path):
+    """The command (a fresh process: it forks the bounds' process) reports for each controller the
+    bound that bound_entry computes here, and ends with exit code 0 after writing everything."""
+    import json
+    import subprocess
+    from davi.control.study import bound_entry
+    cmd = [str(Path(sys.executable).with_name("davi-simulate")), "study", "--preset", "coarse", "--engine", "linear",
+           "--jobs", "2", "--duration", "1", "--controllers", "1,3", "--out", str(tmp_path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    study = json.loads((tmp_path / "study.json").read_text())
+    assert (tmp_path / "rms_maps.png").stat().st_size > 0 and (tmp_path / "time_histories.png").stat().st_size > 0
+    for cid in ("1", "3"):
+        here = bound_entry("coarse", None, None, 1.0, None, cid)
+        for key in ("optimal_rms_change_pct", "unconstrained_optimal_rms_change_pct", "optimal_max_force_n"):
+            assert study["controllers"][cid][key] == pytest.approx(here[key], rel=1e-9, abs=1e-9), (cid, key)
