@@ -1,8 +1,9 @@
 """The study tables' per-run figures that need no other run, computed as each result is saved.
 
 While the workers compute, the command itself waits: :class:`Reductions` reads each result as it
-comes (:meth:`Reductions.add`) and reduces it to its zones' RMS, demodulated harmonic RMS and windowed levels (the
-bulk of the tables' work), so that at the end :func:`davi.control.study.tables` only combines them.
+comes (:meth:`Reductions.add`) and reduces it to its zones' RMS, demodulated harmonic RMS and
+windowed levels (the bulk of the tables' work), so that at the end :func:`davi.control.study.tables`
+only combines them.
 Asked again with the same run and zones, it answers the same arrays' numbers; asked otherwise it
 computes them then.
 """

@@ -124,7 +124,8 @@ class ModalSystem:
 
     def arrays(self) -> dict:
         """The decomposition as plain arrays (:meth:`from_arrays` makes the same system of them)."""
-        return {**{k: getattr(self, k) for k in self._ARRAYS}, **{k: np.asarray(getattr(self, k)) for k in self._SCALARS}}
+        return {**{k: getattr(self, k) for k in self._ARRAYS},
+                **{k: np.asarray(getattr(self, k)) for k in self._SCALARS}}
 
     @classmethod
     def from_arrays(cls, arrays: dict) -> "ModalSystem":
