@@ -62,7 +62,8 @@ def write_png(path, rgba: np.ndarray, dpi: float, software: str = "davi"):
     its resolution ``dpi`` and ``software`` in the file, each row unfiltered, zlib level 1.
 
     Without the adaptive per-row filter of Pillow's encoder (five filters tried on every row) a
-    study's RMS maps (1350 x 1971 pixels) are written in 0.06 s instead of 0.16 s, 2 % larger."""
+    study's RMS maps (1350 x 1971 pixels) are written in about a third of the time (0.036 s instead
+    of 0.098 s in one measurement, 0.066 s instead of 0.163 s in another), 2 % larger."""
     import struct
     import zlib
     height, width, _ = rgba.shape
