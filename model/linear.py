@@ -9,10 +9,12 @@ zero rotation, where the rotation coordinates are the small global rotation vect
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .build import Plant
+if TYPE_CHECKING:
+    from .build import Plant
 
 HUB_INPUTS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
 

@@ -9,19 +9,20 @@ writes (both held at their end-of-step values, consistent with the implicit inte
 from __future__ import annotations
 
 import time as wall
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from . import interrupt
 from .actuator import CurrentAmplifier
-from .build import Plant
 from .channels import parse_channel  # noqa: F401 (re-exported)
 from .exu import is_fast
 from .loads import RotorLoad
 from .provenance import record_provenance
 from .travel import installed_travel, reset_contacts, run_statistics, travel_facts
 from .engines import check_engine
+if TYPE_CHECKING:
+    from .build import Plant
 from .step_logic import (ACC_LIMIT, Controller, Progress, SimulationError, StepLogic,  # noqa: F401 (re-exported)
                          assemble_result, finish, second_moment)
 
@@ -218,6 +219,7 @@ def simulate(plant, controller: Controller | None = None, duration: float | None
     amplifier = CurrentAmplifier(sc.actuator, sc.solver.step_size, len(unit_names)) if controller is not None else None
     logic = StepLogic(RotorLoad(sc.rotor_load), controller, len(unit_names), sc.solver.step_size, bar, amplifier)
     if engine == "exudyn":
+        from .build import Plant        # (the linear engine's runs need neither it nor scipy, which it imports)
         if not isinstance(plant, Plant):
             raise TypeError("the Exudyn engine needs the Plant of model.build, not a linear model")
         out = _simulate_exudyn(plant, logic, duration, label)
