@@ -162,3 +162,15 @@ def test_an_unknown_kernel_mode_is_a_clear_error():
     done = _python("import davi.model.jit", DAVI_KERNELS="fast")
     assert done.returncode != 0
     assert "environment variable DAVI_KERNELS = 'fast': allowed are 'aot', 'jit'" in done.stderr
+
+
+@pytest.mark.parametrize("rows, cols", [(1, 1), (2, 4), (3, 5), (16, 13), (7, 8), (216, 15)])
+def test_the_kernels_matrix_product_is_numpys(rows, cols):
+    """product_nt (the estimator kernels' product, blocked by two rows and four columns) for odd and
+    even row counts and column counts around the blocking."""
+    from davi.control.estimator_kernel import product_nt
+    rng = np.random.default_rng(rows * 100 + cols)
+    a, bt = rng.normal(size=(rows, 332)), rng.normal(size=(cols, 332))
+    out = np.full((rows, cols), np.nan)
+    product_nt(a, bt, out)
+    np.testing.assert_allclose(out, a @ bt.T, rtol=1e-12, atol=1e-12 * np.abs(a @ bt.T).max())
