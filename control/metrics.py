@@ -46,11 +46,13 @@ def vertex_rms(fuselage_c: np.ndarray, qdd_second_moment: np.ndarray, columns: n
     """(Nv,) RMS acceleration magnitude per mesh vertex [m/s²] from C (3 Nv, n) and E[q̈ q̈ᵀ] (n, n).
 
     ``columns``: the coordinates C's columns stand for, when C holds only those (the fuselage's
-    own; the others' columns are zeros): the same RMS at a fraction of the products."""
+    own; the others' columns are zeros): the same RMS at a fraction of the products. The products
+    are taken in C's dtype (float32 rows: twice as fast, 5e-6 relative, for the maps' colours)."""
     if columns is not None:
         qdd_second_moment = qdd_second_moment[np.ix_(columns, columns)]
-    per_row = np.einsum("ij,jk,ik->i", fuselage_c, qdd_second_moment, fuselage_c, optimize=True)
-    return np.sqrt(np.maximum(per_row.reshape(-1, 3).sum(axis=1), 0.0))
+    product = fuselage_c @ qdd_second_moment.astype(fuselage_c.dtype, copy=False)     # one BLAS product
+    per_row = np.einsum("ij,ij->i", product, fuselage_c)
+    return np.sqrt(np.maximum(per_row.reshape(-1, 3).sum(axis=1, dtype=float), 0.0))
 
 
 def moving_rms(t: np.ndarray, y: np.ndarray, window: float) -> np.ndarray:

@@ -164,8 +164,8 @@ def scene_skins(scene_file: Path) -> tuple[SkinGeometry, tuple, list[str], np.nd
             names, positions = [str(s) for s in z["sensor_names"]], z["sensor_positions"]
         columns = np.flatnonzero(np.any(c != 0.0, axis=0))
         _SCENES.clear()
-        _SCENES[key] = (SkinGeometry(verts, faces, scene_digest(scene_file)), (c[:, columns].astype(float), columns),
-                        names, positions)
+        rows = np.ascontiguousarray(c[:, columns], dtype=np.float32)    # the maps' colours: float32 products
+        _SCENES[key] = (SkinGeometry(verts, faces, scene_digest(scene_file)), (rows, columns), names, positions)
     return _SCENES[key]
 
 

@@ -91,3 +91,21 @@ def test_constrained_bound_without_constraints_is_the_sweep_bound(coarse_linear)
     assert tight["force_amplitude_n"].max() <= limit * (1 + 1e-9)
     for z in zones:
         assert tight["harmonic_rms_change_pct"]["1"][z] >= ref["rms_change_pct"][z] - 1e-9
+
+
+def test_vertex_rms_is_the_rms_of_each_vertexs_acceleration_magnitude():
+    """vertex_rms from E[q̈ q̈ᵀ] against the RMS of |C_v q̈(t)| over a sampled q̈ history, vertex by vertex;
+    with the columns given (C's non-zero ones) the same; float32 rows (the maps') within 1e-5."""
+    from davi.control.metrics import vertex_rms
+    rng = np.random.default_rng(5)
+    n, nv, T = 9, 6, 400
+    c = rng.normal(size=(3 * nv, n))
+    c[:, [2, 7]] = 0.0                                          # coordinates no vertex moves with
+    qdd = rng.normal(size=(T, n)) @ rng.normal(size=(n, n))
+    second = qdd.T @ qdd / T
+    direct = np.sqrt(np.mean(np.sum((qdd @ c.T).reshape(T, nv, 3) ** 2, axis=2), axis=0))
+    np.testing.assert_allclose(vertex_rms(c, second), direct, rtol=1e-12)
+    cols = np.flatnonzero(np.any(c != 0.0, axis=0))
+    np.testing.assert_allclose(vertex_rms(c[:, cols], second, cols), direct, rtol=1e-12)
+    rows32 = np.ascontiguousarray(c[:, cols], dtype=np.float32)
+    np.testing.assert_allclose(vertex_rms(rows32, second, cols), direct, rtol=1e-5)
