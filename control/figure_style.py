@@ -39,6 +39,19 @@ def project(points: np.ndarray, view: str) -> np.ndarray:
     return np.stack([points[..., h], points[..., v]], axis=-1)
 
 
+def without_setter_docstrings() -> None:
+    """For a process that only draws (the study's figure process), before matplotlib is imported:
+    the docstrings matplotlib writes for each Artist class's ``set`` method (every property's
+    accepted values, parsed from the setters' docstrings as each class is defined, 0.1-0.15 s of
+    pyplot's import) left empty. Nothing else changes; a no-op once pyplot is imported."""
+    import sys
+    if "matplotlib.pyplot" in sys.modules:
+        return
+    import matplotlib.artist
+    if callable(getattr(matplotlib.artist, "kwdoc", None)):
+        matplotlib.artist.kwdoc = lambda artist: ""
+
+
 def pyplot():
     """matplotlib.pyplot on the Agg backend (no display needed)."""
     import matplotlib

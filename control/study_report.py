@@ -192,6 +192,8 @@ class FigureProcess:
 
 def _figure_child(connection, preset: str, params) -> None:
     """:class:`FigureProcess`'s work: set up, then answer its messages until "draw" or the end of the pipe."""
+    from davi.control.figure_style import without_setter_docstrings
+    without_setter_docstrings()
     try:
         prepare_figures(preset, params)
     except Exception:        # noqa: BLE001 - only the set-up done ahead: figures() does it again and reports

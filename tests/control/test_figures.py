@@ -238,3 +238,32 @@ def test_skin_panel_picture_is_drawn_pixel_for_pixel_over_its_axes():
     import matplotlib.image
     small = matplotlib.image.imread(io.BytesIO(buf.getvalue()))
     assert np.all(small[..., :3] == (1, 0, 0), axis=2).sum() > 0.8 * (h // 4) * (w // 2)
+
+
+def test_the_figure_process_skips_only_the_setters_docstrings(tmp_path):
+    """without_setter_docstrings (the figure process's pyplot import without matplotlib's generated
+    ``set`` docstrings): the same pixels as a process that builds them, and the docstrings empty."""
+    import subprocess
+    import sys
+    code = """
+import sys
+from davi.control import figure_style
+if sys.argv[1] == "skip":
+    figure_style.without_setter_docstrings()
+plt = figure_style.pyplot()
+from matplotlib.lines import Line2D
+print("Properties:" in Line2D.set.__doc__ or "agg_filter" in Line2D.set.__doc__)
+fig, ax = plt.subplots(figsize=(3, 2))
+ax.plot([0, 1, 2], [1, 0, 2], lw=2, label="a")
+ax.set_title("t"); ax.legend()
+fig.savefig(sys.argv[2], dpi=50)
+"""
+    shown = {}
+    for mode in ("skip", "keep"):
+        done = subprocess.run([sys.executable, "-c", code, mode, str(tmp_path / f"{mode}.png")],
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr
+        shown[mode] = done.stdout.strip()
+    assert shown == {"skip": "False", "keep": "True"}
+    import matplotlib.image as mpimg
+    np.testing.assert_array_equal(mpimg.imread(tmp_path / "skip.png"), mpimg.imread(tmp_path / "keep.png"))
