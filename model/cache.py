@@ -178,7 +178,8 @@ def from_json(a: np.ndarray):
     return json.loads(str(a))
 
 
-def _digest(path: Path) -> str:
+def file_sha256(path: Path) -> str:
+    """The SHA-256 (hex) of a file's contents."""
     with open(path, "rb") as fh:
         return hashlib.file_digest(fh, "sha256").hexdigest()
 
@@ -232,7 +233,7 @@ class Entry:
         if manifest.get("key") != material:
             raise ValueError("manifest does not match the inputs, sources and versions")
         try:
-            size, digest = self.arrays.stat().st_size, _digest(self.arrays)
+            size, digest = self.arrays.stat().st_size, file_sha256(self.arrays)
         except OSError as exc:
             raise ValueError(f"array file unreadable ({exc})") from None
         if size != manifest.get("size") or digest != manifest.get("sha256"):
@@ -251,13 +252,15 @@ class Entry:
         with contextlib.suppress(FileNotFoundError):
             self.manifest.unlink()
         write_atomic(self.arrays, lambda fh: np.savez(fh, allow_pickle=False, **arrays))
-        manifest = {"key": material, "size": self.arrays.stat().st_size, "sha256": _digest(self.arrays),
+        manifest = {"key": material, "size": self.arrays.stat().st_size, "sha256": file_sha256(self.arrays),
                     "arrays": sorted(arrays)}
         write_atomic(self.manifest, lambda fh: fh.write(json.dumps(manifest, indent=1).encode()))
 
 
 @contextlib.contextmanager
-def _locked(path: Path, log, what: str):
+def locked(path: Path, log, what: str):
+    """An exclusive ``flock`` on the file ``path`` while the block runs; a process that has to wait says so
+    through ``log``, naming ``what`` it waits for."""
     with open(path, "a+b") as fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -276,7 +279,7 @@ def _ensure(name: str, inputs, sources, compute: Callable[[], dict], log, folder
     key, material = entry_key(name, inputs, sources)
     entry = Entry(folder, name, key)
     material = json.loads(json.dumps(material, sort_keys=True, default=str))  # as the manifest holds it
-    with _locked(entry.lock, log, name):
+    with locked(entry.lock, log, name):
         if entry.manifest.exists() or entry.arrays.exists():
             try:
                 return entry.arrays, entry.load(material, arrays)

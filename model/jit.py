@@ -109,10 +109,6 @@ def _mode() -> str:
     return mode
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def extension_path(folder: Path) -> Path:
     """The extension's file in its key's folder."""
     import sysconfig
@@ -122,9 +118,10 @@ def extension_path(folder: Path) -> Path:
 def verified(folder: Path) -> dict | None:
     """The manifest of the extension in ``folder`` ({"sha256", "signatures"}) when the file is the
     one it describes, else None."""
+    from .cache import file_sha256
     try:
         manifest = json.loads((folder / MANIFEST).read_text())
-        return manifest if _sha256(extension_path(folder)) == manifest["sha256"] else None
+        return manifest if file_sha256(extension_path(folder)) == manifest["sha256"] else None
     except (OSError, ValueError, KeyError, TypeError):
         return None
 
@@ -145,14 +142,13 @@ def ahead_of_time(folder: Path, build=build_extension, log=None):
     """The kernels' extension module from ``folder``, built there first if needed (under a lock: a
     second process waits for the first); None when the build fails (its reason kept in
     ``build-failed.txt`` and reported through ``log``, once)."""
-    import fcntl
     import time
+    from .cache import locked
     log = log or (lambda message: print(message, file=sys.stderr, flush=True))
     folder = private_folder(folder, "kernel folder")
     manifest = verified(folder)
     if manifest is None:
-        with open(folder / "lock", "a+b") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
+        with locked(folder / "lock", log, "davi's kernels"):
             manifest = verified(folder)
             if manifest is None and not (folder / FAILED).exists():
                 log(f"kernels: compiling davi's kernels ahead of time into {folder} (once per kernel "

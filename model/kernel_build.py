@@ -6,19 +6,19 @@ and making it a lazy numba function (a kernel that calls another compiles it int
 exports them all with their signatures into one extension by numba.pycc. The code is made as
 numba's JIT makes it: for this CPU's model and features (pycc's own default is a generic CPU
 model without features), with the same fast-math flags. The extension is written under a
-temporary name and renamed; its manifest (SHA-256, signatures) is written last, so a build that
-dies leaves no extension that looks valid.
+temporary name and renamed (``cache.write_atomic``); its manifest (SHA-256, signatures) is written
+last, so a build that dies leaves no extension that looks valid.
 """
 from __future__ import annotations
 
 import importlib
 import json
 import os
-import secrets
-import shutil
 import sys
 import tempfile
 from pathlib import Path
+
+from davi.model.cache import file_sha256, write_atomic
 
 
 def _as_numba_jit_makes_it() -> None:
@@ -54,15 +54,10 @@ def build(folder: Path) -> Path:
         for name, (signature, function) in sorted(jit.REGISTRY.items()):
             cc.export(name, signature)(function)
         cc.compile()
-        built = Path(work) / target.name
-        staged = folder / f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}"
-        shutil.copyfile(built, staged)
-        os.replace(staged, target)
-    manifest = {"sha256": jit._sha256(target),
-                "signatures": {name: sig for name, (sig, _) in jit.REGISTRY.items()}}
-    staged = folder / f".{jit.MANIFEST}.{os.getpid()}.{secrets.token_hex(4)}"
-    staged.write_text(json.dumps(manifest, indent=1))
-    os.replace(staged, folder / jit.MANIFEST)
+        built = (Path(work) / target.name).read_bytes()
+    write_atomic(target, lambda fh: fh.write(built))
+    manifest = {"sha256": file_sha256(target), "signatures": {name: sig for name, (sig, _) in jit.REGISTRY.items()}}
+    write_atomic(folder / jit.MANIFEST, lambda fh: fh.write(json.dumps(manifest, indent=1).encode()))
     return target
 
 
