@@ -24,7 +24,7 @@ def warm_tasks(scenario, engine: str, control, controllers, on_plant=None) -> li
     from davi.control.runs import _linear_engine, make_controller
     from davi.control.secondary_path import persist_responses
     from davi.model.provenance import code_version
-    import davi.model.simulate  # noqa: F401 - the run's imports (scipy.linalg among them)
+    import davi.model.simulate  # noqa: F401 - the run's imports (the kernels' extension among them)
     code_version()               # every result's (two git calls, remembered): asked once, not in each worker
     persist_responses()          # the nominal plant's responses from the cache, here and in the forked workers
     hub_response_ahead(_linear_engine(scenario), scenario)

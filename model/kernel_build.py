@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import importlib
 import json
-import os
 import sys
 import tempfile
 from pathlib import Path
@@ -40,9 +39,9 @@ def _as_numba_jit_makes_it() -> None:
 
 def build(folder: Path) -> Path:
     """The extension and its manifest in ``folder``; returns the extension's path."""
-    if os.environ.get("DAVI_KERNEL_BUILD") != "1":
-        raise RuntimeError("run with DAVI_KERNEL_BUILD=1 (model/jit.py does), so that the kernels are recorded")
     from davi.model import jit
+    if not jit.BUILDING:
+        raise RuntimeError("run with DAVI_KERNEL_BUILD=1 (model/jit.py does), so that the kernels are recorded")
     for name in jit.kernel_modules():
         importlib.import_module(name)
     from numba.pycc import CC

@@ -21,10 +21,11 @@ from .loads import RotorLoad
 from .provenance import record_provenance
 from .travel import installed_travel, reset_contacts, run_statistics, travel_facts
 from .engines import check_engine
-if TYPE_CHECKING:
-    from .build import Plant
 from .step_logic import (ACC_LIMIT, Controller, Progress, SimulationError, StepLogic,  # noqa: F401 (re-exported)
                          assemble_result, finish, second_moment)
+
+if TYPE_CHECKING:
+    from .build import Plant
 
 
 def channel_reader(plant: Plant, channels: Sequence[str]):
