@@ -14,9 +14,9 @@ import timeit
 
 import numpy as np
 
-from davi.control.adapter import FxlmsController
-from davi.control.reference import ExactReference, Tachometer, TachometerReference
-from davi.control.secondary_path import SecondaryPath
+from davi.control.laws.common.sampled import FxlmsController
+from davi.control.laws.common.reference import ExactReference, Tachometer, TachometerReference
+from davi.control.laws.common.secondary_path import SecondaryPath
 
 H = 5e-4
 

@@ -31,7 +31,7 @@ def averaged_loop_margins(lp, channels, tau_periods, f0=17.0, span=3.0, n=6001):
     gives ±90 deg; the lightly damped modes near f0 make S's phase turn within the adaptation
     bandwidth, unequally above and below f0, hence a smaller and sign-dependent margin.
     """
-    from davi.control.secondary_path import channel_response
+    from davi.control.laws.common.secondary_path import channel_response
     s0 = -channel_response(lp, channels, f0, lp.B_act)[0]
     k = f0 / (tau_periods * np.vdot(s0, s0).real)
     nu = np.linspace(-span, span, n) * 2 * np.pi             # rad/s, around the adaptation rate ~ k p

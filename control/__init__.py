@@ -2,7 +2,7 @@
 
 The FXLMS core and the optimal harmonic bound import numpy only.
 """
-from davi.control.fxlms import (
+from davi.control.laws.fxlms.lms import (
     ControllerDiverged,
     Fxlms,
     amplitudes_to_weights,
@@ -10,7 +10,8 @@ from davi.control.fxlms import (
     mu_for_time_constant,
     weights_to_amplitudes,
 )
-from davi.control.fxlms_harmonics import HarmonicsFxlms, project_amplitude_sum
+from davi.control.laws.common.command import project_amplitude_sum
+from davi.control.laws.fxlms.harmonics import HarmonicsFxlms
 from davi.control.harmonic_optimum import (
     FxlmsSteadyState,
     HarmonicOptimum,

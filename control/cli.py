@@ -31,7 +31,8 @@ def _common(p, out_default: str, duration_help: str):
     from davi.model.params import RotorLoadParams
     add_model_options(p)
     p.add_argument("--control", metavar="FILE",
-                   help="controller TOML (default: data/control.toml shipped with davi)")
+                   help="controller TOML whose keys override those of data/control.toml shipped with davi "
+                        "(default: none)")
     p.add_argument("--out", metavar="DIR", default=out_default, help=f"output folder (default: {out_default})")
     p.add_argument("--duration", metavar="S", type=field_type(RotorLoadParams, "duration", "--duration"),
                    help=duration_help)
@@ -49,8 +50,7 @@ def _common(p, out_default: str, duration_help: str):
 def _engine_option(p):
     from davi.model.engines import ENGINES
     p.add_argument("--engine", metavar="|".join(ENGINES), default="exudyn",
-                   help="exudyn: the multibody model; linear: the same plant linearised and stepped exactly "
-                        "(fast; small motion only) (default: exudyn)")
+                   help="; ".join(f"{e.name}: {e.summary}" for e in ENGINES.values()) + " (default: exudyn)")
 
 
 def _check_inputs(a) -> None:
@@ -79,7 +79,8 @@ def cmd_study(a) -> int:
     study = run_study(Path(a.out), a.preset, a.params, a.control, a.jobs, duration=a.duration,
                       log=lambda m: print(m, flush=True), store=a.store, engine=a.engine,
                       scheduler=a.scheduler,
-                      run_options={**_run_options(a), "case": a.case, "load_factor": a.load_factor}, **kwargs)
+                      run_options={**_run_options(a), "case": a.case, "load_factor": a.load_factor,
+                                   "algorithm": a.algorithm}, **kwargs)
     bad = [k for k, v in study["controllers"].items() if v["status"] != "completed"]
     return 1 if bad else 0
 
@@ -91,7 +92,9 @@ def _run(a, controller_id, case, **extra) -> tuple[dict, Path]:
     out = Path(a.out)
     spec = RunSpec(label, controller_id, str(out / f"{label}.npz"), a.preset, a.params, a.control, case=case,
                    duration=a.duration, store=a.store, engine=a.engine, **_run_options(a),
-                   load_factor=a.load_factor, **extra)
+                   load_factor=a.load_factor, algorithm=a.algorithm, **extra)
+    if controller_id is not None:
+        print(f"{label}: {_law_line(a, [controller_id])}", flush=True)
     info = run_one(spec)
     print(f"{label}: {info['status']} in {info['wall_time_s']:.1f} s wall -> {info['path']}")
     if info["status"] != "completed":
@@ -106,12 +109,22 @@ def _run_options(a) -> dict:
     return {"stop_at": a.stop_at, "path_params": a.path_params}
 
 
+def _law_line(a, controller_ids) -> str:
+    """The console header: the law each controller runs (the files' or --algorithm)."""
+    from davi.control.config import controller_algorithm, load_control
+    control = load_control(a.control, a.params, a.algorithm)
+    laws = {cid: controller_algorithm(control, cid) for cid in controller_ids}
+    if len(set(laws.values())) == 1:
+        return f"law: {next(iter(laws.values()))}"
+    return "laws: " + ", ".join(f"controller {c} {law}" for c, law in laws.items())
+
+
 def cmd_tone(a) -> int:
     from davi.control.tone import format_tone, tone_figures, tone_plot
     from davi.model.results import SimulationResult
     info, path = _run(a, a.controller, "tone", tone_hz=a.frequency, switch_on=a.switch_on)
     res = SimulationResult.load(path)
-    figs = tone_figures(res, a.switch_on)
+    figs = {"algorithm": res.meta.get("algorithm"), **tone_figures(res, a.switch_on)}
     print(format_tone(figs))
     (path.parent / "tone.json").write_text(json.dumps(figs, indent=1))
     if a.json:
@@ -141,6 +154,7 @@ def build_parser():
     from davi.control.config import FxlmsParams
     from davi.model.cli_args import field_type
     from davi.model.params import RotorLoadParams
+    from davi.control import cli_scale
     frequency = field_type(RotorLoadParams, "tone_hz", "--frequency")
     switch_on = field_type(FxlmsParams, "switch_on_time", "--switch-on")
     ap = parser("davi-simulate", __doc__)
@@ -148,8 +162,8 @@ def build_parser():
     st = add_subparser(sub, "study", "passive + controllers 1-6 on the 15 -> 19 Hz sweep (Tables 4-6, Fig. 9)")
     _common(st, "results/study", "the load case's duration [s]: a sweep still runs 15 -> 19 Hz, at the rate "
                                   "that follows (default: data/loads.toml's, 10 s)")
-    from davi.control.cli_scale import add_cluster_options
-    add_cluster_options(st)
+    cli_scale.add_cluster_options(st)
+    cli_scale.add_algorithm_option(st)
     st.add_argument("--controllers", metavar="LIST", help="comma-separated controller ids 1-6 or names of "
                     "[controllers.NAME] tables of the --control file (default: 1,2,3,4,5,6)")
     st.add_argument("--case", choices=["sweep", "tone", "profile"],
@@ -160,12 +174,14 @@ def build_parser():
     to.add_argument("--switch-on", metavar="S", type=switch_on, default=4.0,
                     help="controller switch-on time [s] (default: 4)")
     to.add_argument("--controller", metavar="ID", default="1", help="controller 1-6 (default: 1)")
+    cli_scale.add_algorithm_option(to)
     to.add_argument("--json", metavar="PATH", help="also write the tone figures (attenuation_db per error sensor, "
                     "time_to_20db_s, time_to_20db_raw_s, weights_settling_time_s, ...) to PATH (default: only "
                     "OUT/tone.json)")
     ru = add_subparser(sub, "run", "one scenario, result saved for the viewer")
     _common(ru, "results/run", "simulated time [s] (default: the load case's, 10 s)")
     ru.add_argument("--controller", metavar="ID", default="passive", help="passive or 1-6 (default: passive)")
+    cli_scale.add_algorithm_option(ru)
     ru.add_argument("--case", choices=["sweep", "tone", "profile"],
                     help="load case (default: data/loads.toml's, sweep 15 -> 19 Hz; profile: rotor_load.speed_profile, "
                          "e.g. --params data/cases/nr_transition.toml)")
@@ -173,7 +189,6 @@ def build_parser():
                     help="bΩ of the tone case [Hz] (default: data/loads.toml's, 17)")
     ru.add_argument("--switch-on", metavar="S", type=switch_on,
                     help="controller switch-on time [s] (default: control.toml fxlms.switch_on_time, 0)")
-    from davi.control import cli_scale
     cli_scale.add_parsers(sub, _common, add_subparser)
     return ap
 
@@ -189,6 +204,8 @@ def main(argv=None) -> int:
         if a.cmd in ("robustness", "placement"):
             from davi.control import cli_scale
             options = {**_run_options(a), "case": a.case, "load_factor": a.load_factor, "duration": a.duration}
+            if a.cmd == "robustness" and a.algorithm is not None:
+                options["algorithm"] = a.algorithm
             return getattr(cli_scale, f"cmd_{a.cmd}")(a, options)
         return {"study": cmd_study, "tone": cmd_tone, "run": cmd_run}[a.cmd](a)
     code = run_main("davi-simulate", command, a.debug)

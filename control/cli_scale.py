@@ -29,12 +29,21 @@ def add_cluster_options(p) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on the existing Dask cluster at ADDRESS "
                    "(e.g. tcp://host:8786; see the README, Engines and Dask clusters) (default: a local cluster)")
 
+def add_algorithm_option(p) -> None:
+    """--algorithm NAME: every controller's law (the registry, control/laws/__init__.py)."""
+    from davi.control.laws import ALGORITHMS
+    p.add_argument("--algorithm", choices=ALGORITHMS, default=None,
+                   help="control law of every controller, over the control files' [law] algorithm and the "
+                        "controller tables' own algorithm keys (default: the files')")
+
+
 def add_parsers(sub, common, add_subparser) -> None:
     from davi.model.cli_args import value_type
     from davi.model.params_base import integer
     ro = add_subparser(sub, "robustness", "controllers with the nominal Ŝ on perturbed aircraft (payload, fuel, "
                        "stiffness and tuning scatter): distributions")
     _scale_options(ro, common, "results/robustness")
+    add_algorithm_option(ro)
     ro.add_argument("--samples", metavar="N", type=int, default=50,
                     help="perturbed aircraft drawn, >= 1 (default: 50)")
     ro.add_argument("--seed", metavar="S", type=value_type(integer(0, None), "--seed"), default=0,

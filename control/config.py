@@ -1,19 +1,28 @@
-"""Controller configurations of the study (``data/control.toml``), loaded by the typed loader."""
+"""Controller configurations of the study (``data/control.toml``), loaded by the typed loader.
+
+The shipped file is complete; a ``--control`` file and the control tables of a ``--params`` file
+are partial overrides layered on it, in that order (any key of any table; each key checked where it
+is written). The law's tables come from the registry (control/laws/__init__.py): ``[fxlms]`` (the
+shared sampling keys and the FXLMS keys), ``[observer]``, ``[estimator]``; ``[law] algorithm`` names
+the law of every controller unless a controller table's own ``algorithm`` key says otherwise. Old
+files' keys ``[fxlms] algorithm``, ``observer_*`` and ``estimator_*`` are read as those tables' keys.
+"""
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
-from davi.model.params_base import (ParameterError, flag, from_table, integer, integers, names, positive, quantity,
-                                    read_toml, text, vector)
-
-LOAD_HARMONICS = (1, 2)     # harmonics of bΩ the hub load model has (davi.model.loads.HARMONICS)
+from davi.control.laws import ALGORITHMS, LAWS
+from davi.control.laws.fxlms.params import FxlmsParams
+from davi.model.params_base import (ParameterError, check_value, from_table, integer, merge, names, positive,
+                                    quantity, read_toml, text)
 
 CONTROLLER_IDS = ("1", "2", "3", "4", "5", "6")     # the seed's study: tables [controller_1] .. [controller_6]
 NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 
-ALGORITHMS = ("estimator", "observer", "fxlms")
+__all__ = ["ALGORITHMS", "CONTROLLER_IDS", "ControlParams", "ControllerConfig", "FxlmsParams", "controller_algorithm",
+           "controller_config", "controller_sensors", "load_control"]
 
 
 @dataclass(frozen=True)
@@ -23,68 +32,9 @@ class ZoneParams:
 
 
 @dataclass(frozen=True)
-class FxlmsParams:
-    normalized: bool = flag("normalised step (divide by the filtered-reference power)")
-    time_constant_periods: float = positive("periods", "convergence time constant of a SISO loop with exact estimate")
-    leak: float = quantity("-", 0.0, 1.0, lo_open=True, doc="alpha of eq. (31)")
-    force_limit: float = positive("N", "actuator amplitude limit")
-    switch_on_time: float = quantity("s", 0.0, None, doc="controller off before this time")
-    band_hz: tuple = vector("Hz", 2, 0.1, 500.0, doc="band of the tabulated secondary path")
-    band_points: int = integer(2, 100000, "points of the secondary-path table")
-    harmonics: tuple = integers(1, 2, "harmonics of bΩ controlled, one set of weights each (1: bΩ, 2: 2bΩ)")
-    reference: str = text(("tachometer", "exact"), "the controller's rotor phase: estimated from tachometer pulses, "
-                          "or the exact one (studies of the control law alone)")
-    sample_rate_hz: float = quantity("Hz", 10.0, 1e6, doc="controller sample rate (a whole multiple of the "
-                                     "integration step's period), zero-order hold on the outputs")
-    computation_delay_samples: int = integer(0, 100, "controller periods between reading an error and its output")
-    path_error_gain_db: float = quantity("dB", -40.0, 40.0, doc="gain error g of the controller's Ŝ = 10^(g/20) e^(jφ) S")
-    path_error_phase_deg: float = quantity("deg", -180.0, 180.0, doc="phase error φ of Ŝ (phasor convention of the loads)")
-    algorithm: str = text(ALGORITHMS, "control law: the hub-load estimator on the model's time responses "
-                          "(control/load_estimator.py), the quasi-static hub-load observer (control/observer.py) or the seed's "
-                          "FXLMS (control/fxlms.py); a controller table's own key algorithm overrides it")
-    observer_time_constant_periods: float = positive("periods", "observer: 1 / gain of the hub-load update per "
-                                                     "period of bΩ")
-    observer_slow_time_constant_periods: float = positive("periods", "observer: the slowest update (1 / gain) the "
-                                                          "gain is lowered to while the error exceeds the disturbance")
-    observer_start_gain: float = quantity("-", 0.0, 1.0, doc="observer: gain floor of the hub-load update of a "
-                                          "controller started with the run (from rest); 0 or <= 1 / time constant: none")
-    observer_start_periods: float = positive("periods", "observer: e-folding of that floor's relaxation to "
-                                             "1 / observer_time_constant_periods", hi=1e4)
-    observer_source_reg: float = quantity("-", 0.0, 1.0, doc="observer: regularisation of the hub-load update, "
-                                          "relative to tr(PᴴP) / 6")
-    observer_effort_reg: float = quantity("-", 0.0, 1.0, doc="observer: effort weight β relative to tr(ŜᴴŜ) / R")
-    observer_transient_model: bool = flag("observer: subtract the modelled ringing of the plant's modes after each "
-                                          "command change (control/transient.py) from the demodulated error")
-
-    estimator_memory_periods: float = positive("periods", "estimator: memory of the least-squares hub-load "
-                                               "estimate (exponential weight, periods of bΩ)", hi=1e4)
-    estimator_band_hz: float = quantity("Hz", 0.0, 50.0, doc="estimator: bandwidth of its band-pass at h x bΩ "
-                                        "on the error and the model's channels (0: none)")
-    estimator_gain: float = quantity("-", 0.0, 1.0, lo_open=True, doc="estimator: relaxation of the estimate "
-                                     "towards the least-squares fit per period of bΩ (1: the fit itself)")
-    estimator_start_gain: float = quantity("-", 0.0, 1.0, lo_open=True, doc="estimator: relaxation at the start of "
-                                           "a controller started with the run (plant at rest), relaxing to estimator_gain")
-    estimator_start_periods: float = positive("periods", "estimator: e-folding of that start gain's relaxation", hi=1e4)
-    estimator_update_samples: int = integer(1, 10000, "estimator: controller samples between updates of the "
-                                            "estimate and the command")
-    estimator_source_reg: float = quantity("-", 0.0, 1.0, doc="estimator: regularisation of the estimate towards "
-                                           "the previous one, relative to the mean information per parameter")
-    estimator_effort_reg: float = quantity("-", 0.0, 1.0, doc="estimator: effort weight β relative to tr(ŜᴴŜ) / R")
-
-    def check(self):
-        if self.estimator_start_gain < self.estimator_gain:
-            return (f"estimator_start_gain = {self.estimator_start_gain:g} must be >= estimator_gain = "
-                    f"{self.estimator_gain:g} (allowed range: [estimator_gain, 1])")
-        if self.band_hz[1] <= self.band_hz[0]:
-            return f"band_hz = {list(self.band_hz)} must be increasing"
-        h = list(self.harmonics)
-        if h != sorted(set(h)):
-            return f"harmonics = {h} must be increasing without repeats, e.g. [1] or [1, 2]"
-        nyquist = 0.5 * self.sample_rate_hz
-        if max(h) * self.band_hz[1] >= nyquist:
-            return (f"harmonic {max(h)} of band_hz {list(self.band_hz)} reaches {max(h) * self.band_hz[1]:g} Hz, "
-                    f"at or above the controller's Nyquist frequency sample_rate_hz / 2 = {nyquist:g} Hz")
-        return None
+class LawChoice:
+    algorithm: str = text(ALGORITHMS, "the law of every controller: " + "; ".join(
+        f"{law.name}: {law.summary}" for law in LAWS.values()) + "; a controller table's own key algorithm overrides it")
 
 
 @dataclass(frozen=True)
@@ -106,15 +56,32 @@ class ControllerConfig:
 @dataclass(frozen=True)
 class ControlParams:
     zones: ZoneParams
-    fxlms: FxlmsParams
+    fxlms: FxlmsParams          # the shared sampling keys and the FXLMS law's
     tachometer: TachometerParams
-    controllers: dict     # id -> ControllerConfig
-    algorithms: dict = None   # id -> the controller table's own ``algorithm`` (absent: [fxlms] algorithm)
+    controllers: dict           # id -> ControllerConfig
+    algorithm: str              # [law] algorithm: every controller's law unless its table names another
+    laws: dict                  # law name -> its parameters ([fxlms], [observer], [estimator], ...)
+    algorithms: dict = None     # id -> the controller table's own ``algorithm`` (absent: ``algorithm``)
     sensors: dict = dataclasses.field(default_factory=dict)   # id -> {placed sensor: (x, y, z) [m]}
 
+    def law_params(self, name: str):
+        """The parameters of law ``name`` (its table of the registry)."""
+        return self.laws[name]
 
-def load_control(path: str | Path | None = None) -> ControlParams:
-    """Read ``data/control.toml`` (or ``path``); errors name the file, key and allowed range.
+
+SEED_TABLES = tuple(f"controller_{i}" for i in CONTROLLER_IDS)
+# the typed tables: name -> dataclass (the laws' from the registry)
+TYPED = {"zones": ZoneParams, "law": LawChoice, "tachometer": TachometerParams,
+         **{law.table: law.params for law in LAWS.values()}, **{t: ControllerConfig for t in SEED_TABLES}}
+TABLES = (*TYPED, "controllers")       # every table a control file may have
+
+
+def load_control(path: str | Path | None = None, params: str | Path | None = None,
+                 algorithm: str | None = None) -> ControlParams:
+    """The shipped ``data/control.toml``, then ``path`` (a ``--control`` file) and the control tables of
+    ``params`` (a ``--params`` file; its plant tables are the scenario's) layered on it, then
+    ``algorithm`` (``--algorithm``: every controller's law, over the files' global and per-controller
+    keys). Errors name the file, key and allowed range.
 
     Controllers: ``[controller_1]`` .. ``[controller_6]`` (the seed's study, ids "1"-"6") and any
     number of named ones, ``[controllers.NAME]`` (letters, digits, ``_``, ``-``), with the same keys
@@ -123,34 +90,85 @@ def load_control(path: str | Path | None = None) -> ControlParams:
     control/placement_sensors.py). ``davi-simulate placement`` writes such a file.
     """
     from davi.model.paths import data_dir
-    path = Path(path) if path is not None else data_dir() / "control.toml"
-    table = read_toml(path)
-    required = {"zones", "fxlms", "tachometer"} | {f"controller_{i}" for i in CONTROLLER_IDS}
-    unknown = sorted(set(table) - required - {"controllers"})
-    if unknown:
-        raise ParameterError(f"{path}: unknown table [{unknown[0]}] (allowed: {', '.join(sorted(required))}, "
-                             "controllers.NAME)")
-    for key in required:
+    shipped = data_dir() / "control.toml"
+    table, origin = {}, {}
+    layers = [(shipped, False)] + ([(Path(path), False)] if path is not None else []) \
+        + ([(Path(params), True)] if params is not None else [])
+    for file, from_params in layers:
+        part = read_toml(file)
+        if from_params:                          # the plant's tables are the scenario loader's
+            part = {k: v for k, v in part.items() if k in TABLES}
+        part = _checked_layer(file, _legacy_keys(file, part))
+        origin.update({k: file for k in part})
+        origin.update({f"controllers.{n}": file for n in part.get("controllers", {})})
+        table = merge(table, part)
+    for key in TYPED:
         if key not in table:
-            raise ParameterError(f"{path}: table [{key}] is missing")
-    overrides = pop_algorithm_overrides(table, path)
-    controllers = {i: from_table(ControllerConfig, table[f"controller_{i}"], path, f"controller_{i}.")
-                   for i in CONTROLLER_IDS}
+            raise ParameterError(f"{shipped}: table [{key}] is missing")
+    overrides = pop_algorithm_overrides(table, origin)
+    if algorithm is not None:
+        if algorithm not in ALGORITHMS:
+            raise ParameterError(f"--algorithm {algorithm!r}: choose one of {', '.join(ALGORITHMS)}")
+        table["law"]["algorithm"], overrides = algorithm, {}
+    read = {key: from_table(cls, table[key], origin[key], f"{key}.") for key, cls in TYPED.items()}
+    controllers = {i: read[f"controller_{i}"] for i in CONTROLLER_IDS}
     named = table.get("controllers", {})
-    if not isinstance(named, dict):
-        raise ParameterError(f"{path}: controllers must be a table of [controllers.NAME] tables")
     sensors = {}
     for name, entry in named.items():
-        if isinstance(entry, dict):
-            entry = dict(entry)
-            overrides |= {name: v for v in pop_algorithm_overrides({f"controllers.{name}": entry}, path).values()}
-        controllers[_checked_name(path, name)], sensors[name] = _named_controller(path, name, entry)
+        where = origin[f"controllers.{name}"]
+        controllers[_checked_name(where, name)], sensors[name] = _named_controller(where, name, entry)
     return ControlParams(
-        algorithms=overrides,
-        zones=from_table(ZoneParams, table["zones"], path, "zones."),
-        fxlms=from_table(FxlmsParams, table["fxlms"], path, "fxlms."),
-        tachometer=from_table(TachometerParams, table["tachometer"], path, "tachometer."),
-        controllers=controllers, sensors={k: v for k, v in sensors.items() if v})
+        zones=read["zones"], fxlms=read["fxlms"], tachometer=read["tachometer"], controllers=controllers,
+        algorithm=read["law"].algorithm, laws={name: read[law.table] for name, law in LAWS.items()},
+        algorithms=overrides, sensors={k: v for k, v in sensors.items() if v})
+
+
+def _legacy_keys(file, part: dict) -> dict:
+    """``part`` with the old ``[fxlms]`` keys of the laws (``algorithm``, ``observer_*``, ``estimator_*``)
+    as keys of their own tables (checked here, named as written); a key the file also gives in the new
+    table keeps that one."""
+    fx = part.get("fxlms")
+    if not isinstance(fx, dict):
+        return part
+    part, fx = dict(part), dict(fx)
+    moves = [("algorithm", "law", "algorithm", LawChoice)]
+    for law in LAWS.values():
+        if law.legacy_prefix:
+            moves += [(law.legacy_prefix + f.name, law.table, f.name, law.params) for f in dataclasses.fields(law.params)]
+    for old, table, new, cls in moves:
+        if old in fx:
+            meta = {f.name: f.metadata for f in dataclasses.fields(cls)}[new]
+            value = check_value(fx.pop(old), meta, f"{file}: fxlms.{old}")
+            target = dict(part.get(table, {}))
+            target.setdefault(new, list(value) if isinstance(value, tuple) else value)
+            part[table] = target
+    part["fxlms"] = fx
+    return part
+
+
+def _checked_layer(file, part: dict) -> dict:
+    """``part``'s tables and keys known and each value in its range, named with ``file`` (a partial
+    layer: missing keys come from the layers below)."""
+    for key, sub in part.items():
+        if key not in TABLES:
+            raise ParameterError(f"{file}: unknown table [{key}] (allowed: {', '.join(TYPED)}, controllers.NAME)")
+        if not isinstance(sub, dict):
+            raise ParameterError(f"{file}: [{key}] must be a table")
+        if key == "controllers":
+            continue
+        fields = {f.name: f.metadata for f in dataclasses.fields(TYPED[key])}
+        for name, value in sub.items():
+            if name == "algorithm" and key in SEED_TABLES:
+                continue                          # a controller's own law: pop_algorithm_overrides checks it
+            if name not in fields:
+                raise ParameterError(f"{file}: unknown key {key}.{name} (allowed keys in [{key}]: "
+                                     f"{', '.join(fields)})")
+            check_value(value, fields[name], f"{file}: {key}.{name}")
+    named = part.get("controllers", {})
+    for name, entry in named.items():
+        if not isinstance(entry, dict):
+            raise ParameterError(f"{file}: controllers.{name} must be a table")
+    return part
 
 
 def _checked_name(path, name: str) -> str:
@@ -189,26 +207,25 @@ def controller_config(params: ControlParams, controller_id) -> ControllerConfig:
     return params.controllers[key]
 
 
-def pop_algorithm_overrides(table: dict, path) -> dict:
-    """Remove and check the optional key ``algorithm`` of every controller table: {table name: value}."""
+def pop_algorithm_overrides(table: dict, origin: dict) -> dict:
+    """Remove and check the optional key ``algorithm`` of every controller table (``origin``: table ->
+    the file that set it last): {controller id or name: value}."""
     out = {}
-    for name, sub in table.items():
-        if name.startswith("controller") and isinstance(sub, dict) and "algorithm" in sub:
+    tables = [(f"controller_{i}", table.get(f"controller_{i}"), i) for i in CONTROLLER_IDS]
+    tables += [(f"controllers.{n}", sub, n) for n, sub in table.get("controllers", {}).items()]
+    for name, sub, key in tables:
+        if isinstance(sub, dict) and "algorithm" in sub:
             value = sub.pop("algorithm")
             if value not in ALGORITHMS:
-                raise ParameterError(f"{path}: {name}.algorithm = {value!r} is not one of {', '.join(ALGORITHMS)}")
-            out[name] = value
+                raise ParameterError(f"{origin[name]}: {name}.algorithm = {value!r} is not one of "
+                                     f"{', '.join(ALGORITHMS)}")
+            out[key] = value
     return out
 
 
 def controller_algorithm(params: ControlParams, controller_id) -> str:
-    """The control law of controller ``controller_id``: its table's ``algorithm``, else ``[fxlms] algorithm``."""
-    own = (params.algorithms or {})
-    key = str(controller_id)
-    for name in (f"controller_{key}", key):
-        if name in own:
-            return own[name]
-    return params.fxlms.algorithm
+    """The control law of controller ``controller_id``: its table's ``algorithm``, else ``[law] algorithm``."""
+    return (params.algorithms or {}).get(str(controller_id), params.algorithm)
 
 
 def controller_sensors(params: ControlParams, controller_id) -> dict:

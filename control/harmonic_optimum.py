@@ -4,7 +4,7 @@ Phasor convention: ``e = d + G u`` with ``G`` (E, R) complex, ``d`` (E,)
 complex disturbance phasors [sensor unit], ``u`` (R,) complex actuator
 amplitudes [N].  For the seed's FXLMS (eq. 20, ``e = d - S y``) use
 ``G = -S`` and ``u = Y`` (``Y_r = w_r0 - j w_r1``, see
-:func:`davi.control.fxlms.weights_to_amplitudes`).
+:func:`davi.control.laws.fxlms.lms.weights_to_amplitudes`).
 
 Cost ``J(u) = e^H Q e + beta |u|^2``, Q = diag(sensor_weights) >= 0.  Minimum::
 
@@ -16,7 +16,7 @@ Solved as the stacked least-squares problem
 normal equations; for beta = 0 and rank-deficient ``Q^1/2 G`` it returns the
 minimum-norm minimiser, which is also what FXLMS started from zero converges
 to).  A leak alpha in FXLMS corresponds to ``beta = 2 (1 - alpha) / mu_eff``
-(:func:`davi.control.fxlms.leak_effort_weight`).
+(:func:`davi.control.laws.fxlms.lms.leak_effort_weight`).
 
 :func:`fxlms_steady_state` gives the periodic steady state of the sampled
 FXLMS itself (first harmonic balance), which differs from the optimum by a
@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from davi.control.fxlms_harmonics import project_amplitude_sum
+from davi.control.laws.common.command import project_amplitude_sum
 
 __all__ = [
     "FxlmsSteadyState",
@@ -177,7 +177,7 @@ class FxlmsSteadyState:
 
 def fxlms_steady_state(S, D, mu_eff, omega_h, s_hat=None, sensor_weights=None,
                        leak=1.0) -> FxlmsSteadyState:
-    """Steady state of :class:`~davi.control.fxlms.Fxlms` on a quasi-static tonal plant.
+    """Steady state of :class:`~davi.control.laws.fxlms.lms.Fxlms` on a quasi-static tonal plant.
 
     Plant: ``e_k = Re((D - S Y_k) e^{j phi_k})``, ``phi_{k+1} = phi_k +
     omega_h``; S, s_hat (E, R) complex [sensor unit / N]; D (E,) complex;
@@ -223,13 +223,13 @@ def constrained_harmonic_control(G, d, force_limit=None, sensor_weights=None, ef
 
     Minimise ``sum_h (e_h^H Q e_h + beta_h |u_h|^2)``, ``e_h = d_h + G_h u_h``, subject to
     ``sum_h |u_hr| <= force_limit`` for every actuator r (the limit of
-    :class:`~davi.control.fxlms_harmonics.HarmonicsFxlms`; None: unconstrained).  G: (..., H, E, R),
+    :class:`~davi.control.laws.fxlms.harmonics.HarmonicsFxlms`; None: unconstrained).  G: (..., H, E, R),
     d: (..., H, E), effort_weights: (..., H) beta_h >= 0 (default 0); leading axes (e.g. the time
     samples of a run) are independent problems, solved together.  Returns u (..., H, R) complex.
 
     Convex; solved as the unconstrained optimum of each harmonic where that is feasible, else by
     accelerated projected gradient (FISTA with adaptive restart, step 1 / max_h lambda_max(G_h^H Q G_h +
-    beta_h I), projection :func:`~davi.control.fxlms_harmonics.project_amplitude_sum`) from the
+    beta_h I), projection :func:`~davi.control.laws.fxlms.harmonics.project_amplitude_sum`) from the
     projected unconstrained optimum, until every step changes u by less than ``tol`` relative.
     """
     G = np.asarray(G, dtype=complex)

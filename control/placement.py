@@ -71,7 +71,7 @@ def build_problem(lp, freq_hz, hub_phasor, rows: np.ndarray, force_limit, weight
 def seed_set_changes(lp, control, freq_hz, hub_phasor, weights=None) -> dict:
     """The seed's sets 1-4 on the placement's figure."""
     from davi.control.config import controller_config
-    from davi.control.secondary_path import expand_channels
+    from davi.control.laws.common.secondary_path import expand_channels
     from davi.model.channels import parse_channel
     out = {}
     for cid in SEED_SETS:

@@ -40,7 +40,8 @@ def _context(preset, params, control_file, ranges_file, options_json):
     scenario = study_scenario(preset, params, control_file, duration, options)
     plant, lp = linear_plant_of(preset, params, scenario.key())
     plant = dataclasses.replace(plant, scenario=scenario)
-    return {"scenario": scenario, "plant": plant, "lp": lp, "control": load_control(control_file),
+    return {"scenario": scenario, "plant": plant, "lp": lp,
+            "control": load_control(control_file, params, options.get("algorithm")),
             "ranges": perturb.load_ranges(ranges_file, scenario.fuselage), "sens": perturb.sensitivities(plant),
             "zm": perturb_zones.zone_matrices(plant.reduced, log=lambda m: None), "stop_at": options.get("stop_at")}
 
@@ -90,9 +91,9 @@ def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:
     loop's growth rate [1/s] (the log growth per update x the updates per second), and the tables
     ``s_hat`` (the controller's Ŝ) and ``s_true`` (what its commands meet: the same known delays and
     amplifier lag, without the model error of ``[fxlms] path_error_*``)."""
-    from davi.control.adapter import sampling_factor
+    from davi.control.laws.common.sampled import sampling_factor
     from davi.control.config import controller_algorithm
-    from davi.control.secondary_path import channel_response
+    from davi.control.laws.common.secondary_path import channel_response
     from davi.model.actuator import CurrentAmplifier
     f = c["control"].fxlms
     freq = np.atleast_1d(np.asarray(freq, dtype=float))
@@ -102,13 +103,15 @@ def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:
     s_true = -channel_response(lp, ctrl.channels, freq, lp.B_act) * known[:, None, None]
     s_hat = -channel_response(c["lp"], ctrl.channels, freq, c["lp"].B_act) * (known * model_error)[:, None, None]
     algorithm = controller_algorithm(c["control"], cid)
-    gain = f.estimator_gain if algorithm == "estimator" else 1.0 / f.observer_time_constant_periods
+    laws = c["control"]
+    gain = laws.law_params("estimator").gain if algorithm == "estimator" \
+        else 1.0 / laws.law_params("observer").time_constant_periods
     mus = None
     if algorithm not in HUB_LOAD_LAWS:   # the FXLMS step at each bΩ (normalised by Ŝ's power)
         mus = []
         for fi, sh in zip(freq, s_hat):
-            ctrl.fxlms.mu = ctrl.mu_for(fi)
-            mus.append(ctrl.fxlms.cores[0].effective_mu(sh))
+            ctrl.law.mu = ctrl.mu_for(fi)
+            mus.append(ctrl.law.cores[0].effective_mu(sh))
     fig = path_figures(s_true, s_hat, algorithm, gain, mus)
     updates_per_s = freq if algorithm in HUB_LOAD_LAWS else np.full(len(freq), ctrl.sample_rate_hz)
     return {**fig, "freq_hz": freq, "rate_per_s": fig["log_growth"] * updates_per_s, "s_hat": s_hat, "s_true": s_true}
@@ -195,14 +198,16 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
     from davi.model import perturb
     if samples < 1:
         raise ParameterError(f"--samples {samples}: must be >= 1")
-    if engine != "linear":
+    from davi.model.engines import ENGINES, engine_info
+    if not engine_info(engine).perturbed_plants:
+        able = ", ".join(e.name for e in ENGINES.values() if e.perturbed_plants)
         raise ParameterError(f"robustness --engine {engine}: the perturbed aircraft exist as linearised plants; "
-                             "use --engine linear (the default)")
+                             f"use --engine {able} (the default: linear)")
     options = dict(run_options or {})
     if options.get("path_params"):
         raise ParameterError("robustness --path-params: every run uses the nominal aircraft's Ŝ (of --params); "
                              "leave --path-params out")
-    control = load_control(control_file)
+    control = load_control(control_file, params, options.get("algorithm"))
     for cid in controllers:                                 # bad input fails before anything runs
         controller_config(control, cid)
         if controller_sensors(control, cid):
@@ -214,7 +219,10 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     args = (preset, params, control_file, ranges_file, json.dumps(options, sort_keys=True))
-    log(f"robustness: {samples} perturbed aircraft x (passive + {', '.join(controllers)}), engine linear")
+    from davi.control.config import controller_algorithm
+    laws = {cid: controller_algorithm(control, cid) for cid in controllers}
+    log(f"robustness: {samples} perturbed aircraft x (passive + {', '.join(controllers)}), engine linear, "
+        f"law {', '.join(sorted(set(laws.values())))}")
     _context(*args)                      # builds the nominal plant and fills the caches before the tasks
     results, failed = [], []
     with dask_client(scheduler, jobs or os.cpu_count() or 1) as client:
@@ -237,7 +245,8 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
             log(f"the nominal aircraft's runs failed: {nominal['message']}")
     results.sort(key=lambda s: s["sample"])
     report = {"samples": len(results), "requested_samples": samples, "seed": seed, "preset": preset,
-              "engine": "linear", "controllers": summary(results, controllers), "failed_samples": failed,
+              "engine": "linear", "algorithm": laws, "controllers": summary(results, controllers),
+              "failed_samples": failed,
               "nominal": {k: v for k, v in nominal.items() if k != "draw"},
               "ranges_file": str(ranges_file or "data/robustness.toml"),
               "wall_time_s": time.perf_counter() - t0, "per_sample": results}

@@ -25,8 +25,8 @@ global change > 0) and ``last_second`` (the criterion on the run's last second a
 table frequencies of ``[fxlms] band_hz`` inside the bΩ range the load case sweeps). The mean FXLMS
 update is Y ← Y + μ Ŝᴴ (d - S Y): it converges for a small enough μ iff every non-zero eigenvalue
 of Ŝᴴ S has a positive real part, i.e. |arg λ| < 90° (the known delays K(ω) of Ŝ = K S are common
-scalars and cancel from the phase). The observer (control/observer.py) and the estimator
-(control/load_estimator.py) command Y = L F with
+scalars and cancel from the phase). The observer (control/laws/observer/phasor.py) and the estimator
+(control/laws/estimator/load_estimator.py) command Y = L F with
 S L ≈ S Ŝ⁺ on the range: per eigenvalue ν of S Ŝ⁺ its estimate moves by the factor 1 - g ν, stable
 for |1 - g ν| < 1 (the docstring's g/γ < 2 cos θ, with ν = e^{-jθ}/γ). The phase error of a sample
 is the largest |arg λ| over the eigenvalues and the band [deg]; ``margin_deg`` is the largest the

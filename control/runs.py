@@ -23,7 +23,7 @@ class RunSpec:
     out: str                         # result file (.npz)
     preset: str = "default"
     params: str | None = None        # plant override TOML
-    control_file: str | None = None  # control TOML (default data/control.toml)
+    control_file: str | None = None  # control TOML layered on data/control.toml (default: none)
     case: str | None = None          # "sweep" | "tone" | "profile" (default: the parameter file's)
     tone_hz: float | None = None
     duration: float | None = None    # the load case's duration [s] (a sweep's rate follows from it)
@@ -36,10 +36,17 @@ class RunSpec:
     engine: str = "exudyn"           # "exudyn" | "linear" (model/engine_linear.py)
     load_factor: float | None = None # flight load factor n (default: [flight] load_factor)
     seed: int = 0                    # seed of the run's random inputs (today's load cases have none), recorded
+    algorithm: str | None = None     # every controller's law (--algorithm; default: the control files')
 
     def parameters(self) -> dict:
         """The fields that define the run (for messages and study.json)."""
         return {k: v for k, v in dataclasses.asdict(self).items() if k not in ("out", "progress")}
+
+
+def control_of(spec: RunSpec) -> ControlParams:
+    """The run's controller configuration: data/control.toml, then its --control file, the control
+    tables of its --params file and its --algorithm."""
+    return load_control(spec.control_file, spec.params, spec.algorithm)
 
 
 def scenario_for(spec: RunSpec):
@@ -73,13 +80,13 @@ def check_band(scenario, control: ControlParams) -> None:
 
 def check_sampling(scenario, control: ControlParams) -> None:
     """The controller period must be a whole multiple of the integration step."""
-    from davi.control.adapter import samples_per_step
+    from davi.control.laws.common.sampled import samples_per_step
     samples_per_step(control.fxlms.sample_rate_hz, scenario.solver.step_size)
 
 
 def make_reference(control: ControlParams):
     """The controller's reference source from ``[fxlms] reference`` and ``[tachometer]``."""
-    from davi.control.reference import ExactReference, Tachometer, TachometerReference
+    from davi.control.laws.common.reference import ExactReference, Tachometer, TachometerReference
     if control.fxlms.reference == "exact":
         return ExactReference()
     t = control.tachometer
@@ -88,48 +95,28 @@ def make_reference(control: ControlParams):
 
 def make_controller(lp, scenario, control: ControlParams, controller_id: str, switch_on: float | None = None,
                     mu_scale: float | None = None, path_lp=None):
-    """The FXLMS adapter of controller ``controller_id`` for the linearised plant ``lp``; its Ŝ comes
-    from ``path_lp`` (another plant's linearisation, the controller's model of a different aircraft)
-    when given."""
-    from davi.control.adapter import FxlmsController, path_error_factor
-    from davi.control.secondary_path import SecondaryPath, expand_channels
+    """The controller ``controller_id`` for the linearised plant ``lp``, of the law it is set to (the
+    registry, control/laws/__init__.py); its Ŝ comes from ``path_lp`` (another plant's linearisation,
+    the controller's model of a different aircraft) when given."""
+    from davi.control.laws import LAWS, LawInputs
+    from davi.control.laws.common.sampled import path_error_factor
+    from davi.control.laws.common.secondary_path import SecondaryPath, expand_channels
+    from davi.model.actuator import CurrentAmplifier
     cfg = controller_config(control, controller_id)
     check_band(scenario, control)
     f = control.fxlms
     model_lp = lp if path_lp is None else path_lp
     channels = expand_channels(cfg.channels, model_lp.sensor_names)
-    from davi.model.actuator import CurrentAmplifier
     path = SecondaryPath(model_lp, channels, f.band_hz, f.band_points, harmonics=f.harmonics,
                          actuator_lag=CurrentAmplifier(scenario.actuator, scenario.solver.step_size).lag)
     sampling = dict(sample_rate_hz=f.sample_rate_hz, computation_delay_samples=f.computation_delay_samples,
                     reference=make_reference(control), harmonics=f.harmonics,
                     path_error=path_error_factor(f.path_error_gain_db, f.path_error_phase_deg))
-    switch_on = f.switch_on_time if switch_on is None else switch_on
-    algorithm = controller_algorithm(control, controller_id)
-    if algorithm == "estimator":
-        from davi.control.estimator_adapter import EstimatorController, unit_response_model
-        from davi.control.observer_adapter import primary_path
-        h = scenario.solver.step_size
-        primary = primary_path(model_lp, channels, f.band_hz, f.band_points, f.harmonics, h)
-        model = unit_response_model(model_lp, channels, h, CurrentAmplifier(scenario.actuator, h).a)
-        return EstimatorController(path, primary, model, h, f.estimator_memory_periods, f.estimator_update_samples,
-                                   f.estimator_source_reg, f.estimator_effort_reg, f.estimator_band_hz, f.estimator_gain,
-                                   f.estimator_start_gain, f.estimator_start_periods, force_limit=f.force_limit,
-                                   switch_on_time=switch_on, **sampling)
-    if algorithm == "observer":
-        from davi.control.observer_adapter import ObserverController, primary_path
-        from davi.control.transient import transient_model
-        primary = primary_path(model_lp, channels, f.band_hz, f.band_points, f.harmonics, scenario.solver.step_size)
-        transient = transient_model(model_lp, channels) if f.observer_transient_model else None
-        return ObserverController(path, primary, scenario.solver.step_size, f.observer_time_constant_periods,
-                                  f.observer_source_reg, f.observer_effort_reg, force_limit=f.force_limit,
-                                  switch_on_time=switch_on, transient=transient,
-                                  slow_time_constant_periods=f.observer_slow_time_constant_periods,
-                                  start_gain=f.observer_start_gain, start_periods=f.observer_start_periods, **sampling)
-    return FxlmsController(path, scenario.solver.step_size, f.time_constant_periods, leak=f.leak,
-                           force_limit=f.force_limit, switch_on_time=switch_on,
-                           normalized=f.normalized, mu_scale=cfg.mu_scale if mu_scale is None else mu_scale,
-                           **sampling)
+    law = LAWS[controller_algorithm(control, controller_id)]
+    inputs = LawInputs(path, model_lp, channels, scenario, f, sampling,
+                       f.switch_on_time if switch_on is None else switch_on,
+                       cfg.mu_scale if mu_scale is None else mu_scale)
+    return law.build(inputs, control.law_params(law.name))
 
 
 def path_plant(spec: RunSpec, log=lambda m: None):
@@ -177,7 +164,7 @@ def linear_model_of(scenario, log=lambda m: None):
     return model.with_scenario(scenario), model.lp
 
 
-def _linear_engine(scenario):
+def linear_engine_of(scenario):
     """The linear engine of that plant at the scenario's step, built once per process."""
     model, engines = _linear_entry(scenario)
     h = scenario.solver.step_size
@@ -187,39 +174,46 @@ def _linear_engine(scenario):
 
 
 def placed_plant(spec: RunSpec, control: ControlParams, plant, lp, engine):
-    """The run's plant, linearisation and linear engine with its controller's placed sensors
-    (control/placement_sensors.py); unchanged without any."""
+    """The run's plant, linearisation and prepared engine with its controller's placed sensors
+    (control/placement_sensors.py); unchanged without any (an engine with ``placed_sensors`` runs
+    on linear plants: check_placed_engine)."""
     sensors = controller_sensors(control, spec.controller_id) if spec.controller_id is not None else {}
     if not sensors:
         return plant, lp, engine
     from davi.control.placement_sensors import with_sensors
-    from davi.model.engine_linear import LinearEngine
     from davi.model.linear_model import LinearModel
     if isinstance(plant, LinearModel):           # the rows come from the built plant's reduced body
         built, built_lp = linear_plant_of(spec.preset, spec.params, plant.scenario.key())
         _, lp, _ = with_sensors(built, built_lp, sensors)
         plant = dataclasses.replace(plant, lp=lp)
-    else:
-        plant, lp, _ = with_sensors(plant, lp, sensors)
+        return plant, lp, plant.engine(engine.h)
+    from davi.model.engine_linear import LinearEngine
+    plant, lp, _ = with_sensors(plant, lp, sensors)
     return plant, lp, LinearEngine(lp, engine.h, engine.rotation_index)
 
 
 def check_placed_engine(control: ControlParams, controller_id, engine: str) -> None:
-    """Placed sensors exist in the linearised plant only."""
-    if controller_id is not None and controller_sensors(control, controller_id) and engine != "linear":
+    """Placed sensors exist in the linearised plant only: on an engine that declares ``placed_sensors``."""
+    from davi.model.engines import ENGINES, engine_info
+    if controller_id is not None and controller_sensors(control, controller_id) \
+            and not engine_info(engine).placed_sensors:
+        able = ", ".join(e.name for e in ENGINES.values() if e.placed_sensors)
         raise ParameterError(f"controller {controller_id} has placed sensors ([controllers.{controller_id}.sensors]): "
-                             "they run on --engine linear only")
+                             f"they run on --engine {able} only")
 
 
 def plant_for(spec: RunSpec, scenario):
-    """(plant with the run's scenario, linearised plant, linear engine or None) for ``spec``.
+    """(plant with the run's scenario, linearised plant, prepared engine or None) for ``spec``, by the
+    engine's ``plant_kind`` (model/engines.py).
 
-    The Exudyn engine gets a freshly built plant (its state is the integrator's); the linear
-    engine gets the plant's :class:`~davi.model.linear_model.LinearModel` (cached, no Exudyn
-    model) and reuses its engine for the same plant parameters and step in this process."""
-    if spec.engine == "linear":
+    An engine on the multibody plant gets a freshly built plant (its state is the integrator's);
+    one on linear plants gets the plant's :class:`~davi.model.linear_model.LinearModel` (cached, no
+    Exudyn model) and reuses its linear engine for the same plant parameters and step in this
+    process."""
+    from davi.model.engines import engine_info
+    if engine_info(spec.engine).plant_kind == "linear":
         model, lp = linear_model_of(scenario)
-        return model, lp, _linear_engine(scenario)
+        return model, lp, linear_engine_of(scenario)
     from davi.model.build import build
     from davi.model.linear import linearize
     plant = build(scenario, log=lambda m: None)
@@ -240,7 +234,7 @@ def run_one(spec: RunSpec) -> dict:
     from davi.model.engines import check_engine
     check_engine(spec.engine)
     scenario = scenario_for(spec)
-    control = load_control(spec.control_file)
+    control = control_of(spec)
     if spec.controller_id is not None:          # bad input fails before the plant is built
         controller_config(control, spec.controller_id)
         check_placed_engine(control, spec.controller_id, spec.engine)

@@ -53,13 +53,13 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
     from davi.control.config import controller_config
     from davi.control.metrics import zone_points
     from davi.control.runs import linear_model_of, make_controller
-    from davi.control.secondary_path import expand_channels
+    from davi.control.laws.common.secondary_path import expand_channels
     from davi.control.zone_bound import optimal_harmonic_change, optimal_zone_change
     from davi.model.loads import RotorLoad
     from davi.control.config import controller_sensors
     from davi.control.placement_sensors import with_sensors
     scenario = study_scenario(preset, params, control_file, duration, run_options)
-    control = load_control(control_file)
+    control = load_control(control_file, params, (run_options or {}).get("algorithm"))
     sensors = controller_sensors(control, controller_id)
     if sensors:                              # placed sensors: their rows come from the built plant
         from davi.control.runs import linear_plant_of
@@ -77,7 +77,7 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
     channels = expand_channels(controller_config(control, controller_id).channels, lp.sensor_names)
     bound = optimal_zone_change(lp, channels, zones, rotor.harmonic_phasor(1), freq)
     ctrl = make_controller(lp, scenario, control, controller_id)
-    limited = optimal_harmonic_change(lp, channels, zones, rotor, times, ctrl.harmonics, ctrl.fxlms.force_limit,
+    limited = optimal_harmonic_change(lp, channels, zones, rotor, times, ctrl.harmonics, ctrl.law.force_limit,
                                       ctrl.effort_weights)
     from davi.control.config import controller_algorithm
     return {"error_sensors": channels, "reference": ctrl.reference.name, "harmonics": list(ctrl.harmonics),
@@ -90,7 +90,7 @@ def bound_entry(preset: str, params, control_file, duration, run_options, contro
 
 
 def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=None, log=print,
-           results: dict | None = None, reductions=None) -> dict:
+           results: dict | None = None, reductions=None, control=None) -> dict:
     """study.json content from the saved results and the controllers' optimal ``bounds`` ({id: entry
     of :func:`bound_entry`}).
 
@@ -98,13 +98,13 @@ def tables(out: Path, infos: list[dict], scenario, bounds: dict, control_file=No
     (control.metrics.harmonic_zone_rms), null where the load has no such harmonic. ``results``:
     the runs' results by label, as :func:`load_results` reads them (read here when not given);
     ``reductions``: a :class:`~davi.control.study_reductions.Reductions` that has some of their
-    figures already.
+    figures already; ``control``: the study's controller configuration (default: ``control_file``'s).
     """
     from davi.control.config import controller_config
     from davi.control.metrics import actuator_figures, rms_change_pct
     from davi.control.study_reductions import Reductions
     from davi.model.loads import HARMONICS
-    control = load_control(control_file)
+    control = load_control(control_file) if control is None else control
     red = reductions if reductions is not None else Reductions()
     if results is None:
         results = load_results(infos)
@@ -235,7 +235,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     from davi.control.study_bounds import BoundsProcess, gather_bounds, submit_bounds
     from davi.control.config import controller_config
     from davi.model.provenance import record_provenance
-    control = load_control(control_file)
+    control = load_control(control_file, params, (run_options or {}).get("algorithm"))
     from davi.control.runs import check_placed_engine
     for cid in controllers:                  # bad input fails before anything runs
         controller_config(control, cid)
@@ -251,7 +251,10 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     t0 = time.perf_counter()
     clock = PhaseClock()
     where = f"the Dask cluster at {scheduler}" if scheduler else f"a local Dask cluster of {jobs} worker(s)"
-    log(f"study: {len(specs)} runs on {where}, engine {engine}, results in {out}")
+    from davi.control.config import controller_algorithm
+    laws = {cid: controller_algorithm(control, cid) for cid in controllers}
+    log(f"study: {len(specs)} runs on {where}, engine {engine}, law {', '.join(sorted(set(laws.values()))) or '-'}, "
+        f"results in {out}")
     closing: list = []                       # the local cluster closes while the tables and figures are made
     from davi.control.study_reductions import Reductions
     reductions = Reductions(load_harmonics(scenario), control.zones)
@@ -301,9 +304,10 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
         if drawer is not None and requested is None and shown_figures is not None and not interrupted:
             drawer.request(out, shown_figures)                  # drawn while the tables are made
         redraw = requested is not None and requested != shown_figures
-        study = tables(out, infos, scenario, bounds, control_file, log, results, reductions)
+        study = tables(out, infos, scenario, bounds, control_file, log, results, reductions, control)
         clock.mark("tables")
         study["engine"] = engine
+        study["algorithm"] = laws                          # the law each controller ran
         record_provenance(study, scenario, control)          # code_version, parameters_hash, plant_hash
         study["wall_time_s"] = time.perf_counter() - t0
         clock.tasks_cpu = {"run_tasks": sum(i.get("cpu_time_s", 0.0) for i in infos),
@@ -341,7 +345,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     finally:
         if bounder is not None:
             bounder.close()
-        from davi.control.secondary_path import persist_responses
+        from davi.control.laws.common.secondary_path import persist_responses
         persist_responses(False)             # warm_tasks' switch: for this study's plant only
         for thread in closing:
             thread.join()

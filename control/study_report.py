@@ -69,7 +69,7 @@ def expected_figures(scenario, control, sensor_names, controllers) -> dict:
     """:func:`figure_study` as the study will probably end: the ``controllers`` completed, their error
     sensors those of the nominal plant (placed sensors differ: their maps are then drawn in one go)."""
     from davi.control.config import controller_config
-    from davi.control.secondary_path import expand_channels
+    from davi.control.laws.common.secondary_path import expand_channels
     bounds = {}
     for cid in controllers:
         try:

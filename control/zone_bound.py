@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from davi.control.harmonic_optimum import optimal_amplitudes
-from davi.control.secondary_path import channel_response
+from davi.control.laws.common.secondary_path import channel_response
 from davi.model.linear import LinearPlant
 
 

@@ -20,7 +20,7 @@ on the whole block, and a block in which one acts is stepped one by one. The sam
 steps to round-off (tests/control/test_block_steps.py); the trajectory inside the blocks is rebuilt
 from the force history after the run.
 Stretches: a controller that can take many blocks in a row itself (its ``stretches``: the hub-load
-estimator, control/estimator_stretch.py) gets the blocks' tables and the state (engine_block.BlockPlant)
+estimator, control/laws/estimator/stretch.py) gets the blocks' tables and the state (engine_block.BlockPlant)
 and takes them in one compiled call, up to where a limit would act; the step logic logs them alike.
 
 What the linear engine leaves out: large motion (rotations where the small-angle model stops
@@ -83,12 +83,9 @@ class LinearEngine:
 
     @classmethod
     def for_plant(cls, plant, lp: LinearPlant | None = None) -> "LinearEngine":
-        """The engine of an Exudyn plant, linearised by ``model.linear.linearize`` unless ``lp`` is given,
-        or of a :class:`~davi.model.linear_model.LinearModel`."""
+        """The engine of an Exudyn plant, linearised by ``model.linear.linearize`` unless ``lp`` is given
+        (a :class:`~davi.model.linear_model.LinearModel` makes its own: ``LinearModel.engine``)."""
         from .linear import linearize
-        from .linear_model import LinearModel
-        if isinstance(plant, LinearModel):
-            return plant.engine()
         return cls(lp if lp is not None else linearize(plant), plant.scenario.solver.step_size,
                    cls.rotations(plant))
 
@@ -100,10 +97,25 @@ class LinearEngine:
                  *(e[1] for e in plant.engines.values())]
         return np.array([plant.mbs.GetNodeODE2Index(nd) + i for nd in nodes for i in (3, 4, 5)])
 
-    def _hub_response(self, hub: np.ndarray):
+    @staticmethod
+    def hub_key(hub: np.ndarray) -> str:
+        """The key of a hub-load history (T, 6) in :attr:`hub_memo`."""
+        return hashlib.sha256(hub.tobytes()).hexdigest()
+
+    @property
+    def hub_memo(self):
+        """(:meth:`hub_key` of a hub load, its modal trajectory z, its rigid-body one x_r) that the next
+        run with that load reuses, or None; a study may set it from its cache (control/study_warmup.py)."""
+        return self._hub_cache
+
+    @hub_memo.setter
+    def hub_memo(self, memo) -> None:
+        self._hub_cache = memo
+
+    def hub_response(self, hub: np.ndarray):
         """The modal trajectory under the hub load alone; kept for the next run with the same load
         (a study's runs share it)."""
-        key = hashlib.sha256(hub.tobytes()).hexdigest()
+        key = self.hub_key(hub)
         if self._hub_cache is None or self._hub_cache[0] != key:
             self._hub_cache = (key, *self.sys.trajectory([(self.hub, hub)]))
         return self._hub_cache[1], self._hub_cache[2]
@@ -143,8 +155,7 @@ class LinearEngine:
                               (phi_r, gr1, self.act.Gr0, yr) if rigid else None) if self.block_steps else None
         # a controller's own compiled loop over several blocks (model.engine_block.BlockPlant), where it has one
         plant = BlockPlant(blocks, e_hub, n_ch, logic.amplifier) if blocks is not None else None
-        stretches = getattr(logic.controller, "stretches", None)
-        stretches = stretches(plant) if stretches is not None and plant is not None else None
+        stretches = logic.controller.stretches(plant) if plant is not None else None
 
         def signals_at(k):                       # the channels of the state at t_k
             signals = hub_rows[k] + dot(yc, v_rows[k])
@@ -222,7 +233,7 @@ class LinearEngine:
         n_steps = int(round(duration / self.h))
         t = np.arange(n_steps + 1) * self.h
         hub = logic.hub_load(t).reshape(-1, 6)
-        z_hub, r_hub = self._hub_response(hub)
+        z_hub, r_hub = self.hub_response(hub)
         with one_thread():                     # thousands of small products: a second BLAS thread only waits
             U, reached = self._loop(logic, t, hub, z_hub, r_hub)
         t, hub = t[:reached + 1], hub[:reached + 1]

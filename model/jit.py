@@ -2,7 +2,7 @@
 module, or just in time by numba where that cannot be built.
 
 The kernels are the per-block arithmetic of the linear engine (model/engine_block.py) and of the
-hub-load estimator (control/estimator_kernel.py): a few hundred small products per block, which
+hub-load estimator (control/laws/estimator/kernel.py): a few hundred small products per block, which
 as numpy calls cost more in the interpreter than in arithmetic. Each has a numpy counterpart that
 the tests hold it to (the single-step loops, which take the same steps one at a time).
 
@@ -55,20 +55,20 @@ _ROOT = Path(__file__).resolve().parent.parent
 
 
 def kernel_files() -> list[Path]:
-    """The source files of model/ and control/ that define a kernel."""
-    return [path for folder in ("model", "control") for path in sorted((_ROOT / folder).glob("*.py"))
+    """The source files of model/ and control/ (and their sub-packages) that define a kernel."""
+    return [path for folder in ("model", "control") for path in sorted((_ROOT / folder).rglob("*.py"))
             if b"@kernel(" in path.read_bytes()]
 
 
 def kernel_modules() -> list[str]:
     """The modules that define a kernel (``davi.model.state_space``, ...)."""
-    return [f"davi.{path.parent.name}.{path.stem}" for path in kernel_files()]
+    return ["davi." + ".".join(path.relative_to(_ROOT).with_suffix("").parts) for path in kernel_files()]
 
 
 def kernel_sources_digest() -> str:
     """A digest of every source file of davi's kernels and of the two files that compile them (this
     one and kernel_build.py). numba checks a cached kernel against its own file only, and a kernel
-    that calls kernels of other files (control/estimator_stretch.py) holds their compiled code too:
+    that calls kernels of other files (control/laws/estimator/stretch.py) holds their compiled code too:
     any kernel source that changes starts a new folder."""
     here = Path(__file__).resolve()
     digest = hashlib.sha256(here.read_bytes() + (here.parent / "kernel_build.py").read_bytes())

@@ -3,7 +3,7 @@
 A :class:`LinearModel` holds the linearised plant (``model.linear.linearize`` at the equilibrium),
 the indices of the rotation coordinates (the large-motion check), the equilibrium coordinates,
 the unit names and the plant facts every result's metadata carries
-(:func:`davi.model.simulate.plant_facts`). :func:`cached_linear_model` stores it as a cache entry
+(:func:`davi.model.plant_facts.plant_facts`). :func:`cached_linear_model` stores it as a cache entry
 (model/cache.py) keyed on every parameter table that makes the plant and on the sources of the
 modules that build and linearise it: a study's tasks load a few hundred kB of matrices instead
 of building the multibody model, meshing or loading the reduction, and solving the equilibrium.
@@ -34,7 +34,7 @@ class LinearModel:
     rotation_index: np.ndarray       # indices in q of every rotation coordinate (rigid bodies, fuselage frame)
     q0: np.ndarray | None            # (n,) coordinates of the equilibrium, None without one
     unit_names: tuple
-    facts: dict                      # plant facts of a result's metadata (simulate.plant_facts)
+    facts: dict                      # plant facts of a result's metadata (plant_facts.plant_facts)
 
     @property
     def sensors(self) -> list[str]:
@@ -45,7 +45,7 @@ class LinearModel:
         """The linear model of an Exudyn plant (linearised here unless ``lp`` is given)."""
         from .engine_linear import LinearEngine
         from .linear import linearize
-        from .simulate import plant_facts
+        from .plant_facts import plant_facts
         eq = plant.equilibrium
         return cls(plant.scenario, linearize(plant) if lp is None else lp, LinearEngine.rotations(plant),
                    None if eq is None else np.asarray(eq.q0, dtype=float), tuple(u.name for u in plant.units),

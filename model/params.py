@@ -17,6 +17,7 @@ from .params_base import (ParameterError, apply_layers, flag, from_table, intege
                           quantity, read_toml, text, to_table, vector)
 
 PLANT_FILES = ("fuselage.toml", "suspension.toml", "flight.toml", "loads.toml", "actuator.toml", "solver.toml")
+CONTROL_FILE = "control.toml"   # the controllers' tables: an override file's are read by the controllers' loader
 LOAD_FACTOR_RANGE = (0.0, 4.0)
 PRESETS = ("default", "coarse")
 
@@ -209,7 +210,7 @@ def load_scenario(preset: str = "default", overrides: Path | str | None = None,
         raise ParameterError(f"preset {preset!r} is not one of {list(PRESETS)}")
     table, origin = _plant_table(data)
     layers = preset_files(preset, data) + ([Path(overrides)] if overrides else [])
-    table, origin = apply_layers(table, origin, layers)
+    table, origin = apply_layers(table, origin, layers, skip=control_tables(data))
     _profile_duration_default(table, layers)
     if load_factor is not None:
         table = merge(table, {"flight": {"load_factor": load_factor}})
@@ -220,6 +221,12 @@ def load_scenario(preset: str = "default", overrides: Path | str | None = None,
         raise ParameterError(f"{data}: table [{missing[0]}] is missing (files: {', '.join(PLANT_FILES)})")
     values = {k: from_table(_type_of(k), table[k], origin[k], f"{k}.") for k in fields}
     return Scenario(**values, preset=preset)
+
+
+def control_tables(data: Path) -> tuple:
+    """The tables of the controllers' file (``data/control.toml``, and its named ``[controllers.NAME]``):
+    an override file may set them too; the controllers' loader reads them."""
+    return (*read_toml(Path(data) / CONTROL_FILE), "controllers")
 
 
 def _profile_duration_default(table: dict, layers) -> None:

@@ -218,17 +218,18 @@ def preset_files(preset: str, data: Path) -> list[Path]:
     return [path]
 
 
-def apply_layers(table: dict, origin: dict, files, only: str | None = None) -> tuple[dict, dict]:
+def apply_layers(table: dict, origin: dict, files, only: str | None = None, skip=()) -> tuple[dict, dict]:
     """Merge each TOML file of ``files`` into ``table`` in order (a preset, then an override file):
-    its tables must exist in ``table``; ``origin`` (table -> file) records the last file per table.
-    With ``only``, just that table of each file is used."""
+    its tables must exist in ``table`` or be one of ``skip`` (another loader's, left out here);
+    ``origin`` (table -> file) records the last file per table. With ``only``, just that table of
+    each file is used."""
     for path in files:
-        part = read_toml(path)
+        part = {k: v for k, v in read_toml(path).items() if k not in skip}
         if only is not None:
             part = {only: part[only]} if only in part else {}
         for k in part:
             if k not in table:
-                raise ParameterError(f"{path}: unknown table [{k}] (allowed: {', '.join(table)})")
+                raise ParameterError(f"{path}: unknown table [{k}] (allowed: {', '.join([*table, *skip])})")
             origin[k] = path
         table = merge(table, part)
     return table, origin

@@ -1,217 +1,51 @@
-"""Closed-loop time stepping: the Exudyn engine (generalized-alpha with a pre-step hook), and
-:func:`simulate`, which runs either engine ("exudyn" or "linear", model/engine_linear.py).
-
-The hook is where plant and controller meet. Exudyn calls it with t = end of the coming step
-while the sensors still hold the previous step: it reads the controller's channels and lets the
-shared step logic (model/step_logic.py) produce the hub load and the actuator forces, which it
-writes (both held at their end-of-step values, consistent with the implicit integrator).
+"""Closed-loop time stepping with any engine of the registry (model/engines.py: "exudyn", the
+multibody model, model/engine_exudyn.py; "linear", the plant linearised and stepped exactly,
+model/engine_linear.py): :func:`simulate`. The step logic both share is model/step_logic.py.
 """
 from __future__ import annotations
 
-import time as wall
-from typing import TYPE_CHECKING, Sequence
+from typing import Sequence
 
-import numpy as np
-
-from . import interrupt
 from .actuator import CurrentAmplifier
-from .channels import parse_channel  # noqa: F401 (re-exported)
-from .exu import is_fast
+from .channels import parse_channel
+from .engines import PlantChange, engine_info
 from .loads import RotorLoad
-from .provenance import record_provenance
-from .travel import installed_travel, reset_contacts, run_statistics, travel_facts
-from .engines import check_engine
+from .plant_facts import plant_facts  # noqa: F401 (re-exported)
+from .run_meta import plant_view, run_meta  # noqa: F401 (re-exported)
 from .step_logic import (ACC_LIMIT, Controller, Progress, SimulationError, StepLogic,  # noqa: F401 (re-exported)
-                         assemble_result, finish, second_moment)
-
-if TYPE_CHECKING:
-    from .build import Plant
-
-
-def channel_reader(plant: Plant, channels: Sequence[str]):
-    """A function () -> (E,) reading the named channels from Exudyn's current sensor values."""
-    get = plant.mbs.GetSensorValues
-    units = {u.name: u for u in plant.units}
-    static = _static_strut_forces(plant)
-    plan = []
-    for ch in channels:
-        kind, name, axis = parse_channel(ch, plant.fuselage.sensors)
-        if kind == "strut":     # tension +, the dynamic part about the equilibrium (ForceLocal z is compression +)
-            plan.append((units[name].strut_force, axis, -1.0, static[[u.name for u in plant.units].index(name)]))
-        else:                   # accelerations are zero at the equilibrium
-            plan.append((plant.fuselage.sensors[name], axis, 1.0, 0.0))
-    return lambda: np.array([sign * get(s)[i] - offset for s, i, sign, offset in plan])
-
-
-def _coil_velocity_reader(plant: Plant):
-    """A function () -> (4,) coil relative velocities [m/s] (bob minus MGB bracket, vertical) from the sensors."""
-    get = plant.mbs.GetSensorValues
-    pairs = [(u.velocity_bob, u.velocity_mgb) for u in plant.units]
-    return lambda: np.array([get(b)[2] - get(m)[2] for b, m in pairs])
-
-
-def _static_strut_forces(plant: Plant) -> np.ndarray:
-    """(4,) static strut tensions [N] at the plant's equilibrium (zero unloaded)."""
-    eq = plant.equilibrium
-    return np.zeros(len(plant.units)) if eq is None else np.asarray(eq.strut_force_n, dtype=float)
-
-
-def _settings(plant: Plant, duration: float):
-    """Exudyn's settings for ``duration`` physical seconds: its own time runs ``time_warp()`` times faster."""
-    exu, p = plant.exu, plant.scenario.solver
-    s = exu.SimulationSettings()
-    s.timeIntegration.numberOfSteps = int(round(duration / p.step_size))
-    s.timeIntegration.endTime = duration * p.time_warp()
-    s.timeIntegration.verboseMode = 0
-    s.timeIntegration.generalizedAlpha.spectralRadius = p.spectral_radius
-    s.timeIntegration.newton.relativeTolerance = p.newton_tolerance
-    s.timeIntegration.newton.absoluteTolerance = p.newton_absolute_tolerance
-    s.timeIntegration.newton.useModifiedNewton = p.modified_newton
-    s.solution.file.write = False
-    s.solution.sensors.writePeriod = p.step_size * p.time_warp() * p.store_every
-    s.show.statistics = False
-    s.show.computationTime = False
-    return s
-
-
-def _stored(plant: Plant, sensor) -> np.ndarray:
-    return np.asarray(plant.mbs.GetSensorStoredData(sensor))
-
-
-def _coordinates(plant: Plant, n_rows: int) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q̈) histories (T, n) assembled from the per-node coordinate sensors."""
-    n = plant.mbs.systemData.ODE2Size()
-    q, qdd = np.zeros((n_rows, n)), np.zeros((n_rows, n))
-    for node, s_pos, s_acc in plant.coordinate_sensors:
-        start = plant.mbs.GetNodeODE2Index(node)
-        pos, acc = _stored(plant, s_pos)[:n_rows, 1:], _stored(plant, s_acc)[:n_rows, 1:]
-        q[:, start:start + pos.shape[1]] = pos
-        qdd[:, start:start + acc.shape[1]] = acc
-    return q, qdd
-
-
-def _exudyn_outputs(plant: Plant) -> dict:
-    """Exudyn's stored sensor data as the arrays of a result (physical time, accelerations, struts, stroke,
-    q, q̈). Values are taken as they are: with the time warp the trapezoidal steady state at the pre-warp
-    frequency is the continuous one, velocities and accelerations included."""
-    names = list(plant.fuselage.sensors)
-    acc = [_stored(plant, plant.fuselage.sensors[k]) for k in names]
-    rows = min(len(a) for a in acc)
-    strut = np.stack([-_stored(plant, u.strut_force)[:rows, 3] for u in plant.units], axis=1) - _static_strut_forces(plant)
-    vel = np.stack([_stored(plant, u.velocity_bob)[:rows, 3] - _stored(plant, u.velocity_mgb)[:rows, 3]
-                    for u in plant.units], axis=1)
-    q, qdd = _coordinates(plant, rows)
-    travel = np.stack([_stored(plant, u.stop_sensor)[:rows, 1] for u in plant.units], axis=1) \
-        - plant.installed.installed_m
-    return {"time": acc[0][:rows, 0] / plant.scenario.solver.time_warp(), "sensor_names": names, "travel": travel,
-            "sensor_acc": np.stack([a[:rows, 1:4] for a in acc], axis=1), "strut_force": strut,
-            "actuator_velocity": vel, "q": q, "qdd_second_moment": second_moment(qdd)}
-
-
-def plant_facts(plant: Plant) -> dict:
-    """The plant's part of the metadata every result carries."""
-    return {"mesh_hash": plant.reduced.cache_key, "n_coordinates": plant.mbs.systemData.ODE2Size(),
-            "n_fuselage_vertices": int(len(np.unique(plant.reduced.surface_faces))),
-            "static_strut_force_n": _static_strut_forces(plant).tolist(),
-            "installed_travel": travel_facts(plant.installed)}
-
-
-def _plant_view(plant) -> tuple[list, list, np.ndarray | None, dict]:
-    """(sensor names, unit names, equilibrium coordinates or None, plant facts) of a Plant or of a
-    :class:`~davi.model.linear_model.LinearModel` (the linear engine without Exudyn)."""
-    from .linear_model import LinearModel
-    if isinstance(plant, LinearModel):
-        return plant.sensors, list(plant.unit_names), plant.q0, plant.facts
-    eq = plant.equilibrium
-    return (list(plant.fuselage.sensors), [u.name for u in plant.units], None if eq is None else eq.q0,
-            plant_facts(plant))
-
-
-def run_meta(plant, label: str, duration: float, engine: str, wall_time_s: float) -> dict:
-    """The metadata every result carries, whichever engine made it (``plant``: a Plant or a LinearModel)."""
-    sc = plant.scenario
-    facts = _plant_view(plant)[3]
-    meta = {"label": label, "preset": sc.preset, "mesh_hash": facts["mesh_hash"], "engine": engine,
-            "n_coordinates": facts["n_coordinates"], "n_fuselage_vertices": facts["n_fuselage_vertices"],
-            "wall_time_s": wall_time_s, "duration_s": duration, "step_size_s": sc.solver.step_size,
-            "load_case": sc.rotor_load.case, "status": "completed", "load_factor": float(sc.flight.load_factor),
-            "static_strut_force_n": facts["static_strut_force_n"]}
-    return record_provenance(meta, sc)          # code_version, parameters_hash, plant_hash
-
-
-def _simulate_exudyn(plant: Plant, logic: StepLogic, duration: float, label: str) -> dict:
-    """Integrate with Exudyn, the step logic in the pre-step hook; returns the result's arrays and meta.
-    Exudyn's time t is the physical time t / warp (``solver.time_warp()``, 1 without pre-warp): the hook
-    maps it before the load, the controller and the logs see it."""
-    mbs, set_load = plant.mbs, plant.mbs.SetLoadParameter
-    warp = plant.scenario.solver.time_warp()
-    read = channel_reader(plant, logic.channels) if logic.controller is not None else None
-    coil_velocity = _coil_velocity_reader(plant)
-    zero = [0.0, 0.0, 0.0]
-
-    def hook(mbs_, t):
-        t = t / warp
-        f_hub = logic.hub_load(t)
-        set_load(plant.hub_force, "loadVector", [f_hub[0], f_hub[1], f_hub[2]])
-        set_load(plant.hub_torque, "loadVector", [f_hub[3], f_hub[4], f_hub[5]])
-        forces = logic.control(t, read(), coil_velocity()) if read is not None else logic.control(t, None)
-        if forces is None:
-            return not logic.stop
-        for u, f in zip(plant.units, forces):
-            set_load(u.load_bob, "loadVector", [0.0, 0.0, float(f)])
-            set_load(u.load_mgb, "loadVector", [0.0, 0.0, -float(f)])
-        return True
-
-    # every load starts from its t = 0 value: Exudyn computes the initial accelerations with the
-    # loads as they are now, which after an earlier run on this plant would be that run's last ones
-    f0 = logic.hub_load(0.0)
-    set_load(plant.hub_force, "loadVector", list(f0[:3])), set_load(plant.hub_torque, "loadVector", list(f0[3:]))
-    for u in plant.units:
-        set_load(u.load_bob, "loadVector", zero), set_load(u.load_mgb, "loadVector", zero)
-    reset_contacts(plant)
-    mbs.SetPreStepUserFunction(hook)
-    start = wall.perf_counter()
-    try:
-        with interrupt.deferred():
-            mbs.SolveDynamic(_settings(plant, duration))
-    except Exception as exc:   # exudyn.SolverError or a failure inside the hook
-        logic.stop.append(f"Exudyn stopped: {exc}")
-    finally:
-        mbs.SetPreStepUserFunction(0)
-    elapsed = wall.perf_counter() - start
-    out = _exudyn_outputs(plant)
-    if read is not None and len(out["time"]):
-        logic.last_signals(float(out["time"][-1]), read())
-    meta = run_meta(plant, label, duration, "exudyn", elapsed)
-    meta["exudyn_build"] = "fast" if is_fast(plant.exu) else "normal"
-    meta["exudyn_step_s"] = plant.scenario.solver.step_size * warp
-    return {**out, "meta": meta}
+                         assemble_result, finish)
+from .travel import installed_travel, run_statistics
 
 
 def simulate(plant, controller: Controller | None = None, duration: float | None = None,
              label: str = "passive", progress: bool | str | None = None, engine: str = "exudyn",
-             linear_model=None):
+             linear_model=None, plant_changes: Sequence[PlantChange] = ()):
     """Run the plant until ``duration`` [s] (default: the load case's duration; at most that: stopping
     early does not change the load case) with ``controller`` (None: passive).
 
-    ``engine``: "exudyn" (the multibody model) or "linear" (the plant linearised by
-    ``model.linear.linearize`` and stepped exactly, see model/engine_linear.py; ``linear_model``
-    may pass its :class:`~davi.model.engine_linear.LinearEngine` to reuse between runs).
-    ``plant``: a Plant, or for the linear engine a :class:`~davi.model.linear_model.LinearModel`
+    ``engine``: a name of the registry (model/engines.py), e.g. "exudyn" (the multibody model) or
+    "linear" (the plant linearised by ``model.linear.linearize`` and stepped exactly, see
+    model/engine_linear.py); ``linear_model``: what the engine reuses between runs (the linear
+    engine's :class:`~davi.model.engine_linear.LinearEngine`), or None.
+    ``plant``: a Plant, or for an engine on linear plants a :class:`~davi.model.linear_model.LinearModel`
     (no Exudyn model needed).
     ``progress``: True (bar on a terminal), "lines" (a line per 10 %, for parallel jobs), False,
     or None (``solver.progress``).
+    ``plant_changes``: the plant from a time on (:class:`~davi.model.engines.PlantChange`), for an
+    engine that ``supports_plant_change``.
 
     Raises :class:`SimulationError` (with the partial result) when the engine fails, the controller
     raises, or an accelerometer becomes non-finite or exceeds ``ACC_LIMIT``.
     """
-    check_engine(engine)
+    info = engine_info(engine)
+    if plant_changes and not info.supports_plant_change:
+        raise ValueError(f"{label}: the {engine} engine does not change its plant mid-run")
     sc = plant.scenario
     duration = sc.rotor_load.duration if duration is None else duration
     if not 0.0 < duration <= sc.rotor_load.duration:
         raise ValueError(f"{label}: the run must stop within the load case: stop at {duration:g} s, "
                          f"allowed (0, {sc.rotor_load.duration:g}] s (rotor_load.duration)")
-    sensors, unit_names, q0, facts = _plant_view(plant)
+    sensors, unit_names, _, facts = plant_view(plant)
     installed = installed_travel(facts.get("installed_travel"))
     channels = list(controller.channels) if controller is not None else []
     for ch in channels:                       # unknown channels fail before the run
@@ -219,21 +53,8 @@ def simulate(plant, controller: Controller | None = None, duration: float | None
     bar = Progress(label, duration, sc.solver.progress if progress is None else progress)
     amplifier = CurrentAmplifier(sc.actuator, sc.solver.step_size, len(unit_names)) if controller is not None else None
     logic = StepLogic(RotorLoad(sc.rotor_load), controller, len(unit_names), sc.solver.step_size, bar, amplifier)
-    if engine == "exudyn":
-        from .build import Plant        # (the linear engine's runs need neither it nor scipy, which it imports)
-        if not isinstance(plant, Plant):
-            raise TypeError("the Exudyn engine needs the Plant of model.build, not a linear model")
-        out = _simulate_exudyn(plant, logic, duration, label)
-    else:
-        from .engine_linear import LinearEngine
-        model = linear_model if linear_model is not None else LinearEngine.for_plant(plant)
-        with interrupt.deferred():
-            out = model.run(logic, duration)
-        out["travel"] = out.pop("stroke") + installed.static_offset_m
-        if q0 is not None:                     # the linear engine steps the motion about the equilibrium
-            out["q"] = out["q"] + np.asarray(q0, dtype=out["q"].dtype)
-        out["meta"] = {**run_meta(plant, label, duration, "linear", out.pop("wall_time_s")), **out["meta"]}
-    stats = run_statistics(unit_names, out.pop("travel"), installed, amplifier, engine)
+    out = info.load()(linear_model).run(plant, logic, duration, label, plant_changes)
+    stats = run_statistics(unit_names, out.pop("travel"), installed, amplifier, engine, info.stops)
     out["meta"]["warnings"] = out["meta"].get("warnings", []) + stats.pop("warnings")
     out["meta"].update(stats)
     res = assemble_result(logic, sc.actuator, out["time"], out["sensor_names"], out["sensor_acc"],

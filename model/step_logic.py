@@ -14,7 +14,7 @@ import dataclasses
 import math
 import sys
 import time as wall
-from typing import Protocol, Sequence
+from typing import Callable, Protocol, Sequence
 
 import numpy as np
 
@@ -26,14 +26,68 @@ ACC_LIMIT = 1.0e4      # m/s², an accelerometer beyond this means the run diver
 
 
 class Controller(Protocol):
-    """What the plant needs from a controller."""
+    """Everything an engine may call on a controller. :class:`ControllerBase` gives each method but
+    :meth:`update` a documented default, so a law implements only what it offers.
+
+    Per step (both engines): :meth:`update`. After the run: :meth:`state_history`. Blocks of steps
+    (the linear engine, model/engine_block.py): :meth:`plannable`, then :meth:`commands_ahead` for
+    the next steps' commands without their signals, then :meth:`read_ahead` with those signals.
+    Stretches (the linear engine): :meth:`stretches`, the controller's own loop over many blocks
+    ("advance N samples ahead")."""
     channels: Sequence[str]   # "point:axis" accelerometer channels (axis x|y|z, default z) or "strut_FR".. force
 
     def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
         """signals: (E,) channel values at the previous step -> (4,) actuator forces [N] for FR FL RR RL."""
 
     def state_history(self) -> tuple[np.ndarray, np.ndarray]:
-        """Optional: (times (K,), states (K, m)) to keep in the result, e.g. adaptive weights."""
+        """(times (K,), states (K, m)) to keep in the result, e.g. adaptive weights."""
+
+    def plannable(self) -> bool:
+        """Whether :meth:`commands_ahead` may give two or more steps now (asked before each block)."""
+
+    def commands_ahead(self, t, phase, frequency_hz) -> np.ndarray | None:
+        """(P, 4) the commands of the next P <= len(t) steps ending at the times ``t`` (true rotor
+        ``phase`` and bΩ at each), when they do not depend on those steps' signals; None: step one
+        by one with :meth:`update`."""
+
+    def read_ahead(self, signals: np.ndarray) -> None:
+        """The signals (P', E) read by the first P' steps of the last :meth:`commands_ahead`, and by
+        the step after them when P + 1 rows are given (the controller may update on them)."""
+
+    def stretches(self, plant) -> Callable | None:
+        """A runner ``(first, limit, grid) -> Stretch | None`` that advances many samples at once on the
+        linear engine's ``plant`` (model.engine_block.BlockPlant: the blocks' tables and the state),
+        or None (no such loop for this configuration)."""
+
+
+class ControllerBase:
+    """The defaults of :class:`Controller`: no history, no blocks, no stretches. A controller that
+    derives from it implements :meth:`update` and sets ``channels``; it overrides a block method only
+    when it can command steps ahead."""
+    channels: Sequence[str] = ()
+
+    def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
+        raise NotImplementedError(f"{type(self).__name__}.update")
+
+    def state_history(self) -> tuple[np.ndarray, np.ndarray]:
+        """No recorded state: empty (0,) times and (0, 0) states, as a result without a controller."""
+        return np.zeros(0), np.zeros((0, 0))
+
+    def plannable(self) -> bool:
+        """False: every step goes through :meth:`update`."""
+        return False
+
+    def commands_ahead(self, t, phase, frequency_hz) -> np.ndarray | None:
+        """None: no commands ahead."""
+        return None
+
+    def read_ahead(self, signals: np.ndarray) -> None:
+        """Never called without :meth:`commands_ahead`; a controller that plans overrides it."""
+        raise NotImplementedError(f"{type(self).__name__} gives no commands ahead")
+
+    def stretches(self, plant) -> Callable | None:
+        """None: no loop of its own."""
+        return None
 
 
 class SimulationError(RuntimeError):
@@ -157,17 +211,16 @@ class StepLogic:
     # ------------------------------------------------------------------ blocks (the linear engine)
     def plan(self, k: int, limit: int) -> np.ndarray | None:
         """The commanded forces (P, n) of the P steps ending at the grid times k .. k + P - 1 (2 <= P <= limit)
-        when the controller can give them without those steps' signals (its ``commands_ahead``: e.g. the
+        when the controller can give them without those steps' signals (:meth:`Controller.commands_ahead`: e.g. the
         hub-load estimator between two updates); None: step one by one (:meth:`control_at`), or stop
         when :attr:`stop` says why. The signals follow with :meth:`take_block` or :meth:`take_planned`
         and :meth:`end_block`, in this order."""
-        ahead = getattr(self.controller, "commands_ahead", None)
-        if ahead is None or limit < 2 or not self.controller.plannable() or interrupt.requested() is not None:
+        if limit < 2 or not self.controller.plannable() or interrupt.requested() is not None:
             return None
         t, phase, freq = (g[k:k + limit] for g in self._grid)
         self.bar.update(t[0])
         try:
-            commands = ahead(t, phase, freq)
+            commands = self.controller.commands_ahead(t, phase, freq)
             if commands is None or len(commands) < 1:
                 return None
             commands = np.asarray(commands, dtype=float)
@@ -337,7 +390,7 @@ def finish(res: SimulationResult, logic: StepLogic, label: str, duration: float)
     """Controller history into the result, divergence check, status; raises :class:`SimulationError`
     (with the partial result) when the run stopped early or diverged."""
     controller, stop = logic.controller, logic.stop
-    if hasattr(controller, "state_history"):
+    if controller is not None:
         res.controller_time, res.controller_state = controller.state_history()
     t_bad = _first_bad_time(res)
     if t_bad is not None and not stop:

@@ -114,10 +114,12 @@ def contact_count(travel: np.ndarray, clearance: float) -> np.ndarray:
     return np.sum(inside[:-1] & ~inside[1:], axis=0) + (~inside[0]).astype(int)
 
 
-def run_statistics(names, travel: np.ndarray | None, info: InstalledTravel | None, amplifier, engine: str) -> dict:
+def run_statistics(names, travel: np.ndarray | None, info: InstalledTravel | None, amplifier, engine: str,
+                   stops: bool) -> dict:
     """The result's ``saturation_fraction``, ``stop_hits``, ``peak_stroke_m`` {FR..RL} and warnings.
 
-    ``travel`` (T, 4): each unit's travel from its installed (1 g) position over the run.
+    ``travel`` (T, 4): each unit's travel from its installed (1 g) position over the run; ``stops``:
+    whether ``engine`` models the arm stops (a warning when the travel passes them otherwise).
     """
     names = list(names)
     sat = amplifier.saturation_fraction() if amplifier is not None else np.zeros(len(names))
@@ -130,10 +132,10 @@ def run_statistics(names, travel: np.ndarray | None, info: InstalledTravel | Non
     meta["stop_hits"] = dict(zip(names, map(int, hits)))
     meta.update(info.as_dict(names))
     over = [k for k, p in zip(names, peak) if p >= info.clearance_m]
-    if over and engine == "linear":
+    if over and not stops:
         meta["warnings"].append(
             f"stops: the travel of {', '.join(over)} reaches {peak.max() * 1e3:.2f} mm from the installed position, "
-            f"beyond the stop clearance {info.clearance_m * 1e3:.1f} mm; the linear engine has no stops, so this run "
+            f"beyond the stop clearance {info.clearance_m * 1e3:.1f} mm; the {engine} engine has no stops, so this run "
             "is not what the aircraft does: use --engine exudyn")
     over_stroke = [k for k, p in zip(names, peak) if p > info.stroke_m]
     if over_stroke:

@@ -1,4 +1,4 @@
-"""Block stepping of the linear engine (model/engine_block.py, control/estimator_block.py) against the
+"""Block stepping of the linear engine (model/engine_block.py, control/laws/estimator/block.py) against the
 same runs taken one step at a time: the closed forms against their recursions, whole runs (the
 hub-load estimator between its updates, the off stretch before a switch-on), the amplifier's
 limits (the block falls back to single steps) and a run that diverges inside a block."""

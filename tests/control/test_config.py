@@ -9,7 +9,7 @@ import re
 import pytest
 
 from davi.control.config import CONTROLLER_IDS, ControllerConfig, controller_config, load_control
-from davi.control.secondary_path import expand_channels
+from davi.control.laws.common.secondary_path import expand_channels
 from davi.model.params_base import ParameterError
 from davi.model.paths import data_dir
 

@@ -1,9 +1,9 @@
-"""The estimator's compiled update kernels (control/estimator_kernel.py) against numpy written out
-from the equations of control/load_estimator.py. (The block read is held to the single-step loop
+"""The estimator's compiled update kernels (control/laws/estimator/kernel.py) against numpy written out
+from the equations of control/laws/estimator/load_estimator.py. (The block read is held to the single-step loop
 in tests/control/test_block_steps.py.)"""
 import numpy as np
 
-from davi.control.estimator_kernel import normal_equations, relaxed_command, tonal_commands
+from davi.control.laws.estimator.kernel import normal_equations, relaxed_command, tonal_commands
 
 
 def test_normal_equations_are_the_regularised_least_squares():

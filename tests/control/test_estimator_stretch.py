@@ -1,4 +1,4 @@
-"""The compiled stretches between tachometer pulses (control/estimator_stretch.py) against the same
+"""The compiled stretches between tachometer pulses (control/laws/estimator/stretch.py) against the same
 runs in the linear engine's Python block loop: the same numbers to round-off, most steps taken in
 stretches, the amplifier's limits (the block where one acts goes back to the Python path) and a
 run whose estimate passes its bound inside a stretch (the same stop, at the same time)."""
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from davi.control.config import load_control
-from davi.control.estimator_adapter import EstimatorController
-from davi.control.estimator_stretch import eligible
-from davi.control.load_estimator import LoadEstimator
+from davi.control.laws.estimator.controller import EstimatorController
+from davi.control.laws.estimator.stretch import eligible
+from davi.control.laws.estimator.load_estimator import LoadEstimator
 from davi.control.runs import make_controller
 from davi.model.engine_linear import LinearEngine
 from davi.model.simulate import simulate
@@ -91,7 +91,7 @@ def test_a_bound_passed_in_a_stretch_stops_as_the_python_path(coarse_plant, coar
 
     def make():
         ctl = make_controller(coarse_linear, sc, load_control(), "3")
-        ctl.fxlms.max_source = 1e3
+        ctl.law.max_source = 1e3
         return ctl
 
     off, on, share, in_stretch = _with_and_without(plant, engine, make, monkeypatch)
@@ -125,14 +125,14 @@ def test_an_update_without_cholesky_is_finished_as_the_python_path(coarse_plant,
     original = LoadEstimator.finish_update
 
     def counted(self, *args):
-        finished.append((args[-1], sys._getframe(1).f_globals["__name__"] == "davi.control.estimator_stretch"))
+        finished.append((args[-1], sys._getframe(1).f_globals["__name__"] == "davi.control.laws.estimator.stretch"))
         return original(self, *args)
 
     monkeypatch.setattr(LoadEstimator, "finish_update", counted)
 
     def make():
         ctl = make_controller(coarse_linear, sc, load_control(), "3")
-        ctl.fxlms.source_reg = -0.5
+        ctl.law.source_reg = -0.5
         return ctl
 
     off, on, share, _ = _with_and_without(plant, engine, make, monkeypatch)

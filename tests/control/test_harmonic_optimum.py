@@ -188,7 +188,7 @@ def test_constrained_optimum_reduces_to_known_cases():
 
 def test_amplitude_sum_projection_is_the_weighted_nearest_point():
     """Against a brute-force search over the magnitudes (directions kept) on a fine grid."""
-    from davi.control.fxlms_harmonics import project_amplitude_sum
+    from davi.control.laws.fxlms.harmonics import project_amplitude_sum
     Y = np.array([[3 + 4j, 1.0, 0.1], [1j, 2.0, 0.1]])
     w = np.array([1.0, 4.0])
     P = project_amplitude_sum(Y, 2.0, w)

@@ -1,4 +1,4 @@
-"""The hub-load estimator (control/load_estimator.py) on a synthetic two-mass plant stepped exactly.
+"""The hub-load estimator (control/laws/estimator/load_estimator.py) on a synthetic two-mass plant stepped exactly.
 
 The plant is the model itself (model/state_space.py's modal form, written out here step by step), so
 with the true path the regression is exact: the estimate must find the load, whatever the command
@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from davi.control.load_estimator import LoadEstimator, UnitResponseModel
+from davi.control.laws.estimator.load_estimator import LoadEstimator, UnitResponseModel
 from davi.model.state_space import ModalSystem
 
 H_STEP, F_HZ = 1e-3, 17.0

@@ -19,12 +19,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from davi.control.adapter import FxlmsController
+from davi.control.laws.common.sampled import FxlmsController
 from davi.control.config import load_control
-from davi.control.fxlms import leak_effort_weight
+from davi.control.laws.fxlms.lms import leak_effort_weight
 from davi.control.harmonic_optimum import optimal_harmonic_control
 from davi.control.runs import RunSpec, make_controller, run_one
-from davi.control.secondary_path import SecondaryPath, channel_response, expand_channels
+from davi.control.laws.common.secondary_path import SecondaryPath, channel_response, expand_channels
 from davi.control.tone import tone_figures
 from davi.model.checks import fit_harmonic
 from davi.model.loads import RotorLoad
@@ -156,7 +156,7 @@ def test_seats_forces_match_minimum_norm_optimum(seats_run, coarse_linear):
     d, G = disturbance_and_path(coarse_linear, plant, ctrl.channels)
     opt = optimal_harmonic_control(G, d)
     assert opt.total_attenuation_db < -100          # exact cancellation
-    u = ctrl.fxlms.amplitudes[0]
+    u = ctrl.law.amplitudes[0]
     assert np.linalg.norm(u - opt.u) / np.linalg.norm(opt.u) < 0.10
     assert np.allclose(np.abs(u), np.abs(opt.u), rtol=0.10, atol=0.05 * np.abs(opt.u).max())
 
@@ -174,7 +174,7 @@ def test_hook_records_weights_and_channels(seats_run, coarse_plant):
     assert res.error_signals.shape == (len(res.time), 2)
     assert res.meta["status"] == "completed"
     # the recorded weights end at the controller's final state
-    assert np.allclose(res.controller_state[-1], ctrl.fxlms.weights.ravel())
+    assert np.allclose(res.controller_state[-1], ctrl.law.weights.ravel())
     # actuator force is off before switch-on and on after
     assert np.all(res.actuator_force[res.time < SWITCH_ON - 0.01] == 0.0)
     assert np.abs(res.actuator_force[res.time > SWITCH_ON + 1.0]).max() > 1.0
@@ -202,7 +202,7 @@ def test_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linea
     assert len(ctrl.channels) == (len(coarse_linear.sensor_names) if cid == "6" else 2)
     res = simulate(plant, ctrl, duration=GLOBAL_DURATION, label=f"controller_{cid}", progress=False)
     d, G = disturbance_and_path(coarse_linear, plant, ctrl.channels)
-    beta = leak_effort_weight(ctrl.fxlms.effective_mus(ctrl.s_hats(TONE_HZ))[0], GLOBAL_LEAK)
+    beta = leak_effort_weight(ctrl.law.effective_mus(ctrl.s_hats(TONE_HZ))[0], GLOBAL_LEAK)
     bound = optimal_harmonic_control(G, d, effort_weight=beta)
     unregularised = optimal_harmonic_control(G, d)
     e = harmonic_error(res)
@@ -212,7 +212,7 @@ def test_controller_reaches_the_effort_weighted_bound(coarse_plant, coarse_linea
           f"bΩ -20 dB after {tone_figures(res, SWITCH_ON)['time_to_20db_s']} s")
     assert bound.total_attenuation_db < -3.0                 # a real reduction, not a trivial bound
     assert abs(measured_db - bound.total_attenuation_db) < 1.0
-    u = ctrl.fxlms.amplitudes[0]
+    u = ctrl.law.amplitudes[0]
     assert np.linalg.norm(u - bound.u) / np.linalg.norm(bound.u) < 0.10
     # the tolerances discriminate: the bounds of half and twice the leak's effort weight are each
     # more than 1 dB and 10 % away (measured 1.9-2.9 dB, 29-58 %), and the unregularised one farther

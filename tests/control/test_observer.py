@@ -1,4 +1,4 @@
-"""The hub-load observer (control/observer.py) on a synthetic quasi-static tonal plant, and its settings.
+"""The hub-load observer (control/laws/observer/phasor.py) on a synthetic quasi-static tonal plant, and its settings.
 
 Plant: e_k = Re((P F - S Y) e^{j phi_k}), 32 samples per period (the block demodulation is exact), the
 observer given Ŝ = c S with c = gamma e^{j theta}. The module docstring predicts the residual phasor
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from davi.control.config import controller_algorithm, load_control
-from davi.control.observer import PhasorObserver
+from davi.control.laws.observer.phasor import PhasorObserver
 from davi.model.params_base import ParameterError
 from davi.model.paths import data_dir
 

@@ -84,8 +84,8 @@ def test_bad_operating_input_fails_before_building(extra, pattern, tmp_path, cap
 
 @pytest.mark.slow
 def test_harmonic_not_tabulated(coarse_linear):
-    from davi.control.adapter import FxlmsController
-    from davi.control.secondary_path import SecondaryPath
+    from davi.control.laws.common.sampled import FxlmsController
+    from davi.control.laws.common.secondary_path import SecondaryPath
     path = SecondaryPath(coarse_linear, ["pilot_seat:z"], (14.0, 20.0), 25, harmonics=(1,))
     with pytest.raises(ValueError, match=r"harmonic 2 is not tabulated in the secondary path \(tabulated: \[1\]; "
                                          r"control\.toml fxlms\.harmonics\)"):
@@ -160,11 +160,11 @@ def test_two_harmonics_in_the_loop(coarse_plant, coarse_linear):
     assert ctrl.m == 4 and ctrl.harmonics == (1, 2)
     res = simulate(plant, ctrl, duration=duration, label="two harmonics", progress=False)
     db1, db2 = harmonic_db(res, 1), harmonic_db(res, 2)
-    Y = ctrl.fxlms.amplitudes
+    Y = ctrl.law.amplitudes
     print(f"two harmonics: bΩ {db1:+.1f} dB, 2bΩ {db2:+.1f} dB; |Y1| {np.abs(Y[0]).round(1)} N, |Y2| {np.abs(Y[1]).round(1)} N")
     assert db1 < -10.0 and db2 < -10.0
     assert np.all(np.abs(Y[1]) > 0.1)                                # the 2bΩ core really acts
-    assert np.all(np.abs(Y).sum(axis=0) <= ctrl.fxlms.force_limit)
+    assert np.all(np.abs(Y).sum(axis=0) <= ctrl.law.force_limit)
     assert res.controller_state.shape[1] == 16                        # 2 weights x 4 actuators x 2 harmonics
 
 

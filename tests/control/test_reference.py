@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from davi.control.reference import (ExactReference, PulseTimingEstimator, Tachometer, TachometerReference,
+from davi.control.laws.common.reference import (ExactReference, PulseTimingEstimator, Tachometer, TachometerReference,
                                     phase_error_bound)
 from davi.model.loads import RotorLoad
 from davi.model.params import load_scenario

@@ -1,7 +1,7 @@
 """The robustness study's runaway criterion and path figures on a synthetic quasi-static plant.
 
 The plant is the tone's phasor map e = Re((D - S Y) e^{jφ}) (2 sensors, 2 actuators, S well conditioned), the
-controller the seed's normalised FXLMS (control/fxlms.py) with the force limit, its Ŝ = S e^{jθ}:
+controller the seed's normalised FXLMS (control/laws/fxlms/lms.py) with the force limit, its Ŝ = S e^{jθ}:
 θ = 60° converges, θ = 120° runs away onto the limit above passive (no divergence stop), and a
 disturbance that needs more than the limit gives a force-limited run that is not a runaway.
 """
@@ -12,7 +12,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from davi.control.fxlms import Fxlms, mu_for_time_constant
+from davi.control.laws.fxlms.lms import Fxlms, mu_for_time_constant
 from davi.control.robustness_metrics import blocks, largest_growth, path_figures, runaway_parts
 
 F_HZ, N, LIMIT = 17.0, 50, 400.0              # tone, samples per period, force limit [N]

@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from davi.control.adapter import FxlmsController, path_error_factor, samples_per_step, sampling_factor
+from davi.control.laws.common.sampled import FxlmsController, path_error_factor, samples_per_step, sampling_factor
 from davi.control.harmonic_optimum import optimal_harmonic_control
-from davi.control.secondary_path import SecondaryPath
+from davi.control.laws.common.secondary_path import SecondaryPath
 
 H = 1e-4
 F = 40.0
@@ -86,7 +86,7 @@ def test_sampled_controller_converges_to_the_optimum_through_hold_and_delays(m, 
     assert len(changes) > 0.9 * len(forces) / m and np.all(changes % m == 0)
     opt = optimal_harmonic_control(-response(B, F), D)
     k_plant = sampling_factor(F, H, m, delay) / np.exp(-1j * 2 * np.pi * F * H)      # hold and computation delay
-    Y = ctrl.fxlms.amplitudes[0]
+    Y = ctrl.law.amplitudes[0]
     assert np.allclose(Y * k_plant, opt.u, rtol=1e-3, atol=1e-3 * np.abs(opt.u).max())
     # one controller state per controller sample
     assert len(ctrl.log_t) == pytest.approx(len(err) / m, abs=1)

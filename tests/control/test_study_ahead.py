@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import synthetic_results  # noqa: E402
 
 from davi.control import secondary_path
-from davi.control.secondary_path import channel_response, persist_responses
+from davi.control.laws.common.secondary_path import channel_response, persist_responses
 
 
 def test_persisted_responses_are_the_computed_ones(coarse_linear, session_cache):

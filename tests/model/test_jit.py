@@ -168,7 +168,7 @@ def test_an_unknown_kernel_mode_is_a_clear_error():
 def test_the_kernels_matrix_product_is_numpys(rows, cols):
     """product_nt (the estimator kernels' product, blocked by two rows and four columns) for odd and
     even row counts and column counts around the blocking."""
-    from davi.control.estimator_kernel import product_nt
+    from davi.control.laws.estimator.kernel import product_nt
     rng = np.random.default_rng(rows * 100 + cols)
     a, bt = rng.normal(size=(rows, 332)), rng.normal(size=(cols, 332))
     out = np.full((rows, cols), np.nan)

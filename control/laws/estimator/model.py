@@ -2,7 +2,7 @@
 
 :class:`UnitResponseModel` is the linearised plant in modal form as the controller carries it
 (control.estimator_adapter builds it); :class:`BandPass` filters the error and the model's channels
-alike. Both are used by :class:`~davi.control.load_estimator.LoadEstimator` (its docstring has the
+alike. Both are used by :class:`~davi.control.laws.estimator.load_estimator.LoadEstimator` (its docstring has the
 equations).
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""FXLMS in the Exudyn time loop: the object the plant's pre-step hook calls (model.simulate.Controller).
+"""A sampled control law in the time loop: the base of every law's controller (model.step_logic.Controller).
 
 The controller is a sampled system of its own: it runs at ``sample_rate_hz`` (period T_c, a whole
 multiple m of the integration step h), holds its outputs between samples (zero-order hold) and
@@ -24,11 +24,10 @@ from collections import deque
 
 import numpy as np
 
-from davi.control.fxlms import leak_effort_weight, mu_for_time_constant
-from davi.control.fxlms_harmonics import HarmonicsFxlms
-from davi.control.reference import ExactReference
-from davi.control.secondary_path import SecondaryPath
+from davi.control.laws.common.reference import ExactReference
+from davi.control.laws.common.secondary_path import SecondaryPath
 from davi.model.params_base import ParameterError
+from davi.model.step_logic import ControllerBase
 
 
 def samples_per_step(sample_rate_hz: float, step_size: float) -> int:
@@ -55,18 +54,18 @@ def path_error_factor(gain_db: float = 0.0, phase_deg: float = 0.0) -> complex:
     return 10.0 ** (gain_db / 20.0) * np.exp(1j * np.radians(phase_deg))
 
 
-class FxlmsController:
-    """Sampled FXLMS of one or more harmonics: Ŝ from the table at the estimated bΩ, ZOH outputs.
+class SampledController(ControllerBase):
+    """Sampling, reference, hold, delays and logs of a law's controller (module docstring).
 
     ``path``: the true-plant table (or another plant's, for a model error); the controller's Ŝ is
-    ``path.scaled(K · path_error)``. ``mu`` follows the estimated rotor speed so that the time
-    constant stays ``time_constant_periods`` periods of bΩ for every harmonic (normalised variant).
+    ``path.scaled(K · path_error)``. A law's controller derives from it, sets ``self.law`` (its core:
+    the commands' state, ``n_actuators``, ``weights``) and implements :meth:`control_step` and
+    :meth:`effort_weights`; a law that commands samples without their error says how many in
+    :meth:`free_samples` and takes their errors in :meth:`law_read_ahead`.
     """
 
-    def __init__(self, path: SecondaryPath, step_size: float, time_constant_periods: float,
-                 leak: float = 1.0, force_limit: float | None = None, switch_on_time: float = 0.0,
-                 normalized: bool = True, mu_scale: float = 1.0, sensor_weights=None, mu: float | None = None,
-                 *, sample_rate_hz: float | None = None, computation_delay_samples: int = 0, reference=None,
+    def __init__(self, path: SecondaryPath, step_size: float, switch_on_time: float = 0.0, *,
+                 sample_rate_hz: float | None = None, computation_delay_samples: int = 0, reference=None,
                  harmonics=(1,), path_error: complex = 1.0):
         self.h = step_size
         self.m = 1 if sample_rate_hz is None else samples_per_step(sample_rate_hz, step_size)
@@ -82,42 +81,35 @@ class FxlmsController:
         self.path = path.scaled(self.path_factor)
         self.channels = path.channels
         self.reference = ExactReference() if reference is None else reference
-        self.tau, self.mu_scale, self.fixed_mu = time_constant_periods, mu_scale, mu
         self.switch_on_time = switch_on_time
-        if mu is not None and mu <= 0:
-            raise ValueError(f"mu must be > 0, got {mu!r}")
-        self.fxlms = HarmonicsFxlms(self.harmonics, n_actuators=path.table.shape[2], n_sensors=len(self.channels),
-                                    mu=mu or 1.0, leak=leak, sensor_weights=sensor_weights, normalized=normalized,
-                                    force_limit=force_limit)
-        self.zero = np.zeros(self.fxlms.n_actuators)
+        self.zero = np.zeros(path.table.shape[2])
         self._queue = deque([self.zero] * self.delay)
         self._held = self.zero
         self._pending = None                # (t, estimate) read by commands_ahead for a later update()
         self._on = False                    # whether the last sample was on (switched on, with an estimate)
         self._ahead = (False, [])           # the last commands_ahead: on, its times
-        # (bΩ estimate, its mu, its Ŝ list): the tachometer's estimate holds between pulses, so the
-        # samples in between share them (the Ŝ arrays are read, never written, by the steps)
-        self._at = (None, None, None)
         self.log_t, self.log_w = [], []
 
     def s_hats(self, frequency_hz: float) -> list[np.ndarray]:
         """The controller's Ŝ of each harmonic at bΩ = ``frequency_hz``."""
         return [self.path(frequency_hz, k) for k in self.harmonics]
 
-    def mu_for(self, frequency_hz: float) -> float:
-        """The step size at bΩ = ``frequency_hz``: τ periods of bΩ at the controller's rate."""
-        if self.fixed_mu is not None:
-            return self.fixed_mu
-        return self.mu_scale * mu_for_time_constant(self.tau, self.sample_rate_hz / frequency_hz)
-
     def effort_weights(self, frequency_hz: float) -> list[float]:
-        """β_h = 2 (1 - α) / mu_eff,h of each harmonic at bΩ = ``frequency_hz``: the effort weight the
-        leak implies (:func:`~davi.control.fxlms.leak_effort_weight`)."""
-        mu = self.fxlms.mu
-        self.fxlms.mu = self.mu_for(frequency_hz)
-        mus = self.fxlms.effective_mus(self.s_hats(frequency_hz))
-        self.fxlms.mu = mu
-        return [leak_effort_weight(m, self.fxlms.cores[0].leak) for m in mus]
+        """β_h of each harmonic at bΩ = ``frequency_hz``: the law's effort weight."""
+        raise NotImplementedError(f"{type(self).__name__}.effort_weights")
+
+    def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
+        """One controller sample with the estimated phase and bΩ: the commands (R,) [N]."""
+        raise NotImplementedError(f"{type(self).__name__}.control_step")
+
+    def free_samples(self) -> int:
+        """How many samples from now the law commands without their error (0: it needs every one)."""
+        return 0
+
+    def law_read_ahead(self, signals: np.ndarray) -> None:
+        """The errors of the samples :meth:`commands_ahead` commanded while on (a law with
+        :meth:`free_samples` takes them)."""
+        raise NotImplementedError(f"{type(self).__name__} commands no samples ahead")
 
     def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
         estimate = self._estimate(t, phase, frequency_hz)       # the sensor sees every step
@@ -128,7 +120,7 @@ class FxlmsController:
         else:
             y = self.control_step(*estimate, signals)
             self.log_t.append(t)
-            self.log_w.append(self.fxlms.weights)
+            self.log_w.append(self.law.weights)
         if self.delay:
             y = self._delayed(y)
         self._held = y
@@ -148,11 +140,10 @@ class FxlmsController:
 
     def plannable(self) -> bool:
         """Whether :meth:`commands_ahead` can give two or more steps now, without reading the reference:
-        one integration step per sample, and off or between two updates of a law with ``free_samples``."""
+        one integration step per sample, and off or between two updates of a law with :meth:`free_samples`."""
         if self.m != 1:
             return False
-        free = getattr(self.fxlms, "free_samples", None)
-        return not self._on or (free is not None and free() >= 2)
+        return not self._on or self.free_samples() >= 2
 
     def commands_ahead(self, t: np.ndarray, phase: np.ndarray, frequency_hz: np.ndarray) -> np.ndarray | None:
         """(P, R) the outputs of the next P <= len(t) :meth:`update` calls, at the times ``t`` with the true
@@ -160,7 +151,6 @@ class FxlmsController:
         switch-on or the reference's first estimate) or between two updates of a law that says how many
         samples it commands without their error (``free_samples``, e.g. the hub-load estimator). The
         signals follow with :meth:`read_ahead`. None (nothing changed): call :meth:`update`."""
-        law = self.fxlms
         if self.m != 1:
             return None
         ts = _floats(t)
@@ -169,15 +159,14 @@ class FxlmsController:
         if not on:
             cap = len(ts)
         else:
-            cap = min(len(ts), law.free_samples()) if hasattr(law, "free_samples") else 0
+            cap = min(len(ts), self.free_samples())
         if cap < 2:
             self._pending = (ts[0], first)
             return None
         estimates, peek = [first], None
         n = min(cap + 1, len(ts))                        # and the sample after them (the peek), when there is one
         # on and staying on (times past the switch-on): the reference's estimates at once, if it can
-        ahead = getattr(self.reference, "ahead", None)
-        fast = ahead(ts[1:n], _floats(phase[1:n]), _floats(frequency_hz[1:n])) if on and ahead else None
+        fast = self.reference.ahead(ts[1:n], _floats(phase[1:n]), _floats(frequency_hz[1:n])) if on else None
         if fast is not None:                             # all on: the last one is the peek when the law stops there
             self._on = True
             if n == cap + 1:
@@ -197,7 +186,7 @@ class FxlmsController:
         P = len(estimates)
         if on:
             phases, freqs = zip(*estimates)
-            y = law.commands_ahead(phases, freqs, peek)
+            y = self.law.commands_ahead(phases, freqs, peek)
         else:
             y = np.zeros((P, len(self.zero)))
         if self.delay:
@@ -217,22 +206,13 @@ class FxlmsController:
         if on and len(signals):
             n = min(len(signals), len(ts))
             self.log_t.extend(ts[:n])
-            self.log_w.extend([self.fxlms.weights] * n)
-            self.fxlms.read_ahead(signals, getattr(self, "paths_at", None))
-
-    def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
-        """One controller sample with the estimated phase and bΩ: the commands (R,) [N]."""
-        f_last, mu, s_hats = self._at
-        if f_hat != f_last or self.fxlms.mu != mu:
-            mu, s_hats = self.mu_for(f_hat), self.s_hats(f_hat)
-            self.fxlms.mu = mu
-            self._at = (f_hat, self.fxlms.mu, s_hats)
-        return self.fxlms.step(phase_hat, s_hats, signals)
+            self.log_w.extend([self.law.weights] * n)
+            self.law_read_ahead(signals)
 
     def state_history(self) -> tuple[np.ndarray, np.ndarray]:
         """(times (K,), weights (K, 2 R H): harmonic 1's w_FR0, w_FR1, w_FL0, ..., then harmonic 2's)
         recorded at the controller samples while it was on."""
-        n = 2 * self.fxlms.n_actuators * len(self.harmonics)
+        n = 2 * self.law.n_actuators * len(self.harmonics)
         return np.asarray(self.log_t), np.asarray(self.log_w).reshape(-1, n)
 
 

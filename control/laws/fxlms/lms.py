@@ -51,13 +51,15 @@ lambda converges with ``tau = 2 p / (mu Re(lambda) N)``, and since
 ``sum lambda = p`` the per-sample update is stable for ``0 < mu < 2`` (s_hat = S).
 Without normalisation ``mu_eff = mu``.
 
-Several harmonics: :class:`davi.control.fxlms_harmonics.HarmonicsFxlms`.
+Several harmonics: :class:`davi.control.laws.fxlms.harmonics.HarmonicsFxlms`.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
+
+from davi.control.laws.common.command import ControllerDiverged, check_positive_int
 
 __all__ = [
     "ControllerDiverged",
@@ -67,19 +69,6 @@ __all__ = [
     "mu_for_time_constant",
     "weights_to_amplitudes",
 ]
-
-
-class ControllerDiverged(RuntimeError):
-    """The controller state became non-finite or exceeded its bound.
-
-    Attributes: ``quantity`` (str, what exceeded), ``value`` (float),
-    ``bound`` (float).  After this the controller state is invalid: call
-    :meth:`Fxlms.reset` before reuse.
-    """
-
-    def __init__(self, quantity: str, value: float, bound: float):
-        self.quantity, self.value, self.bound = quantity, value, bound
-        super().__init__(f"FXLMS diverged: {quantity} = {value!r} (bound {bound!r})")
 
 
 def weights_to_amplitudes(weights) -> np.ndarray:
@@ -128,12 +117,6 @@ def mu_for_time_constant(tau_periods: float, samples_per_period: float) -> float
     return 2.0 / (tau_periods * samples_per_period)
 
 
-def _check_positive_int(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
-
-
 class Fxlms:
     """Tonal multichannel FXLMS controller with explicit state (eq. 31).
 
@@ -164,8 +147,8 @@ class Fxlms:
     def __init__(self, n_actuators, n_sensors, mu, leak=1.0, sensor_weights=None,
                  *, normalized=False, reg=1e-20, force_limit=None,
                  max_amplitude=1e15):
-        self.n_actuators = _check_positive_int("n_actuators", n_actuators)
-        self.n_sensors = _check_positive_int("n_sensors", n_sensors)
+        self.n_actuators = check_positive_int("n_actuators", n_actuators)
+        self.n_sensors = check_positive_int("n_sensors", n_sensors)
         self.mu = mu
         self.leak = leak
         self.normalized = bool(normalized)

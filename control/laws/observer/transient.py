@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from davi.control.secondary_path import channel_rows
+from davi.control.laws.common.secondary_path import channel_rows
 from davi.model.linear import LinearPlant
 
 

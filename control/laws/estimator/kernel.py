@@ -1,7 +1,7 @@
-"""The arithmetic of :meth:`~davi.control.estimator_block.EstimatorBlock.read` as one compiled kernel
+"""The arithmetic of :meth:`~davi.control.laws.estimator.block.EstimatorBlock.read` as one compiled kernel
 (numba, davi.model.jit): the hub-load estimator's model over a block of P samples, its regression
-rows, and the model's state at the block's end. The equations are those of control/estimator_block.py;
-the single-step loop (:meth:`~davi.control.load_estimator.LoadEstimator.step`, numpy) takes the same
+rows, and the model's state at the block's end. The equations are those of control/laws/estimator/block.py;
+the single-step loop (:meth:`~davi.control.laws.estimator.load_estimator.LoadEstimator.step`, numpy) takes the same
 samples one at a time, and the tests hold the two to round-off.
 
 The matrix products are loops (:func:`product_nt`), not ``np.dot``: numba takes a product of arrays
@@ -177,7 +177,7 @@ def read_block(phases, freqs, step, harmonics, n, v_prev, believed, force, rep_l
 
 @kernel("Tuple((f8, b1))(f8[:, ::1], f8[:, ::1], f8[::1], f8[::1], f8, f8, f8[:, ::1], f8[::1])")
 def normal_equations(rows, lam, beta, theta, decay, source_reg, work, target):
-    """The estimate's update (control/load_estimator.py) from the block's ``rows`` (N, n + 2: the
+    """The estimate's update (control/laws/estimator/load_estimator.py) from the block's ``rows`` (N, n + 2: the
     regressors, the command's response, the error), in place: ``lam`` <- decay lam + Hᵀ H,
     ``beta`` <- decay beta + Hᵀ (e - ŷ_u); into ``target`` the solution of (lam + rho I) x =
     beta + rho theta, rho = source_reg tr(lam) / n (+1e-300), by Cholesky in ``work``. Returns

@@ -1,6 +1,6 @@
 """Tonal control by a hub-load observer in the demodulated (phasor) domain (numpy only).
 
-Convention of the seed's FXLMS (:mod:`davi.control.fxlms`): ``e = d - S y``, commands
+Convention of the seed's FXLMS (:mod:`davi.control.laws.fxlms.lms`): ``e = d - S y``, commands
 ``y_r = Re(Y_r e^{j h phi})`` per harmonic h of the reference phase phi.  The disturbance at the
 error sensors is modelled as the response of the hub load: ``D(f) = P(f) F`` with ``P`` (E, n) the
 model primary path from the n hub-load components to the error sensors at h x bΩ = h f (with the
@@ -17,13 +17,13 @@ samples; the whole period cancels the other harmonics and the 2 h phi image of t
     Y_b+1 = L_b+1 F_b+1,  L = (Ŝ^H Ŝ + beta I)^-1 Ŝ^H P     effort-weighted optimum for D = P F
 
 then ``Y`` is projected on the force limit ``sum_h |Y_hr| <= force_limit``
-(:func:`~davi.control.fxlms_harmonics.project_amplitude_sum`).  P and Ŝ are taken at the block's
+(:func:`~davi.control.laws.fxlms.harmonics.project_amplitude_sum`).  P and Ŝ are taken at the block's
 estimated bΩ.  ``g`` = 1 / ``time_constant_periods``; ``eps = source_reg * tr(P^H P) / n`` keeps the
 directions of F the sensors barely see at this frequency where they were (they are learned as the
 frequency moves, the "memory" of the band); ``beta = effort_reg * tr(Ŝ^H Ŝ) / R`` regularises the
 weak directions of Ŝ (the effort weight of the bound, :meth:`PhasorObserver.effort_weight`).
 
-The ringing term (``transient``, :mod:`davi.control.transient`): a step ΔY of the command leaves
+The ringing term (``transient``, :mod:`davi.control.laws.observer.transient`): a step ΔY of the command leaves
 the plant's modes ringing, in the phasor domain r_m' = (λ_m - j h ω) r_m, r_m jumping by
 ½ b_m ΔY / (λ_m - j h ω) at the step; r̄_b is its mean over the block
 (r_b (e^{a T} - 1) / (a T), a = λ - j h ω), C the modes' outputs at the error sensors and K = Ŝ / S
@@ -65,11 +65,10 @@ import math
 
 import numpy as np
 
-from davi.control.fxlms import ControllerDiverged, _check_positive_int
-from davi.control.fxlms_harmonics import project_amplitude_sum
-from davi.control.gain_schedule import ErrorGainSchedule
+from davi.control.laws.common.command import ControllerDiverged, TonalCommand, check_positive_int, project_amplitude_sum
+from davi.control.laws.common.gain_schedule import ErrorGainSchedule
 
-__all__ = ["PhasorObserver", "TonalCommand", "regularised_solve"]
+__all__ = ["PhasorObserver", "regularised_solve"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -85,34 +84,6 @@ def regularised_solve(A: np.ndarray, b: np.ndarray, reg: float) -> np.ndarray:
     return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
-class TonalCommand:
-    """What the hub-load controllers share: the command amplitudes ``_Y`` (H, R) and the effort weight."""
-
-    @property
-    def amplitudes(self) -> np.ndarray:
-        """(H, R) complex command amplitudes [N]."""
-        return self._Y.copy()
-
-    @property
-    def weights(self) -> np.ndarray:
-        """(H, R, 2) the commands as FXLMS weights [N] (``y = w0 cos + w1 sin``)."""
-        return self.as_weights(self._Y)
-
-    @staticmethod
-    def as_weights(amplitudes: np.ndarray) -> np.ndarray:
-        """(H, R, 2) FXLMS weights of the command amplitudes (H, R): amplitudes_to_weights, (Re, -Im) of each."""
-        return amplitudes.conj().view(float).reshape(amplitudes.shape + (2,))
-
-    def source_diverged(self, big: float) -> ControllerDiverged:
-        """The error for a hub-load estimate ``big`` [N] that is not below ``max_source``."""
-        return ControllerDiverged("hub-load estimate |F| (N)", big, self.max_source)
-
-    def effort_weight(self, s_hat) -> float:
-        """beta = effort_reg tr(Ŝ^H Ŝ) / R of one harmonic's Ŝ (E, R)."""
-        s_hat = np.asarray(s_hat)
-        return self.effort_reg * float(np.vdot(s_hat, s_hat).real) / s_hat.shape[1]
-
-
 class PhasorObserver(TonalCommand):
     """Hub-load observer and effort-weighted command per harmonic (module docstring).
 
@@ -126,12 +97,12 @@ class PhasorObserver(TonalCommand):
     def __init__(self, harmonics, n_actuators, n_sensors, n_sources, time_constant_periods=2.0,
                  source_reg=1e-3, effort_reg=1e-3, force_limit=None, max_source=1e12, transient=None,
                  sample_period=None, slow_time_constant_periods=None, start_gain=None, start_periods=1.0):
-        self.harmonics = tuple(_check_positive_int("harmonic", h) for h in harmonics)
+        self.harmonics = tuple(check_positive_int("harmonic", h) for h in harmonics)
         if not self.harmonics or len(set(self.harmonics)) != len(self.harmonics):
             raise ValueError(f"harmonics must be distinct integers >= 1, got {harmonics!r}")
-        self.n_actuators = _check_positive_int("n_actuators", n_actuators)
-        self.n_sensors = _check_positive_int("n_sensors", n_sensors)
-        self.n_sources = _check_positive_int("n_sources", n_sources)
+        self.n_actuators = check_positive_int("n_actuators", n_actuators)
+        self.n_sensors = check_positive_int("n_sensors", n_sensors)
+        self.n_sources = check_positive_int("n_sources", n_sources)
         if not time_constant_periods > 0:
             raise ValueError(f"time_constant_periods must be > 0, got {time_constant_periods!r}")
         for name, v in (("source_reg", source_reg), ("effort_reg", effort_reg)):
@@ -141,7 +112,7 @@ class PhasorObserver(TonalCommand):
             raise ValueError(f"force_limit must be positive and finite (N) or None, got {force_limit!r}")
         self.gain = 1.0 / float(time_constant_periods)
         self.slow_gain = self.gain if slow_time_constant_periods is None else min(self.gain, 1.0 / slow_time_constant_periods)
-        self._gains = ErrorGainSchedule(self.gain, self.slow_gain)     # control/gain_schedule.py
+        self._gains = ErrorGainSchedule(self.gain, self.slow_gain)     # control/laws/common/gain_schedule.py
         self.source_reg, self.effort_reg = float(source_reg), float(effort_reg)
         if start_gain is not None and not (math.isfinite(start_gain) and 0 < start_gain <= 1):
             raise ValueError(f"start_gain must be in (0, 1] or None, got {start_gain!r}")
@@ -175,7 +146,7 @@ class PhasorObserver(TonalCommand):
 
     @property
     def gain_now(self) -> float:
-        """The gain of the error schedule (control/gain_schedule.py) now."""
+        """The gain of the error schedule (control/laws/common/gain_schedule.py) now."""
         return self._gains.gain_now
 
     @property

@@ -1,7 +1,7 @@
-"""The hub-load estimator (control.load_estimator) as a sampled controller in the time loop.
+"""The hub-load estimator (control/laws/estimator/load_estimator.py) as a sampled controller in the time loop.
 
-Same sampling, reference, hold, delays and logs as :class:`~davi.control.adapter.FxlmsController`.
-Besides Ŝ it has the primary path P(f) of the observer (control.observer_adapter) and a time-domain
+Same sampling, reference, hold, delays and logs as every law (:class:`~davi.control.laws.common.sampled.SampledController`).
+Besides Ŝ it has the primary path P(f) (control/laws/common/secondary_path.py) and a time-domain
 copy of the linearised plant from the same model as Ŝ (:func:`unit_response_model`): the modal form
 of model/state_space.py at the integration step, the hub load on a first-order hold, the actuator
 force held over each step behind the amplifier's first-order current loop, the error channels read
@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from davi.control.adapter import FxlmsController
-from davi.control.estimator_stretch import Stretches, eligible      # its kernel loaded with the module (model/jit.py)
-from davi.control.load_estimator import LoadEstimator, UnitResponseModel
-from davi.control.secondary_path import SecondaryPath
+from davi.control.laws.common.sampled import SampledController
+from davi.control.laws.estimator.stretch import Stretches, eligible      # its kernel loaded with the module (model/jit.py)
+from davi.control.laws.estimator.load_estimator import LoadEstimator, UnitResponseModel
+from davi.control.laws.common.secondary_path import SecondaryPath
 
 
 def unit_response_model(lp, channels, step_size: float, amplifier_gain: float = 1.0,
@@ -52,9 +52,9 @@ def free_modes(model: UnitResponseModel, primary: SecondaryPath, low_hz: float =
     return np.flatnonzero((f > low_hz) & (f < factor * primary.freq_hz[-1]) & (np.log(model.ez).imag > 0))
 
 
-class EstimatorController(FxlmsController):
-    """Sampled hub-load estimator: ``path`` as for FxlmsController, ``primary`` the observer's P(f)
-    (control.observer_adapter.primary_path), ``model`` from :func:`unit_response_model`. A controller
+class EstimatorController(SampledController):
+    """Sampled hub-load estimator: ``path`` as for SampledController, ``primary`` the primary path P(f)
+    (control.laws.common.secondary_path.primary_path), ``model`` from :func:`unit_response_model`. A controller
     switched on after the start (``switch_on_time`` > 0: onto a steady tone) starts its model in the
     periodic steady state, one started with the run (plant at rest) from rest."""
 
@@ -63,15 +63,14 @@ class EstimatorController(FxlmsController):
                  gain: float = 0.15, start_gain: float | None = None, start_periods: float = 15.0,
                  force_limit: float | None = None, switch_on_time: float = 0.0, path_error: complex = 1.0,
                  **sampling):
-        super().__init__(path, step_size, memory_periods, force_limit=force_limit, switch_on_time=switch_on_time,
-                         path_error=path_error, **sampling)
+        super().__init__(path, step_size, switch_on_time, path_error=path_error, **sampling)
         self.primary = primary
         for k in self.harmonics:
             primary(primary.freq_hz[0], k)
         mid = primary(0.5 * (primary.freq_hz[0] + primary.freq_hz[-1]), self.harmonics[0])
         norms = np.linalg.norm(mid, axis=0)
         scale = 1.0 / np.maximum(norms, 1e-12 * norms.max(initial=1.0))     # unit primary-path norm per component
-        self.fxlms = LoadEstimator(model, self.harmonics, len(self.channels), memory_periods, update_samples,
+        self.law = LoadEstimator(model, self.harmonics, len(self.channels), memory_periods, update_samples,
                                    source_reg, effort_reg, force_limit, path_error=path_error,
                                    steps_per_sample=self.m, delay_samples=self.delay, column_scale=scale,
                                    band_hz=band_hz, free_modes=free_modes(model, primary),
@@ -80,17 +79,24 @@ class EstimatorController(FxlmsController):
 
     def effort_weights(self, frequency_hz: float) -> list[float]:
         """β_h of each harmonic at bΩ = ``frequency_hz`` (the estimator's effort weight)."""
-        return [self.fxlms.effort_weight(s) for s in self.s_hats(frequency_hz)]
+        return [self.law.effort_weight(s) for s in self.s_hats(frequency_hz)]
 
     def paths_at(self, f_hat: float) -> tuple[list, list]:
         """(Ŝ, P) of each harmonic at bΩ = ``f_hat``: what the estimator's update reads."""
         return self.s_hats(f_hat), [self.primary(f_hat, k) for k in self.harmonics]
 
     def control_step(self, phase_hat: float, f_hat: float, signals: np.ndarray) -> np.ndarray:
-        return self.fxlms.step(phase_hat, f_hat, signals, lambda: self.paths_at(f_hat))
+        return self.law.step(phase_hat, f_hat, signals, lambda: self.paths_at(f_hat))
+
+    def free_samples(self) -> int:
+        """The samples until the estimator's next update: their commands need no error."""
+        return self.law.free_samples()
+
+    def law_read_ahead(self, signals: np.ndarray) -> None:
+        self.law.read_ahead(signals, self.paths_at)
 
     def stretches(self, plant):
         """The compiled loop over the blocks between two tachometer pulses on the linear engine's
         ``plant`` (model.engine_block.BlockPlant), or None where it does not apply
-        (control/estimator_stretch.py)."""
+        (control/laws/estimator/stretch.py)."""
         return Stretches(self, plant) if eligible(self) else None

@@ -1,6 +1,6 @@
 """Several harmonics of the reference on the same error signals, with a joint force limit (numpy only).
 
-One :class:`~davi.control.fxlms.Fxlms` core per harmonic h of the reference,
+One :class:`~davi.control.laws.fxlms.lms.Fxlms` core per harmonic h of the reference,
 ``x_h = [cos h phi, sin h phi]``, each with its s_hat at h times the frequency, all on the same
 error samples (the other harmonics' errors average out over a period, leaving a ripple of order
 mu_eff).  The actuator limit is on the sum ``sum_h |Y_hr| <= force_limit``; it is enforced by the
@@ -13,40 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from davi.control.fxlms import Fxlms, _check_positive_int
+from davi.control.laws.common.command import check_positive_int, project_amplitude_sum
+from davi.control.laws.fxlms.lms import Fxlms
 
-__all__ = ["HarmonicsFxlms", "project_amplitude_sum"]
-
-
-def project_amplitude_sum(amplitudes, limit: float, weights=None) -> np.ndarray:
-    """Project complex amplitudes Y (..., H, R) onto ``sum_h |Y_hr| <= limit`` for every actuator r.
-
-    Minimises ``sum_h w_h |Y'_hr - Y_hr|^2`` (``weights`` w (H,) > 0, default ones): directions are
-    kept and the magnitudes shrink by ``lambda_r / w_h`` (clipped at zero), lambda_r >= 0 chosen so
-    that the sum is the limit.  One harmonic: the circle projection ``|Y'| = limit``.  Leading axes
-    are independent problems.
-    """
-    Y = np.asarray(amplitudes, dtype=complex)
-    H = Y.shape[-2]
-    w = np.ones(H) if weights is None else np.asarray(weights, dtype=float)
-    m = np.abs(Y)                                          # (..., H, R)
-    over = m.sum(axis=-2) > limit                          # (..., R)
-    if not over.any():
-        return Y.copy()
-    breaks = w[:, None] * m                                # lambda at which harmonic h reaches zero
-    order = np.argsort(-breaks, axis=-2)
-    ms, bs = np.take_along_axis(m, order, -2), np.take_along_axis(breaks, order, -2)
-    inv = (1.0 / w)[order]
-    lam = np.zeros(over.shape)
-    found = np.zeros(over.shape, dtype=bool)
-    for k in range(1, H + 1):                              # the k largest-breakpoint harmonics active
-        cand = (ms[..., :k, :].sum(axis=-2) - limit) / inv[..., :k, :].sum(axis=-2)
-        nxt = bs[..., k, :] if k < H else 0.0
-        ok = over & ~found & (cand >= nxt)
-        lam, found = np.where(ok, cand, lam), found | ok
-    shrunk = np.maximum(m - lam[..., None, :] / w[:, None], 0.0)
-    scale = np.divide(shrunk, m, out=np.zeros_like(m), where=m > 0)
-    return np.where(over[..., None, :], Y * scale, Y)
+__all__ = ["HarmonicsFxlms"]
 
 
 class HarmonicsFxlms:
@@ -58,7 +28,7 @@ class HarmonicsFxlms:
 
     def __init__(self, harmonics, n_actuators, n_sensors, mu, leak=1.0, sensor_weights=None, *,
                  normalized=False, reg=1e-20, force_limit=None, max_amplitude=1e15):
-        self.harmonics = tuple(_check_positive_int("harmonic", h) for h in harmonics)
+        self.harmonics = tuple(check_positive_int("harmonic", h) for h in harmonics)
         if not self.harmonics or len(set(self.harmonics)) != len(self.harmonics):
             raise ValueError(f"harmonics must be distinct integers >= 1, got {harmonics!r}")
         self.cores = [Fxlms(n_actuators, n_sensors, mu, leak, sensor_weights, normalized=normalized, reg=reg,

@@ -1,14 +1,14 @@
 """The linear engine and the hub-load estimator between two tachometer pulses, in one compiled call.
 
-Between two pulses the tachometer's estimate extrapolates the last two (control/reference.py), so
+Between two pulses the tachometer's estimate extrapolates the last two (control/laws/common/reference.py), so
 the estimated phase of every sample is known in advance and bΩ is constant. The engine's blocks of
-one estimator update each (model/engine_block.py, control/estimator_block.py) then follow each other
+one estimator update each (model/engine_block.py, control/laws/estimator/block.py) then follow each other
 without anything the interpreter has to decide: :func:`stretch_blocks` takes them in a row, each as
 the Python path takes it (:meth:`LinearEngine._loop`'s ``block``, the step logic's checks and logs,
 the adapter's ``commands_ahead`` / ``read_ahead``, the estimator's read and update), by calling the
 same compiled kernels (the engine's :func:`~davi.model.engine_block.modal_block`, the amplifier's
 :func:`~davi.model.actuator.coil_voltages` and :func:`~davi.model.actuator.unlimited_currents`, the
-estimator's :func:`~davi.control.estimator_kernel.read_block`, ``normal_equations``,
+estimator's :func:`~davi.control.laws.estimator.kernel.read_block`, ``normal_equations``,
 ``relaxed_command``, ``tonal_commands``). The same numbers as the Python path up to round-off
 (tests/control/test_estimator_stretch.py); about 0.15-0.2 s less of a 10 s run's 0.4-0.55 s.
 
@@ -26,9 +26,9 @@ import math
 
 import numpy as np
 
-from davi.control.load_estimator import WARM_UP_PERIODS as WARM_UP, LoadEstimator
-from davi.control.reference import TachometerReference
-from davi.control.estimator_kernel import normal_equations, read_block, relaxed_command, tonal_commands
+from davi.control.laws.estimator.load_estimator import WARM_UP_PERIODS as WARM_UP, LoadEstimator
+from davi.control.laws.common.reference import TachometerReference
+from davi.control.laws.estimator.kernel import normal_equations, read_block, relaxed_command, tonal_commands
 from davi.model.actuator import coil_voltages, unlimited_currents
 from davi.model.engine_block import modal_block
 from davi.model.jit import kernel
@@ -80,7 +80,7 @@ def stretch_blocks(ph, fr, n_blocks, k0,
     command ``due`` is made (the last update's). The engine's tables are those of
     :class:`~davi.model.engine_block.BlockSignals`, ``e_hub`` (T, n_ch + R) the hub load's part of
     its channels and the coils' velocities; the estimator's those of
-    :class:`~davi.control.estimator_block.EstimatorBlock` with its state (updated in place); for the
+    :class:`~davi.control.laws.estimator.block.EstimatorBlock` with its state (updated in place); for the
     update of each block (past the warm-up), at the bΩ of its last sample: ``maps_u`` (B, H, R, n) the
     command maps, ``res_hub_u`` (B, H, E, n) and ``res_act_u`` (B, H, E, R) the left-out modes' gains. Into the logs, per sample: delivered forces ``F_out``, commands
     ``C_out``, coil voltages ``V_out``, the channels read ``S_out``; per block the command ``Y_out``
@@ -196,26 +196,26 @@ def stretch_blocks(ph, fr, n_blocks, k0,
 
 def eligible(controller) -> bool:
     """Whether :class:`Stretches` can take ``controller``'s blocks (the module docstring's configuration)."""
-    law = getattr(controller, "fxlms", None)
+    law = controller.law
     return (isinstance(law, LoadEstimator) and isinstance(controller.reference, TachometerReference)
             and controller.m == 1 and controller.delay == 0 and len(law.harmonics) == 1
             and law.steps == 1 and law._filter is None and not law._queue)
 
 
 class Stretches:
-    """The stretches of one run of an :class:`~davi.control.estimator_adapter.EstimatorController`
+    """The stretches of one run of an :class:`~davi.control.laws.estimator.controller.EstimatorController`
     (module docstring): :meth:`__call__` takes up to ``MAX_BLOCKS`` whole estimator updates at once,
     tachometer pulses among them included."""
 
     def __init__(self, controller, plant):
         self.controller, self.plant = controller, plant
-        self.P = controller.fxlms.update_samples
+        self.P = controller.law.update_samples
 
     def __call__(self, first: int, limit: int, grid):
         """The blocks from the grid's sample ``first`` (the one whose command is due), at most ``limit``
         samples on: a :class:`~davi.model.engine_block.Stretch`, or None (nothing taken: the Python
         path goes on)."""
-        ctl, est, P = self.controller, self.controller.fxlms, self.P
+        ctl, est, P = self.controller, self.controller.law, self.P
         pending, ref = ctl._pending, ctl.reference
         most = min((limit - 1) // P, MAX_BLOCKS)
         if not (most >= 1 and ctl._on and est._due is not None and est._count == 0 and est._block is not None
@@ -299,7 +299,7 @@ class Stretches:
         maps (B, H, R, n), the left-out modes' gains (B, H, E, n), (B, H, E, R), as the estimator's
         own updates would find them; and the estimator's residual state after each (the state itself
         back as it was: the kernel applies them)."""
-        ctl, est, P = self.controller, self.controller.fxlms, self.P
+        ctl, est, P = self.controller, self.controller.law, self.P
         H, R, E, n = len(est.harmonics), est.n_actuators, est.n_sensors, est.n_sources
         maps = np.zeros((blocks, H, R, n), dtype=complex)
         res_hub, res_act = np.zeros((blocks, H, E, n), dtype=complex), np.zeros((blocks, H, E, R), dtype=complex)
@@ -328,7 +328,7 @@ class Stretches:
     def _kernel(self, first: int, ph: np.ndarray, fr: np.ndarray, blocks: int):
         """:func:`stretch_blocks` on the estimator's and the plant's state: (blocks taken, code, value,
         steps, the logs, the plant's state after them), or None when not one was taken."""
-        ctl, est, P = self.controller, self.controller.fxlms, self.P
+        ctl, est, P = self.controller, self.controller.law, self.P
         blk, model, plant = est._block, est.model, self.plant
         n, R = P * blocks, est.n_actuators
         maps, res_hub, res_act, states, saved = self._update_tables(fr, blocks)

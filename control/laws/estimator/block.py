@@ -1,7 +1,7 @@
 """The hub-load estimator's samples between two updates, taken as a block (numpy tables, a compiled
 kernel, and the Toeplitz tables of davi.model.engine_block).
 
-Between two updates of :class:`~davi.control.load_estimator.LoadEstimator` its command
+Between two updates of :class:`~davi.control.laws.estimator.load_estimator.LoadEstimator` its command
 ``Re(Y e^{j h phî})`` does not depend on the error it reads, so the P samples before the next
 update can be commanded at once (:meth:`EstimatorBlock.commands`) and their errors read at once
 afterwards (:meth:`EstimatorBlock.read`): what :meth:`LoadEstimator.step` does sample by sample,
@@ -21,18 +21,18 @@ is linear in (Z_0, v, f) (and so is the rigid-body block ``x_j = phi_r x_j-1 + r
 and the state at the block's end Z_P = ez^P Z_0 + [hub0, act0] (C0 u) + [hub1, act] (C1 u) with
 C0[:, i] = ez^(P-1-i) (i < P), C1[:, i] = ez^(P-i) (i >= 1). Only for one integration step per
 sample and without the band-pass (:meth:`LoadEstimator.free_samples` says 0 otherwise). :meth:`EstimatorBlock.read`'s
-arithmetic is one compiled kernel (control/estimator_kernel.py).
+arithmetic is one compiled kernel (control/laws/estimator/kernel.py).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from davi.control.estimator_kernel import read_block, tonal_commands
+from davi.control.laws.estimator.kernel import read_block, tonal_commands
 from davi.model.engine_block import matrix_powers, pair_kernel
 
 
 class EstimatorBlock:
-    """The kernels of one :class:`~davi.control.load_estimator.LoadEstimator` (module docstring)."""
+    """The kernels of one :class:`~davi.control.laws.estimator.load_estimator.LoadEstimator` (module docstring)."""
 
     def __init__(self, est, max_block: int):
         m = est.model

@@ -1,12 +1,12 @@
 """Tonal control by hub-load estimation on the plant model's own time responses (numpy, and the
-compiled kernels of control/estimator_kernel.py: the normal equations and their Cholesky solve).
+compiled kernels of control/laws/estimator/kernel.py: the normal equations and their Cholesky solve).
 
-Convention of the seed's FXLMS (:mod:`davi.control.fxlms`): commands ``y = Re(Y_h e^{j h phi})`` per
+Convention of the seed's FXLMS (:mod:`davi.control.laws.fxlms.lms`): commands ``y = Re(Y_h e^{j h phi})`` per
 harmonic h of the reference phase phi, ``e = d - Ŝ Y`` in phasors. The disturbance is the response of
 the hub load ``f(t) = Re(F_h e^{j h phi(t)})`` (n = 6 components; F_h, relative to the reference phase,
 is constant while the rotor speed sweeps: the load turns with the rotor).
 
-The quasi-static observer (:mod:`davi.control.observer`) reads the error as ``P(f) F`` at each period.
+The quasi-static observer (:mod:`davi.control.laws.observer.phasor`) reads the error as ``P(f) F`` at each period.
 In a sweep that is not true: the lightly damped modes near bΩ ring for ~0.5 s and the 5-10 Hz
 gearbox modes for 2-4 s, so the sensors carry the plant's transient response to the chirp, to the
 load's onset and to the controller's own command changes, and an estimate of F wanders with them.
@@ -67,11 +67,9 @@ from collections import deque
 
 import numpy as np
 
-from davi.control.fxlms import ControllerDiverged, _check_positive_int
-from davi.control.fxlms_harmonics import project_amplitude_sum
-from davi.control.estimator_kernel import normal_equations, relaxed_command
-from davi.control.estimator_model import BandPass, UnitResponseModel
-from davi.control.observer import TonalCommand
+from davi.control.laws.common.command import ControllerDiverged, TonalCommand, check_positive_int, project_amplitude_sum
+from davi.control.laws.estimator.kernel import normal_equations, relaxed_command
+from davi.control.laws.estimator.model import BandPass, UnitResponseModel
 
 __all__ = ["UnitResponseModel", "LoadEstimator"]
 
@@ -88,16 +86,16 @@ class LoadEstimator(TonalCommand):
                  steps_per_sample=1, delay_samples=0, column_scale=None, steady_start=True, band_hz=0.0,
                  free_modes=(), gain=0.15, start_gain=None, start_periods=15.0):
         self.model = model
-        self.harmonics = tuple(_check_positive_int("harmonic", h) for h in harmonics)
+        self.harmonics = tuple(check_positive_int("harmonic", h) for h in harmonics)
         if not self.harmonics or len(set(self.harmonics)) != len(self.harmonics):
             raise ValueError(f"harmonics must be distinct integers >= 1, got {harmonics!r}")
-        self.n_sensors = _check_positive_int("n_sensors", n_sensors)
+        self.n_sensors = check_positive_int("n_sensors", n_sensors)
         if model.yz.shape[0] != self.n_sensors:
             raise ValueError(f"the model has {model.yz.shape[0]} error channels, the controller {n_sensors}")
         if not (math.isfinite(memory_periods) and memory_periods > 0):
             raise ValueError(f"memory_periods must be finite and > 0, got {memory_periods!r}")
         self.memory = float(memory_periods)
-        self.update_samples = _check_positive_int("update_samples", update_samples)
+        self.update_samples = check_positive_int("update_samples", update_samples)
         for name, v in (("source_reg", source_reg), ("effort_reg", effort_reg)):
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
@@ -105,7 +103,7 @@ class LoadEstimator(TonalCommand):
             raise ValueError(f"force_limit must be positive and finite (N) or None, got {force_limit!r}")
         self.source_reg, self.effort_reg, self.force_limit = float(source_reg), float(effort_reg), force_limit
         self.max_source, self.path_error = float(max_source), complex(path_error)
-        self.steps = _check_positive_int("steps_per_sample", steps_per_sample)
+        self.steps = check_positive_int("steps_per_sample", steps_per_sample)
         self.sample_period = self.steps * model.step_size
         self.steady_start = bool(steady_start)
         H, n, R = len(self.harmonics), model.hub0.shape[1], model.act.shape[1]
@@ -344,7 +342,7 @@ class LoadEstimator(TonalCommand):
         if len(phases) > self.free_samples():
             raise ValueError(f"{len(phases)} samples ahead, only {self.free_samples()} before the next update")
         if self._block is None:
-            from davi.control.estimator_block import EstimatorBlock
+            from davi.control.laws.estimator.block import EstimatorBlock
             self._block = EstimatorBlock(self, self.update_samples)
         due, self._due = self._due, None
         skip = 0 if due is None else 1

@@ -155,3 +155,11 @@ class SecondaryPath:
         i = min(int(x), self._last - 1)
         a = x - i
         return (1.0 - a) * table[i] + a * table[i + 1]
+
+
+def primary_path(lp, channels, band_hz, points: int, harmonics, step_size: float) -> SecondaryPath:
+    """P(f) of each harmonic on the bΩ table of Ŝ: D = P F (E, 6) for hub-load phasors F, with the read delay."""
+    freq = np.linspace(band_hz[0], band_hz[1], points)
+    tables = {int(h): channel_response(lp, channels, h * freq, lp.B_hub) for h in harmonics}
+    return SecondaryPath.from_tables(channels, freq, tables).scaled(
+        lambda f: np.exp(-2j * np.pi * np.asarray(f) * step_size))
