@@ -14,7 +14,7 @@ import timeit
 
 import numpy as np
 
-from davi.control.laws.common.sampled import FxlmsController
+from davi.control.laws.fxlms.controller import FxlmsController
 from davi.control.laws.common.reference import ExactReference, Tachometer, TachometerReference
 from davi.control.laws.common.secondary_path import SecondaryPath
 

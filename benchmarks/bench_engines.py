@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from davi.model.step_logic import ControllerBase
+
 ZONES = ("cockpit", "cabin", "global")
 
 
@@ -109,7 +111,7 @@ def print_study(rows: dict) -> None:
         print(f"largest difference of a figure between the engines: {diff:.2f} points")
 
 
-class _ZeroController:
+class _ZeroController(ControllerBase):
     """Reads the channels, commands nothing: the loop's cost without a control law."""
 
     def __init__(self, channels):

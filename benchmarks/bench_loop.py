@@ -24,8 +24,10 @@ import time
 
 import numpy as np
 
+from davi.model.step_logic import ControllerBase
 
-class ReadOnly:
+
+class ReadOnly(ControllerBase):
     """Reads the same channels as the FXLMS controller, commands nothing."""
 
     def __init__(self, channels):

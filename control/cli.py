@@ -26,7 +26,7 @@ from davi.model.cli_options import add_model_options, add_store_option, add_subp
 TONE_WINDOW_S = 1.0    # tone_figures' attenuation windows before switch-on and at the end
 
 
-def _common(p, out_default: str, duration_help: str):
+def _common(p, out_default: str, duration_help: str, engine_default: str = "exudyn"):
     from davi.model.cli_args import add_debug, field_type
     from davi.model.params import RotorLoadParams
     add_model_options(p)
@@ -44,13 +44,13 @@ def _common(p, out_default: str, duration_help: str):
     add_debug(p)
     from davi.model.params import add_load_factor_option
     add_load_factor_option(p)
-    _engine_option(p)
+    _engine_option(p, engine_default)
 
 
-def _engine_option(p):
+def _engine_option(p, default: str):
     from davi.model.engines import ENGINES
-    p.add_argument("--engine", metavar="|".join(ENGINES), default="exudyn",
-                   help="; ".join(f"{e.name}: {e.summary}" for e in ENGINES.values()) + " (default: exudyn)")
+    p.add_argument("--engine", metavar="|".join(ENGINES), default=default,
+                   help="; ".join(f"{e.name}: {e.summary}" for e in ENGINES.values()) + f" (default: {default})")
 
 
 def _check_inputs(a) -> None:

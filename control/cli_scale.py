@@ -6,10 +6,8 @@ from pathlib import Path
 
 
 def _scale_options(p, common, out_default: str) -> None:
-    common(p, out_default, "the load case's duration [s] (default: data/loads.toml's, 10 s)")
-    for action in p._actions:            # these commands run on the linear engine by default
-        if action.dest == "engine":
-            action.default, action.help = "linear", action.help.replace("(default: exudyn)", "(default: linear)")
+    common(p, out_default, "the load case's duration [s] (default: data/loads.toml's, 10 s)",
+           engine_default="linear")          # these commands run on the linear engine by default
     add_cluster_options(p)
     p.add_argument("--json", metavar="PATH", help="also write the JSON summary to PATH (default: only "
                    "OUT/robustness.json or OUT/placement.json)")

@@ -139,7 +139,7 @@ def run_placement(out: Path, preset="default", params=None, control_file=None, c
     t0 = time.perf_counter()
     run_options = dict(run_options or {})
     duration = run_options.pop("duration", None)
-    control = load_control(control_file)
+    control = load_control(control_file, params)
     scenario = study_scenario(preset, params, control_file, duration, run_options)
     name = f"placed_{count}"
     src = Path(control_file) if control_file else data_dir() / "control.toml"

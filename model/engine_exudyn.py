@@ -15,7 +15,7 @@ import numpy as np
 
 from . import interrupt
 from .channels import parse_channel
-from .engines import PlantChange
+from .engine_interface import PlantChange
 from .exu import is_fast
 from .plant_facts import static_strut_forces
 from .run_meta import run_meta

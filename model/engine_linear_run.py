@@ -8,7 +8,7 @@ import numpy as np
 
 from . import interrupt
 from .engine_linear import LinearEngine
-from .engines import PlantChange
+from .engine_interface import PlantChange
 from .linear_model import LinearModel
 from .run_meta import plant_view, run_meta
 from .step_logic import StepLogic

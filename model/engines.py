@@ -1,5 +1,5 @@
-"""The engines a run can step with: the :class:`Engine` interface, the registry of engines with their
-capabilities, and the check of an ``--engine`` value. Light (no model code): a command checks its
+"""The engines a run can step with: the registry of engines with their capabilities (each implements
+:class:`~davi.model.engine_interface.Engine`), and the check of an ``--engine`` value. Light (no model code): a command checks its
 input with it before it imports the engines; an engine's class is imported when a run needs it.
 
 A new engine is one module with a class that implements :class:`Engine` and one entry of
@@ -8,31 +8,12 @@ A new engine is one module with a class that implements :class:`Engine` and one 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol, Sequence
+from typing import Callable
 
+from .engine_interface import Engine, PlantChange  # noqa: F401 (the interface, re-exported)
 from .params_base import ParameterError
 
 PLANT_KINDS = ("multibody", "linear")   # what a run's plant is: model.build's Plant, or its cached LinearModel
-
-
-@dataclass(frozen=True)
-class PlantChange:
-    """From ``at_s`` [s] on, the plant is ``plant`` (e.g. a mass event: its M and K change), with the
-    state continuous in physical coordinates."""
-    at_s: float
-    plant: Any
-
-
-class Engine(Protocol):
-    """What :func:`davi.model.simulate.simulate` asks of an engine."""
-
-    def run(self, plant, logic, duration: float, label: str, plant_changes: Sequence[PlantChange] = ()) -> dict:
-        """Step ``plant`` (of the engine's ``plant_kind``) for ``duration`` [s] with the step logic
-        ``logic`` (model/step_logic.py: the hub load, the controller, the logs), switching to each of
-        ``plant_changes`` at its time (an engine without the capability gets none). Returns the result's
-        arrays on one time grid: ``time``, ``sensor_names``, ``sensor_acc`` (T, S, 3), ``strut_force``,
-        ``actuator_velocity``, ``travel`` (T, 4), ``q``, ``qdd_second_moment``, and ``meta`` (the
-        run's metadata, :func:`davi.model.simulate.run_meta` included)."""
 
 
 @dataclass(frozen=True)

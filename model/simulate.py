@@ -8,7 +8,8 @@ from typing import Sequence
 
 from .actuator import CurrentAmplifier
 from .channels import parse_channel
-from .engines import PlantChange, engine_info
+from .engine_interface import PlantChange
+from .engines import engine_info
 from .loads import RotorLoad
 from .plant_facts import plant_facts  # noqa: F401 (re-exported)
 from .run_meta import plant_view, run_meta  # noqa: F401 (re-exported)

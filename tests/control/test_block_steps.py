@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from davi.model.step_logic import ControllerBase
 from davi.control.config import load_control
 from davi.control.runs import make_controller
 from davi.model.actuator import CurrentAmplifier
@@ -112,7 +113,7 @@ def test_runs_in_blocks_equal_single_steps(coarse_plant, coarse_linear, controll
     blocks): the same run to round-off, the controller's history included."""
     plant, sc = short(coarse_plant)
     base = load_control()
-    control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, algorithm=algorithm, **changes))
+    control = dataclasses.replace(base, algorithm=algorithm, fxlms=dataclasses.replace(base.fxlms, **changes))
     engine = LinearEngine.for_plant(plant, coarse_linear)
     single, block, taken = _both(plant, lambda: make_controller(coarse_linear, sc, control, controller,
                                                                 switch_on=switch_on), engine)
@@ -145,7 +146,7 @@ def test_amplifier_limits_fall_back_to_single_steps(coarse_plant, coarse_linear)
     assert block.meta["saturation_fraction"] == pytest.approx(single.meta["saturation_fraction"])
 
 
-class _Runaway:
+class _Runaway(ControllerBase):
     """Commands 1 GN from the start, in blocks or not: the plant's signals leave their bounds."""
 
     def __init__(self, channels):

@@ -79,6 +79,7 @@ def test_study(tmp_path):
     assert main(argv) == 0
     study = json.loads((out / "study.json").read_text())
     assert set(study["controllers"]) == {"passive", "1", "3"}
+    assert study["algorithm"] == {"1": "estimator", "3": "estimator"}          # the shipped law, named
     assert study["controllers"]["passive"]["status"] == "completed"
     zones = {"cockpit", "cabin", "global"}
     assert set(study["controllers"]["passive"]["rms_m_s2"]) == zones
@@ -135,3 +136,32 @@ def test_study(tmp_path):
         assert np.all(np.abs(res.actuator_force).max(axis=0) <= forces * (1 + 1e-6))   # thinned samples: below
         assert forces.max() <= limit * (1 + 1e-9) and forces.max() > 1.0          # on, within the limit
     assert study["code_version"]["package"] and len(study["parameters_hash"]) == 16
+
+
+def test_algorithm_flag_and_partial_override_files(tmp_path, capsys):
+    """--algorithm sets the law over the files' keys; --control and --params are partial overrides
+    (a [controller_3] table alone; the old [fxlms] algorithm key and a plant table in --params)."""
+    from davi.model.results import SimulationResult
+    control = tmp_path / "control.toml"
+    control.write_text('[controller_3]\nlabel = "fittings"\nalgorithm = "observer"\n')
+    params = tmp_path / "params.toml"
+    params.write_text('[fxlms]\nalgorithm = "fxlms"\nforce_limit = 300.0\n\n[flight]\nload_factor = 1.0\n')
+    base = ["run", "--preset", "coarse", "--controller", "3", "--engine", "linear", "--stop-at", "0.3",
+            "--control", str(control), "--params", str(params)]
+    assert main([*base, "--out", str(tmp_path / "files")]) == 0
+    assert "controller_3: law: observer" in capsys.readouterr().out
+    res = SimulationResult.load(tmp_path / "files" / "controller_3.npz")
+    assert res.meta["algorithm"] == "observer" and res.meta["controller_label"] == "fittings"
+    assert main([*base, "--algorithm", "fxlms", "--out", str(tmp_path / "flag")]) == 0
+    assert "controller_3: law: fxlms" in capsys.readouterr().out
+    assert SimulationResult.load(tmp_path / "flag" / "controller_3.npz").meta["algorithm"] == "fxlms"
+    out = tmp_path / "tone"
+    assert main(["tone", "--preset", "coarse", "--engine", "linear", "--switch-on", "1", "--duration", "2.5",
+                 "--algorithm", "observer", "--out", str(out)]) == 0
+    assert json.loads((out / "tone.json").read_text())["algorithm"] == "observer"
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[estimator]\ngain = 1.5\n")
+    assert main([*base[:-4], "--control", str(bad), "--out", str(tmp_path)]) == 2
+    assert f"{bad}: estimator.gain = 1.5 is outside the allowed range (0, 1]" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main([*base, "--algorithm", "pid", "--out", str(tmp_path)])

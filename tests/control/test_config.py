@@ -4,7 +4,9 @@ Every bad file is the shipped one with a single edit, so each test checks exactl
 errors must name the file and the dotted key (model/params_base.py: unknown keys and out-of-range
 values are rejected with the file, the key and the allowed range).
 """
+import dataclasses
 import re
+from pathlib import Path
 
 import pytest
 
@@ -73,15 +75,91 @@ def test_bad_file_names_file_and_key(tmp_path, old, new, pattern):
     assert str(path) in str(err.value)
 
 
-def test_missing_table_and_key(tmp_path):
+def test_a_partial_file_overrides_only_what_it_says(tmp_path):
+    """A --control file without [controller_6] or fxlms.switch_on_time takes them from the shipped one."""
     text = SHIPPED.read_text()
     path = tmp_path / "control.toml"
-    path.write_text(text[:text.index("[controller_6]")])
-    with pytest.raises(ParameterError, match=re.escape(f"{path}: table [controller_6] is missing")):
+    path.write_text(text[:text.index("[controller_6]")].replace("switch_on_time = 0.0", ""))
+    assert load_control(path) == load_control()
+    path.write_text('[controller_5]\nlabel = "struts"\n\n[fxlms]\nswitch_on_time = 2.0\n\n[estimator]\ngain = 0.3\n')
+    c, shipped = load_control(path), load_control()
+    assert c.controllers["5"] == dataclasses.replace(shipped.controllers["5"], label="struts")
+    assert c.fxlms == dataclasses.replace(shipped.fxlms, switch_on_time=2.0)
+    assert c.law_params("estimator") == dataclasses.replace(shipped.law_params("estimator"), gain=0.3)
+    assert {k: v for k, v in c.controllers.items() if k != "5"} == \
+        {k: v for k, v in shipped.controllers.items() if k != "5"}
+
+
+@pytest.mark.parametrize("text, pattern", [
+    ("[fxlms]\nleak = 2.0\n", r"fxlms\.leak = 2\.0 is outside the allowed range \(0, 1\]"),
+    ("[fxlms]\nstep_rule = 1\n", r"unknown key fxlms\.step_rule \(allowed keys in \[fxlms\]"),
+    ("[estimator]\ngain = 1.5\n", r"estimator\.gain = 1\.5 is outside the allowed range \(0, 1\]"),
+    ("[estimator]\ngain = 0.2\nstart_gain = 0.1\n", r"\[estimator\] start_gain = 0\.1 must be >= gain = 0\.2"),
+    ("[observer]\neffort_reg = 2.0\n", r"observer\.effort_reg = 2\.0 is outside the allowed range"),
+    ("[law]\nalgorithm = \"pid\"\n", r"law\.algorithm = 'pid' is not one of \['estimator', 'observer', 'fxlms'\]"),
+    ("[controller_7]\nlabel = \"x\"\n", r"unknown table \[controller_7\] \(allowed: .*controller_6"),
+    # the laws' keys of [fxlms] in older files: read as their tables' keys, errors name them as written
+    ("[fxlms]\nestimator_gain = 1.5\n", r"fxlms\.estimator_gain = 1\.5 is outside the allowed range"),
+    ("[fxlms]\nobserver_start_gain = 1.5\n", r"fxlms\.observer_start_gain = 1\.5 is outside the allowed range"),
+    ("[fxlms]\nestimator_update_samples = 0\n", r"fxlms\.estimator_update_samples = 0 is outside"),
+    ("[fxlms]\nalgorithm = \"lms\"\n", r"fxlms\.algorithm = 'lms' is not one of"),
+])
+def test_a_partial_file_keeps_the_file_key_and_range_errors(tmp_path, text, pattern):
+    path = tmp_path / "partial.toml"
+    path.write_text(text)
+    with pytest.raises(ParameterError, match=pattern) as err:
         load_control(path)
-    path = edited(tmp_path, "switch_on_time = 0.0", "")
-    with pytest.raises(ParameterError, match=r"fxlms\.switch_on_time is missing \(\[0, inf\) s\)"):
-        load_control(path)
+    assert str(path) in str(err.value)
+
+
+def test_an_old_copy_of_control_toml_loads_as_the_shipped_one():
+    """control.toml as the commit before the law tables (its [fxlms] algorithm, observer_* and
+    estimator_* keys; what placement's OUT/control.toml of then holds): the same configuration."""
+    old = Path(__file__).with_name("control_b5aad04.toml")
+    assert "estimator_gain" in old.read_text() and "[estimator]" not in old.read_text()
+    assert load_control(old) == load_control()
+
+
+def test_the_laws_keys_of_fxlms_map_to_their_tables(tmp_path):
+    path = tmp_path / "old.toml"
+    path.write_text('[fxlms]\nalgorithm = "observer"\nobserver_time_constant_periods = 6.0\nestimator_gain = 0.3\n'
+                    '\n[estimator]\nmemory_periods = 4.0\n')
+    c = load_control(path)
+    assert c.algorithm == "observer" and c.law_params("observer").time_constant_periods == 6.0
+    assert c.law_params("estimator").gain == 0.3 and c.law_params("estimator").memory_periods == 4.0
+
+
+def test_params_file_control_tables_and_the_algorithm_flag(tmp_path):
+    """A --params file sets control keys too (its plant tables are the scenario's); --algorithm
+    sets every controller's law over the files' global and per-controller keys."""
+    from davi.control.config import controller_algorithm
+    from davi.model.params import load_scenario
+    params = tmp_path / "params.toml"
+    params.write_text('[fxlms]\nalgorithm = "fxlms"\nforce_limit = 300.0\n\n[flight]\nload_factor = 1.0\n'
+                      '\n[controller_3]\nalgorithm = "observer"\n')
+    load_scenario("coarse", params)                    # the plant loader leaves the control tables alone
+    c = load_control(None, params)
+    assert c.algorithm == "fxlms" and c.fxlms.force_limit == 300.0
+    assert controller_algorithm(c, "1") == "fxlms" and controller_algorithm(c, "3") == "observer"
+    over = load_control(None, params, "estimator")
+    assert all(controller_algorithm(over, cid) == "estimator" for cid in over.controllers)
+    assert over.fxlms.force_limit == 300.0
+    with pytest.raises(ParameterError, match=r"--algorithm 'pid': choose one of estimator, observer, fxlms"):
+        load_control(None, None, "pid")
+    params.write_text("[fxlmss]\nleak = 1.0\n")
+    with pytest.raises(ParameterError, match=r"unknown table \[fxlmss\] \(allowed: .*fxlms.*estimator"):
+        load_scenario("coarse", params)
+
+
+def test_the_registry_builds_every_law():
+    """Each law of the registry: a parameter dataclass read from its own table, a build, a name the
+    algorithm keys and --algorithm accept."""
+    from davi.control.config import ALGORITHMS
+    from davi.control.laws import LAWS
+    c = load_control()
+    assert set(ALGORITHMS) == set(LAWS) == {"fxlms", "observer", "estimator"}
+    for name, law in LAWS.items():
+        assert isinstance(c.law_params(name), law.params) and callable(law.build)
 
 
 def test_missing_file_is_a_parameter_error(tmp_path):

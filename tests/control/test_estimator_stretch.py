@@ -110,7 +110,8 @@ def test_what_the_stretches_leave_to_the_python_path(coarse_linear, coarse_scena
     base = load_control()
     for changes in ({"harmonics": (1, 2)}, {"computation_delay_samples": 1}, {"reference": "exact"},
                     {"algorithm": "fxlms"}):
-        control = dataclasses.replace(base, fxlms=dataclasses.replace(base.fxlms, **changes))
+        law = {"algorithm": changes.pop("algorithm")} if "algorithm" in changes else {}
+        control = dataclasses.replace(base, **law, fxlms=dataclasses.replace(base.fxlms, **changes))
         assert not eligible(make_controller(coarse_linear, coarse_scenario, control, "3")), changes
 
 

@@ -19,7 +19,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from davi.control.laws.common.sampled import FxlmsController
+from davi.model.step_logic import ControllerBase
+from davi.control.laws.fxlms.controller import FxlmsController
 from davi.control.config import load_control
 from davi.control.laws.fxlms.lms import leak_effort_weight
 from davi.control.harmonic_optimum import optimal_harmonic_control
@@ -45,8 +46,8 @@ def tone_plant(plant, duration):
 
 def with_fxlms(control, **changes):
     """The seed's FXLMS law (not the shipped default) with ``changes`` to the [fxlms] table."""
-    changes.setdefault("algorithm", "fxlms")
-    return dataclasses.replace(control, fxlms=dataclasses.replace(control.fxlms, **changes))
+    return dataclasses.replace(control, algorithm="fxlms", algorithms={},
+                               fxlms=dataclasses.replace(control.fxlms, **changes))
 
 
 def disturbance_and_path(lp, plant, channels):
@@ -227,7 +228,7 @@ def test_strut_channels_have_the_sign_of_the_linear_model(coarse_plant, coarse_l
     """The hook's strut_XX signal must be the result's strut_force (which test_plant checks against
     (k_b + jω c_b) C_strut q of the linear model, the basis of Ŝ), logged at the time it was read:
     equal sample for sample (a one-step shift of the time stamp is 3 % of the amplitude at 17 Hz)."""
-    class Probe:
+    class Probe(ControllerBase):
         channels = ["strut_FR", "strut_RL", "pilot_seat"]
 
         def update(self, t, phase, f, signals):

@@ -130,25 +130,24 @@ SHIPPED = data_dir() / "control.toml"
 def test_algorithm_global_and_per_controller(tmp_path):
     text = SHIPPED.read_text()
     control = load_control()
-    assert all(controller_algorithm(control, c) == control.fxlms.algorithm for c in control.controllers)
+    assert all(controller_algorithm(control, c) == control.algorithm for c in control.controllers)
     path = tmp_path / "control.toml"
-    other = "fxlms" if control.fxlms.algorithm == "observer" else "observer"
+    other = "fxlms" if control.algorithm == "observer" else "observer"
     path.write_text(text.replace('label = "nose"', f'label = "nose"\nalgorithm = "{other}"'))
     edited = load_control(path)
     assert controller_algorithm(edited, "4") == other
-    assert controller_algorithm(edited, "3") == control.fxlms.algorithm
+    assert controller_algorithm(edited, "3") == control.algorithm
     assert edited.controllers["4"] == control.controllers["4"]
 
 
 @pytest.mark.parametrize("old, new, pattern", [
     ('label = "nose"', 'label = "nose"\nalgorithm = "pid"', r"controller_4\.algorithm = 'pid' is not one of estimator, observer, fxlms"),
-    ("^estimator_memory_periods = ", "estimator_memory_periods = -", r"fxlms\.estimator_memory_periods"),
-    ("^estimator_gain = [^ ]*", "estimator_gain = 1.5", r"fxlms\.estimator_gain = 1\.5 is outside the allowed range"),
-    ("^estimator_update_samples = [^ ]*", "estimator_update_samples = 0", r"fxlms\.estimator_update_samples"),
-    ('^algorithm = "', 'algorithm = "lms', r"fxlms\.algorithm = '.*' is not one of"),
-    ("^observer_time_constant_periods = ", "observer_time_constant_periods = -", r"fxlms\.observer_time_constant_periods"),
-    ("^observer_effort_reg = [^ ]*", "observer_effort_reg = 2.0", r"fxlms\.observer_effort_reg = 2\.0 is outside the allowed range"),
-    ("^observer_start_gain = [^ ]*", "observer_start_gain = 1.5", r"fxlms\.observer_start_gain = 1\.5 is outside the allowed range"),
+    ("^memory_periods = ", "memory_periods = -", r"estimator\.memory_periods"),
+    ("^gain = [^ ]*", "gain = 1.5", r"estimator\.gain = 1\.5 is outside the allowed range"),
+    ("^update_samples = [^ ]*", "update_samples = 0", r"estimator\.update_samples"),
+    ('^algorithm = "', 'algorithm = "lms', r"law\.algorithm = '.*' is not one of"),
+    ("^time_constant_periods = 4", "time_constant_periods = -4", r"observer\.time_constant_periods"),
+    ("^start_gain = 0.6", "start_gain = 1.5", r"observer\.start_gain = 1\.5 is outside the allowed range"),
 ])
 def test_bad_settings_name_file_and_key(tmp_path, old, new, pattern):
     text = SHIPPED.read_text()

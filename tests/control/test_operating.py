@@ -84,7 +84,7 @@ def test_bad_operating_input_fails_before_building(extra, pattern, tmp_path, cap
 
 @pytest.mark.slow
 def test_harmonic_not_tabulated(coarse_linear):
-    from davi.control.laws.common.sampled import FxlmsController
+    from davi.control.laws.fxlms.controller import FxlmsController
     from davi.control.laws.common.secondary_path import SecondaryPath
     path = SecondaryPath(coarse_linear, ["pilot_seat:z"], (14.0, 20.0), 25, harmonics=(1,))
     with pytest.raises(ValueError, match=r"harmonic 2 is not tabulated in the secondary path \(tabulated: \[1\]; "
@@ -105,8 +105,8 @@ def tone_plant(plant, duration, **load):
 
 def with_fxlms(control, **changes):
     """The seed's FXLMS law (not the shipped default) with ``changes`` to the [fxlms] table."""
-    changes.setdefault("algorithm", "fxlms")
-    return dataclasses.replace(control, fxlms=dataclasses.replace(control.fxlms, **changes))
+    return dataclasses.replace(control, algorithm="fxlms", algorithms={},
+                               fxlms=dataclasses.replace(control.fxlms, **changes))
 
 
 def harmonic_power(res, t0, t1, harmonic=1, freq=TONE):

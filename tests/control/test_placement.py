@@ -129,6 +129,7 @@ def test_robustness_command_and_its_bad_input(tmp_path, coarse_linear):
     assert r.returncode == 0, r.stderr + r.stdout
     res = json.loads((out / "robustness.json").read_text())
     assert res["samples"] == 2
+    assert res["algorithm"] == {"3": "estimator", "obs": "observer"}
     e = res["controllers"]["3"]
     assert e["diverged_fraction"] == 0.0 and set(e["global_change_pct"]) == {"p5", "p50", "p95"}
     assert set(e["max_force_n"]) == {"p50", "p95"} and e["max_force_n"]["p95"] > 0

@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from davi.control.laws.common.sampled import FxlmsController, path_error_factor, samples_per_step, sampling_factor
+from davi.control.laws.common.sampled import path_error_factor, samples_per_step, sampling_factor
+from davi.control.laws.fxlms.controller import FxlmsController
 from davi.control.harmonic_optimum import optimal_harmonic_control
 from davi.control.laws.common.secondary_path import SecondaryPath
 

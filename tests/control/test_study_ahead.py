@@ -11,7 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 import synthetic_results  # noqa: E402
 
-from davi.control import secondary_path
+from davi.control.laws.common import secondary_path
 from davi.control.laws.common.secondary_path import channel_response, persist_responses
 
 

@@ -4,6 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from davi.model.step_logic import ControllerBase
 from davi.model.checks import fit_harmonic, linear_vs_nonlinear, transmissibility
 from davi.model.linear import accelerance, frequency_response
 from davi.model.modes import eigen, zone_participation
@@ -93,7 +94,7 @@ def test_strut_force_and_actuator_stroke_signs(coarse_plant, coarse_linear, coar
 
 def test_actuator_input_matches_nonlinear(coarse_plant, coarse_linear):
     """A 100 N actuator tone (no hub load) against the linear B_act accelerance."""
-    class Shaker:
+    class Shaker(ControllerBase):
         channels = []
         def update(self, t, phase, f, signals):
             env = min(t / 0.5, 1.0)
@@ -112,7 +113,7 @@ def test_actuator_input_matches_nonlinear(coarse_plant, coarse_linear):
 
 
 def test_runaway_controller_stops_with_message_and_partial_result(coarse_plant):
-    class Runaway:
+    class Runaway(ControllerBase):
         channels = ["pilot_seat"]
         def update(self, t, phase, f, signals):
             return np.full(4, 1e3 * np.exp(60 * t))
@@ -130,7 +131,7 @@ def test_runaway_controller_stops_with_message_and_partial_result(coarse_plant):
 
 
 def test_controller_exception_stops_cleanly(coarse_plant):
-    class Broken:
+    class Broken(ControllerBase):
         channels = ["deck_1:x"]
         def update(self, t, phase, f, signals):
             if t > 0.01:
@@ -141,7 +142,7 @@ def test_controller_exception_stops_cleanly(coarse_plant):
 
 
 def test_unknown_channel_is_rejected(coarse_plant):
-    class Bad:
+    class Bad(ControllerBase):
         channels = ["cabin_ceiling"]
         def update(self, *a):
             return np.zeros(4)
@@ -150,7 +151,7 @@ def test_unknown_channel_is_rejected(coarse_plant):
 
 
 def test_controller_with_wrong_output_shape_is_stopped(coarse_plant):
-    class TwoForces:
+    class TwoForces(ControllerBase):
         channels = ["pilot_seat"]
         def update(self, t, phase, f, signals):
             return np.zeros(2)

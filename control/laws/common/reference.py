@@ -81,6 +81,20 @@ class Tachometer:
         """ε: largest |captured - true| pulse time [s]."""
         return self.jitter_s + self.resolution_s
 
+    def next_pulse_phase(self) -> float | None:
+        """The bΩ phase [rad] of the next pulse, None before the first call."""
+        return None if self._prev is None else self._next * self.delta
+
+    def checkpoint(self) -> tuple:
+        """Its state now, for :meth:`restore` (the jitter's generator and the logs' lengths included)."""
+        return self._prev, self._next, self.rng.bit_generator.state, len(self.true_times), len(self.captured_times)
+
+    def restore(self, state: tuple) -> None:
+        """Back to a :meth:`checkpoint`: the calls since then can be made again, the same."""
+        self._prev, self._next, generator, n_true, n_captured = state
+        self.rng.bit_generator.state = generator
+        del self.true_times[n_true:], self.captured_times[n_captured:]
+
     def quiet(self, t: float, phases: list) -> bool:
         """Observe a stretch of samples ending at ``t`` with the ``phases`` when no pulse falls among
         them (True; the state :meth:`observe` leaves there), else nothing (False)."""
@@ -129,6 +143,24 @@ class PulseTimingEstimator:
             return None
         return self.extrapolated(t)
 
+    @property
+    def has_estimate(self) -> bool:
+        """Whether two pulses are known (an estimate exists)."""
+        return self._before is not None
+
+    def next_known_time(self) -> float | None:
+        """The time at which the next captured pulse becomes known, None without one pending."""
+        return self._pending[0][1] if self._pending else None
+
+    def checkpoint(self) -> tuple:
+        """Its state now, for :meth:`restore`."""
+        return list(self._pending), self._last, self._before
+
+    def restore(self, state: tuple) -> None:
+        """Back to a :meth:`checkpoint`."""
+        pending, self._last, self._before = state
+        self._pending = list(pending)
+
     def settled_until(self, t: float) -> bool:
         """Whether it has an estimate and no captured pulse becomes known up to t."""
         return self._before is not None and not (self._pending and self._pending[0][1] <= t)
@@ -163,30 +195,25 @@ class TachometerReference:
     def quiet_samples(self, ts, phases) -> int:
         """How many of the samples (t, phase) in turn :meth:`ahead` would find quiet, at once: those
         before the next pulse and before a captured pulse becomes known (0 without an estimate yet)."""
-        t, e = self.tachometer, self.estimator
-        if t._prev is None or e._before is None:
+        pulse, known_at = self.tachometer.next_pulse_phase(), self.estimator.next_known_time()
+        if pulse is None or not self.estimator.has_estimate:
             return 0
         phases = np.asarray(phases)
-        crossed = np.flatnonzero(np.maximum.accumulate(phases) >= t._next * t.delta)
+        crossed = np.flatnonzero(np.maximum.accumulate(phases) >= pulse)
         quiet = len(phases) if not len(crossed) else int(crossed[0])
-        if e._pending:
-            known = np.flatnonzero(np.asarray(ts) >= e._pending[0][1])
+        if known_at is not None:
+            known = np.flatnonzero(np.asarray(ts) >= known_at)
             quiet = min(quiet, int(known[0]) if len(known) else quiet)
         return quiet
 
     def checkpoint(self) -> tuple:
         """The sensor's and the estimator's state now, for :meth:`restore` (the jitter's generator included)."""
-        t, e = self.tachometer, self.estimator
-        return (t._prev, t._next, t.rng.bit_generator.state, len(t.true_times), len(t.captured_times),
-                list(e._pending), e._last, e._before)
+        return self.tachometer.checkpoint(), self.estimator.checkpoint()
 
     def restore(self, state: tuple) -> None:
         """Back to the state of a :meth:`checkpoint`: the calls since then can be made again, the same."""
-        t, e = self.tachometer, self.estimator
-        t._prev, t._next, generator, n_true, n_captured, pending, e._last, e._before = state
-        t.rng.bit_generator.state = generator
-        del t.true_times[n_true:], t.captured_times[n_captured:]
-        e._pending = list(pending)
+        self.tachometer.restore(state[0])
+        self.estimator.restore(state[1])
 
 
 def phase_error_bound(delta: float, f_min: float, f_max: float, rate_hz_per_s: float, eps_s: float,

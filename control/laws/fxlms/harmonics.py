@@ -67,7 +67,7 @@ class HarmonicsFxlms:
     def weights(self) -> np.ndarray:
         """(H, R, 2) weights [N], a new array."""
         if len(self.cores) == 1:                     # logged at every sample: one copy, no list
-            return self.cores[0]._w[None].copy()
+            return self.cores[0].weights[None]
         return np.array([c.weights for c in self.cores])
 
     def effective_mus(self, s_hats) -> np.ndarray:
@@ -86,10 +86,10 @@ class HarmonicsFxlms:
             return self.cores[0].step(self.harmonics[0] * phase, s_hats[0], error)
         y = sum(c.step(h * phase, s, error) for h, c, s in zip(self.harmonics, self.cores, s_hats))
         lim = self._force_limit
-        if lim is not None and np.any(sum(c._amp for c in self.cores) > lim):   # |Y_hr| from each step
+        if lim is not None and np.any(sum(c.step_amplitudes for c in self.cores) > lim):   # |Y_hr| from each step
             mus = self.effective_mus(s_hats)
             inv_mu = 1.0 / np.where(mus > 0, mus, 1.0)
             for c, proj in zip(self.cores, project_amplitude_sum(self.amplitudes, lim, inv_mu)):
-                c._W[...] = proj.conj()
+                c.set_amplitudes(proj)
             y = self.output(phase)
         return y

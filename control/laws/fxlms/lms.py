@@ -255,6 +255,15 @@ class Fxlms:
         """Complex command amplitudes Y (R,) [N], ``Y_r = w_r0 - j w_r1``."""
         return self._W.conj()
 
+    @property
+    def step_amplitudes(self) -> np.ndarray:
+        """|Y_r| (R,) [N] after the last :meth:`step`'s update, before its limit (the array it keeps)."""
+        return self._amp
+
+    def set_amplitudes(self, amplitudes) -> None:
+        """The commands' complex amplitudes Y (R,) [N] from now on (e.g. after a joint limit's projection)."""
+        self._W[...] = np.conj(amplitudes)
+
     def reset(self, weights=None) -> None:
         """Set the weights to zero, or to ``weights`` (R, 2) [N]."""
         if weights is None:
