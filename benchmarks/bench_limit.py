@@ -108,11 +108,11 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     cfile = control_file(a.control, settings, out, "control")
     control = load_control(cfile)
-    print(f"algorithm {control.fxlms.algorithm}, settings {settings or 'as shipped'}, engine {a.engine}, "
+    print(f"algorithm {control.algorithm}, settings {settings or 'as shipped'}, engine {a.engine}, "
           f"preset {a.preset}, results in {out}")
     skip = set(filter(None, a.skip.split(",")))
     base = dict(preset=a.preset, engine=a.engine)
-    report = {"settings": settings, "algorithm": control.fxlms.algorithm, "engine": a.engine, "preset": a.preset}
+    report = {"settings": settings, "algorithm": control.algorithm, "engine": a.engine, "preset": a.preset}
     if "sweep" not in skip:
         passive, _, cpu = run(dict(label="passive", controller_id=None, out=str(out / "passive.npz"), **base))
         zones = zone_points(control.zones, passive.sensor_names)

@@ -61,9 +61,8 @@ class Controller(Protocol):
 
 
 class ControllerBase:
-    """The defaults of :class:`Controller`: no history, no blocks, no stretches. A controller that
-    derives from it implements :meth:`update` and sets ``channels``; it overrides a block method only
-    when it can command steps ahead."""
+    """The defaults of :class:`Controller` (no history, blocks or stretches): a controller derived from it
+    sets ``channels``, implements :meth:`update` and overrides a block method only if it plans ahead."""
     channels: Sequence[str] = ()
 
     def update(self, t: float, phase: float, frequency_hz: float, signals: np.ndarray) -> np.ndarray:
@@ -73,20 +72,17 @@ class ControllerBase:
         """No recorded state: empty (0,) times and (0, 0) states, as a result without a controller."""
         return np.zeros(0), np.zeros((0, 0))
 
-    def plannable(self) -> bool:
-        """False: every step goes through :meth:`update`."""
+    def plannable(self) -> bool:               # every step goes through update()
         return False
 
     def commands_ahead(self, t, phase, frequency_hz) -> np.ndarray | None:
-        """None: no commands ahead."""
         return None
 
     def read_ahead(self, signals: np.ndarray) -> None:
         """Never called without :meth:`commands_ahead`; a controller that plans overrides it."""
         raise NotImplementedError(f"{type(self).__name__} gives no commands ahead")
 
-    def stretches(self, plant) -> Callable | None:
-        """None: no loop of its own."""
+    def stretches(self, plant) -> Callable | None:    # no loop of its own
         return None
 
 

@@ -1,4 +1,4 @@
-"""A gain that follows the loop's own error (shared by control.observer and control.load_estimator).
+"""A gain that follows the loop's own error (shared by control.observer and control.laws.estimator.load_estimator).
 
 At each update the loop compares its error power with its own estimate of the disturbance power.
 While ``PERSISTENCE`` updates in a row have the error above ``ERROR_RATIO`` x the disturbance (the

@@ -169,7 +169,7 @@ class LoadEstimator(TonalCommand):
         self._res_freq = self._res_lag_freq = self._res_gains = self._res_act = None
         self._maps = (None, [])                           # (bΩ, the command map L of each harmonic there)
         self._weights = np.zeros((H, R, 2))
-        self._block = None                                # the block kernels (control.estimator_block), when used
+        self._block = None                                # the block kernels (control.laws.estimator.block), when used
         self._ahead = (0, None)                           # the last commands_ahead: samples read before, peek
         self._due = None                                  # the command of a sample read with the last block
 
@@ -325,7 +325,7 @@ class LoadEstimator(TonalCommand):
         self._believed = believed
         return both[0]
 
-    # ------------------------------------------------------------------ blocks (control.estimator_block)
+    # ------------------------------------------------------------------ blocks (control.laws.estimator.block)
     def free_samples(self) -> int:
         """How many of the next samples command without their error: up to the next update (its
         command made already when the last block read it), none before the first sample, with the

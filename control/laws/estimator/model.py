@@ -1,7 +1,7 @@
 """The hub-load estimator's time-domain model of the plant and its optional band-pass (numpy only).
 
 :class:`UnitResponseModel` is the linearised plant in modal form as the controller carries it
-(control.estimator_adapter builds it); :class:`BandPass` filters the error and the model's channels
+(control.laws.estimator.controller builds it); :class:`BandPass` filters the error and the model's channels
 alike. Both are used by :class:`~davi.control.laws.estimator.load_estimator.LoadEstimator` (its docstring has the
 equations).
 """
