@@ -60,13 +60,13 @@ class ControlParams:
     tachometer: TachometerParams
     controllers: dict           # id -> ControllerConfig
     algorithm: str              # [law] algorithm: every controller's law unless its table names another
-    laws: dict                  # law name -> its parameters ([fxlms], [observer], [estimator], ...)
+    laws: dict                  # law name -> its parameters ([observer], [estimator], ...; FXLMS's are ``fxlms``)
     algorithms: dict = None     # id -> the controller table's own ``algorithm`` (absent: ``algorithm``)
     sensors: dict = dataclasses.field(default_factory=dict)   # id -> {placed sensor: (x, y, z) [m]}
 
     def law_params(self, name: str):
-        """The parameters of law ``name`` (its table of the registry)."""
-        return self.laws[name]
+        """The parameters of law ``name`` (its table of the registry; the ``[fxlms]`` table's are ``fxlms``)."""
+        return self.fxlms if LAWS[name].table == "fxlms" else self.laws[name]
 
 
 SEED_TABLES = tuple(f"controller_{i}" for i in CONTROLLER_IDS)
@@ -119,7 +119,8 @@ def load_control(path: str | Path | None = None, params: str | Path | None = Non
         controllers[_checked_name(where, name)], sensors[name] = _named_controller(where, name, entry)
     return ControlParams(
         zones=read["zones"], fxlms=read["fxlms"], tachometer=read["tachometer"], controllers=controllers,
-        algorithm=read["law"].algorithm, laws={name: read[law.table] for name, law in LAWS.items()},
+        algorithm=read["law"].algorithm,
+        laws={name: read[law.table] for name, law in LAWS.items() if law.table != "fxlms"},
         algorithms=overrides, sensors={k: v for k, v in sensors.items() if v})
 
 

@@ -206,3 +206,10 @@ def test_shipped_channels_expand_on_the_real_sensor_set(coarse_linear):
         assert expand_channels(cfg.channels, names), cid
     assert expand_channels(c.controllers["6"].channels, names) == [f"{n}:z" for n in names]
     assert len(names) == 23
+
+
+def test_the_fxlms_laws_parameters_are_the_fxlms_table():
+    """One copy: a configuration with another [fxlms] table gives the FXLMS law that table."""
+    c = load_control()
+    changed = dataclasses.replace(c, fxlms=dataclasses.replace(c.fxlms, time_constant_periods=4.0))
+    assert changed.law_params("fxlms").time_constant_periods == 4.0 and "fxlms" not in c.laws

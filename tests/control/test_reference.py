@@ -110,10 +110,10 @@ def test_a_checkpoint_replays_the_same_pulses():
     phase, freq = load.phase_rad(t), load.frequency_hz(t)
     for k in range(400):
         ref(t[k], phase[k], freq[k])
-    state = ref.checkpoint()
+    state, before = ref.checkpoint(), len(ref.tachometer.captured_times)
     first = [ref(t[k], phase[k], freq[k]) for k in range(400, 1200)]
     captured = list(ref.tachometer.captured_times)
     ref.restore(state)
     again = [ref(t[k], phase[k], freq[k]) for k in range(400, 1200)]
     assert again == first and ref.tachometer.captured_times == captured
-    assert len(captured) >= state[4] + 5                      # pulses (with jitter) in between
+    assert len(captured) >= before + 5                        # pulses (with jitter) in between
