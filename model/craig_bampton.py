@@ -4,9 +4,10 @@
 ``FEMinterface`` and computes the RBE2 Craig-Bampton basis with one rigid interface per pad
 (the six pads in ``fuselage.PADS`` order). The first interface (``fitting_FR``) is excluded
 from the static modes: its rigid motion is the floating frame's, so the FFRF body adds the six
-rigid-body coordinates back. The result is cached as plain arrays (model/cache.py: keyed on
-the parameters, this module's and fuselage.py's source and the library versions; a damaged
-entry is rebuilt) and a second call only loads them.
+rigid-body coordinates back. The result is cached as plain arrays (model/cache.py: keyed on the
+parameters, this module's and fuselage.py's source and the library versions; a damaged entry is
+rebuilt) and a second call only loads them. Loaded, every mode is freed of its rigid translation,
+so that the modal coordinates do not move the centre of mass (:func:`without_translation`).
 
 ``craig_bampton_check(red)`` compares the full FE free-free frequencies with those of the
 reduced basis ``[Phi_rigid, Phi_CB]`` (what the FFRF body linearises to).
@@ -55,7 +56,8 @@ class ReducedFuselage:
     @property
     def modes(self) -> np.ndarray:
         """Craig-Bampton basis (3 n_nodes, n_modes): 6 x 5 static RBE2 modes (or ``interface_modes``
-        characteristic constraint modes, model/interface_modes.py), then the fixed-interface eigenmodes."""
+        characteristic constraint modes, model/interface_modes.py), then the fixed-interface eigenmodes,
+        each less its rigid translation (:func:`without_translation`)."""
         return self.fem.modeBasis["matrix"]
 
     def zone_nodes(self, *zones: str) -> np.ndarray:
@@ -116,6 +118,22 @@ def rigid_fields(positions: np.ndarray, ref: np.ndarray) -> np.ndarray:
     phi[0::3, 4], phi[2::3, 4] = d[:, 2], -d[:, 0]
     phi[0::3, 5], phi[1::3, 5] = -d[:, 1], d[:, 0]
     return phi
+
+
+def without_translation(basis: np.ndarray, M, positions: np.ndarray) -> np.ndarray:
+    """``basis`` with its rigid translation removed, each column M-orthogonal to the three rigid
+    translations: Ψ - T (Tᵀ M T)⁻¹ Tᵀ M Ψ.
+
+    The span with the frame's rigid motion is the same (so are the free-free frequencies); the modal
+    coordinates then leave the body's centre of mass where the frame puts it. That is the point at
+    which Exudyn's ``LoadMassProportional`` applies an FFRF body's weight (its undeformed centre of
+    mass, moved with the frame): with a basis that shifts the centre of mass (the Craig-Bampton modes
+    about the first pad, 1.6 mm at 1 g) the weight acted off the true centre of mass, an inverted
+    pendulum of that arm that made the free aircraft's roll and pitch unstable (0.08 s⁻¹ on coarse).
+    """
+    t = rigid_fields(positions, np.zeros(3))[:, :3]
+    mt = np.asarray(M @ t)
+    return basis - t @ np.linalg.solve(t.T @ mt, mt.T @ basis)
 
 
 def mass_properties(M, positions: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -215,6 +233,8 @@ def reduce_fuselage(p: fz.FuselageParams, cache_dir: Path | None = None, log=pri
     if p.interface_modes:
         fem.modeBasis = {"matrix": _interface_basis(p, fem, cache_dir, log), "type": fem.modeBasis["type"]}
     pos = fem.GetNodePositionsAsArray()
+    fem.modeBasis = {"matrix": without_translation(fem.modeBasis["matrix"], fem.GetMassMatrix(), pos),
+                     "type": fem.modeBasis["type"]}
     mass, com, inertia = mass_properties(fem.GetMassMatrix(), pos)
     named, dist = fz.snap_points(pos, meta["zone_mask"], np.unique(meta["surface"]), fz.point_targets(points_file))
     pads = {k: int(v) for k, v in meta["points"].items() if k in fz.PADS}

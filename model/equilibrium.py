@@ -75,7 +75,7 @@ def mass_budget(plant: Plant) -> tuple[float, np.ndarray, float]:
     return m, com, sum(it.mass for it in items if it.suspended)
 
 
-def _fuselage_com_map(plant: Plant) -> np.ndarray:
+def fuselage_com_map(plant: Plant) -> np.ndarray:
     """(3, n_modes): shift of the fuselage's centre of mass per modal coordinate (body axes)."""
     from .craig_bampton import rigid_fields
     red = plant.reduced
@@ -149,7 +149,7 @@ def solve(plant: Plant, log=print) -> Equilibrium:
     n = plant.scenario.flight.load_factor
     mbs, exu = plant.mbs, plant.exu
     m_total, com, m_susp = mass_budget(plant)
-    com_map = _fuselage_com_map(plant)
+    com_map = fuselage_com_map(plant)
     hub, rot = plant.hub_point, np.eye(3)
     mbs.SetObjectParameter(plant.flight.support, "activeConnector", True)
     iterations, t0, reaction = 0, time.perf_counter(), np.full(6, np.inf)

@@ -40,6 +40,7 @@ class LinearPlant:
     strut_stiffness: float
     strut_damping: float
     mesh_hash: str
+    rigid: np.ndarray | None = None   # (n, 6) the whole aircraft's rigid translations and rotations (rigid_motions)
 
     @property
     def n(self) -> int:
@@ -124,6 +125,55 @@ def _pad_rows(cmap: CoordinateMap, pad: str) -> np.ndarray:
     return cmap.fuselage_rows(nodes).reshape(len(nodes), 3, -1).mean(axis=0)
 
 
+RIGID_TOLERANCE = 1e-3   # largest allowed |K R - exact| / |exact| of the rigid-body motions before they are made exact
+
+
+def rigid_motions(plant: Plant, centre: np.ndarray) -> np.ndarray:
+    """(n, 6): q of the whole aircraft's rigid translations x, y, z and rotations about ``centre`` [m]
+    (unit, Current configuration): every node's position moves by δc + δθ × (p - centre), its Rxyz
+    coordinates by G⁻¹ δθ, the fuselage's modal coordinates not."""
+    mbs, exu = plant.mbs, plant.exu
+    cur = exu.ConfigurationType.Current
+    r = np.zeros((mbs.systemData.ODE2Size(), 6))
+    for node in (s[0] for s in plant.coordinate_sensors):
+        if node == plant.fuselage.node_modal:
+            continue
+        start = mbs.GetNodeODE2Index(node)
+        p = np.asarray(mbs.GetNodeOutput(node, exu.OutputVariableType.Position, configuration=cur))
+        r[start:start + 3, :3] = np.eye(3)
+        r[start:start + 3, 3:] = -_skew(p - centre)
+        r[start + 3:start + 6, 3:] = np.linalg.inv(rotation_rate_map(mbs, exu, node))
+    return r
+
+
+def rigid_body_exact(plant: Plant, m: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K with its action on the six rigid-body motions made exact, those motions R (n, 6)).
+
+    The thrust follows the MGB and its line passes through the centre of mass, gravity is uniform:
+    a translation of the whole aircraft changes no force (K R_t = 0), and a rotation δθ leaves only
+    the unturned weight, a uniform field: K R_θ δθ = M R_t (a × δθ) with a the thrust per unit mass
+    (x'' = g θ, and no moment about the centre of mass). Those motions form a Jordan chain (θ, θ', x, x'),
+    whose eigenvalues move with the fourth root of an error: the 3 N/m of round-off in a
+    differentiated 1e10 N/m joint are 0.03 s⁻¹ of growth. So K is corrected on them alone,
+    K + (K_exact R - K R) (Rᵀ M R)⁻¹ Rᵀ M, which leaves its action on the motions M-orthogonal to
+    them; a change above ``RIGID_TOLERANCE`` is a modelling error and raises.
+    """
+    eq = plant.equilibrium
+    from .equilibrium import current_center_of_mass, fuselage_com_map
+    r = rigid_motions(plant, current_center_of_mass(plant, fuselage_com_map(plant)))
+    a = np.zeros(3) if eq is None or eq.load_factor == 0 else eq.thrust_n / eq.total_mass_kg * eq.thrust_direction
+    exact = np.zeros_like(r)
+    exact[:, 3:] = m @ r[:, :3] @ _skew(a)
+    change = exact - k @ r
+    scale = max(np.abs(exact).max(), np.abs(k @ r).max(), 1e-300)
+    relative = float(np.abs(change).max() / scale) if np.abs(exact).max() > 0 else float(np.abs(change).max())
+    if np.abs(exact).max() > 0 and relative > RIGID_TOLERANCE:
+        raise RuntimeError(f"linearisation: the rigid-body motions' stiffness is {relative:.3g} off the exact "
+                           f"x'' = g θ (allowed {RIGID_TOLERANCE:g}): the loads do not balance about the centre of mass")
+    left = np.linalg.solve(r.T @ m @ r, r.T @ m)
+    return k + change @ left, r
+
+
 def input_output_maps(plant: Plant) -> dict:
     """B_hub, B_act, C_acc, C_strut, C_act, C_fitting for ``plant`` (see :class:`LinearPlant`)."""
     cmap = CoordinateMap(plant)
@@ -165,18 +215,15 @@ def linearize(plant: Plant) -> LinearPlant:
     if eq is not None:      # the maps below read the Current configuration: the equilibrium
         from .equilibrium import at_rest
         at_rest(plant.mbs, plant.exu, eq.q0, ("Current",))
-    if eq is not None and eq.load_factor > 0:
-        # about the loaded equilibrium (Initial configuration), with the follower thrust's and gravity's stiffness
-        m, k, d = linearized_system(plant.mbs, plant.exu, tuple(plant.flight.gravity) + (plant.flight.thrust,))
-    else:
-        m, k, d = plant.mbs.ComputeLinearizedSystem()
+    m, k, d = linearized_system(plant.mbs, plant.exu)    # about the Initial configuration: the equilibrium
+    k, rigid = rigid_body_exact(plant, m, k)
     p = plant.scenario.sarib
     beta = proportional_damping(1.0, p.joint_damping_ratio, p.antiresonance_hz)
     k_strut = 2.0 * p.strut_stiffness if p.strut_bodies else p.strut_stiffness      # the rod end's or the strut's
     return LinearPlant(np.asarray(m), np.asarray(k), np.asarray(d), **input_output_maps(plant),
                        fitting_stiffness=p.fitting_stiffness[0], fitting_damping=beta * p.fitting_stiffness[0],
                        strut_stiffness=k_strut, strut_damping=beta * k_strut,
-                       mesh_hash=plant.reduced.cache_key)
+                       mesh_hash=plant.reduced.cache_key, rigid=rigid)
 
 
 def frequency_response(lp: LinearPlant, freq_hz: np.ndarray, inputs: np.ndarray) -> np.ndarray:

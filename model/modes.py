@@ -20,6 +20,7 @@ class Modes:
     asymmetry_m: float           # max |M - Mᵀ| / max |M|
     asymmetry_k: float
     symmetrisation_rel_error: float = 0.0  # max |f(general K) / f(symmetrised K) - 1| over the elastic modes
+    growth_rate_per_s: float = 0.0  # largest Re λ of the first-order system (M, K, D) as the linear engine steps it
 
 
 def eigen(lp: LinearPlant) -> Modes:
@@ -39,11 +40,21 @@ def eigen(lp: LinearPlant) -> Modes:
     if asym_k == 0.0:
         return Modes(f_sym, phi, asym_m, asym_k)
     lam = sla.eigvals(lp.K, lp.M)
-    lam = lam.real                                      # complex pairs only among the rigid-body modes
-    f = np.sort(np.sign(lam) * np.sqrt(np.abs(lam)) / (2 * np.pi))
+    f = np.sort(np.sign(lam.real) * np.sqrt(np.abs(lam)) / (2 * np.pi))   # negative: a divergent (unstable) mode
     elastic = np.abs(f_sym) >= RIGID_HZ
     err = float(np.abs(f[elastic] / f_sym[elastic] - 1).max()) if elastic.any() else 0.0
-    return Modes(f, phi, asym_m, asym_k, err)
+    return Modes(f, phi, asym_m, asym_k, err, growth_rate(lp))
+
+
+def growth_rate(lp: LinearPlant) -> float:
+    """Largest Re λ [1/s] of the first-order system of ``lp``, split as the linear engine steps it
+    (model/state_space.py: the rigid block on the exact rigid motions, the elastic modes' eigenvalues):
+    > 0 is a mode that grows. A plain eigenvalue solve of the whole system would show ±0.02 s⁻¹ of
+    round-off on the rigid motions' Jordan chain (x'' = g θ)."""
+    from .state_space import ModalSystem
+    s = ModalSystem(lp.M, lp.K, lp.D, 1e-3, lp.rigid)
+    rigid = np.linalg.eigvals(s.A_r).real if s.r else np.zeros(0)
+    return float(max(s.lam.real.max(initial=-np.inf), rigid.max(initial=-np.inf)))
 
 
 def part_slices(plant: Plant) -> dict[str, slice]:

@@ -37,6 +37,7 @@ def modes_report(plant: Plant, lp: LinearPlant, nonlinear: bool = True, log=prin
         "mode_descriptions": {str(i): describe(plant, lp, modes, i) for i in below},
         "symmetry": {"M_rel_asymmetry": modes.asymmetry_m, "K_rel_asymmetry": modes.asymmetry_k,
                      "symmetrisation_rel_error": modes.symmetrisation_rel_error},
+        "growth_rate_per_s": modes.growth_rate_per_s,
         "antiresonance_hz": {k: v for k, v in isolated_unit_antiresonance(
             plant.scenario, plant.k_theta, plant.scenario.flight.load_factor).items() if k in ("analytic", "model")},
         "load_factor": plant.scenario.flight.load_factor,
@@ -78,7 +79,9 @@ def format_report(r: dict) -> str:
               f"(|T| = {n['min_transmissibility']:.3g}), cabin accelerance minimum {n['cabin_accelerance']:.3f} Hz",
               f"Symmetry: |M - M^T|/|M| = {r['symmetry']['M_rel_asymmetry']:.2e}, "
               f"|K - K^T|/|K| = {r['symmetry']['K_rel_asymmetry']:.2e} (general vs symmetrised eigenproblem: "
-              f"{r['symmetry']['symmetrisation_rel_error']:.2e} relative at most on the elastic modes)"]
+              f"{r['symmetry']['symmetrisation_rel_error']:.2e} relative at most on the elastic modes)",
+              f"Stability: largest Re of the first-order system's eigenvalues {r['growth_rate_per_s']:+.2e} 1/s "
+              f"(> 0: a mode that grows)"]
     cb = r["craig_bampton"]
     lines += ["", f"Craig-Bampton vs full FE, free-free elastic modes below {cb.get('f_max_hz', 40.0):g} Hz "
                   f"(max error {100 * r['cb_max_rel_error']:.3f} %)",

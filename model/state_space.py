@@ -140,11 +140,11 @@ class ModalSystem:
         if key not in _MODAL or _MODAL[key][0] is not lp:
             if len(_MODAL) >= 4:
                 _MODAL.pop(next(iter(_MODAL)))
-            _MODAL[key] = (lp, cls.cached(lp.M, lp.K, lp.D, h))     # lp kept: its id stays its own
+            _MODAL[key] = (lp, cls.cached(lp.M, lp.K, lp.D, h, getattr(lp, "rigid", None)))   # lp kept: its id stays its own
         return _MODAL[key][1]
 
     @classmethod
-    def cached(cls, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float) -> "ModalSystem":
+    def cached(cls, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float, rigid: np.ndarray | None = None) -> "ModalSystem":
         """``ModalSystem(M, K, D, h)`` from the cache (``modal-system`` in ``$DAVI_CACHE``, keyed by the
         matrices, h and this code): the eigen-decomposition a study's command otherwise makes before
         it starts its workers (0.05-0.13 s), read back in a few milliseconds."""
@@ -152,11 +152,11 @@ class ModalSystem:
         import sys
         from .cache import get_or_compute, source_files
         digest = hashlib.sha256()
-        for a in (M, K, D):
+        for a in (M, K, D) + (() if rigid is None else (rigid,)):
             a = np.ascontiguousarray(a, dtype=float)
             digest.update(str(a.shape).encode() + a.tobytes())
         arrays = get_or_compute("modal-system", {"matrices": digest.hexdigest(), "step_s": float(h)},
-                                source_files("davi.model.state_space"), lambda: cls(M, K, D, h).arrays(),
+                                source_files("davi.model.state_space"), lambda: cls(M, K, D, h, rigid).arrays(),
                                 log=lambda m: print(m, file=sys.stderr, flush=True))
         return cls.from_arrays(arrays)
 
@@ -178,12 +178,15 @@ class ModalSystem:
             setattr(out, k, kind(arrays[k]))
         return out
 
-    def __init__(self, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float):
+    def __init__(self, M: np.ndarray, K: np.ndarray, D: np.ndarray, h: float, rigid_motions: np.ndarray | None = None):
         import scipy.linalg as sla               # only to decompose (the cached system needs none)
         self.h, self.n = h, M.shape[0]
         self._inputs: dict = {}
         w2, phi = sla.eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
         rigid = np.abs(w2) < (2 * np.pi * RIGID_HZ) ** 2
+        k_exact = None
+        if rigid_motions is not None:
+            phi, k_exact, rigid = _rigid_split(M, K, phi, rigid_motions)
         self.phi_r, phi_e = phi[:, rigid], phi[:, ~rigid]
         r, ne = self.phi_r.shape[1], phi_e.shape[1]
         kt, dt = phi.T @ K @ phi, phi.T @ D @ phi
@@ -192,8 +195,13 @@ class ModalSystem:
                                   np.abs(kt[np.ix_(rigid, ~rigid)]).max(initial=0.0)) / scale)
         # rigid block: x_r = [eta_r, eta_r'] (2 r); a free body's residual stiffness and damping are round-off
         k_rr, d_rr = kt[np.ix_(rigid, rigid)], dt[np.ix_(rigid, rigid)]
-        self.rigid_residual_hz = float(np.sqrt(np.abs(w2[rigid]).max(initial=0.0)) / (2 * np.pi))
-        self.free = self.rigid_residual_hz < FREE_HZ and np.abs(d_rr).max(initial=0.0) < 2 * np.pi * FREE_HZ
+        if k_exact is not None:      # the exact rigid motions: x'' = g θ, nothing else (see _rigid_split)
+            self.rigid_residual_hz = float(np.sqrt(np.abs(k_rr - k_exact).max(initial=0.0)) / (2 * np.pi))
+            self.free = not np.any(k_exact)
+            k_rr, d_rr = k_exact, np.zeros((r, r))
+        else:
+            self.rigid_residual_hz = float(np.sqrt(np.abs(w2[rigid]).max(initial=0.0)) / (2 * np.pi))
+            self.free = self.rigid_residual_hz < FREE_HZ and np.abs(d_rr).max(initial=0.0) < 2 * np.pi * FREE_HZ
         if self.free:
             k_rr, d_rr = np.zeros((r, r)), np.zeros((r, r))
         self.A_r = np.block([[np.zeros((r, r)), np.eye(r)], [-k_rr, -d_rr]])
@@ -309,6 +317,32 @@ class ModalSystem:
             state[:, m2 + r2:] = u
             rows.append(out.Yu)
         return state @ np.hstack(rows).T
+
+
+def _rigid_split(M: np.ndarray, K: np.ndarray, phi: np.ndarray, motions: np.ndarray) -> tuple:
+    """(mass-normalised basis [rigid, elastic], rigid block's exact stiffness, rigid mask) from the exact
+    rigid-body motions ``motions`` (n, 6: translations, rotations; model.linear.rigid_motions).
+
+    The loaded K is unsymmetric (follower thrust), so the symmetrised problem's lowest modes are no
+    rigid motions (0.3 Hz of follower stiffness) and its rigid block grew at 0.77 s⁻¹. The rigid
+    motions R are the invariant subspace instead: M⁻¹ K R = R S with S = [[0, a]ₓ; 0 0]] (x'' = g θ,
+    no moment), nilpotent; the elastic modes are the symmetrised ones made M-orthogonal to R, so that
+    no rigid motion drives them through K. S's zero blocks are set to zero: a Jordan chain's
+    eigenvalues move with the fourth root of an error, 1e-12 of round-off would be 1e-3 s⁻¹.
+    """
+    m = 0.5 * (M + M.T)
+    low = np.linalg.cholesky(motions.T @ m @ motions)               # Rᵀ M R = L Lᵀ
+    phi_r = np.linalg.solve(low, motions.T).T                        # R L⁻ᵀ: Rᵀ M R = I
+    s = np.linalg.solve(motions.T @ m @ motions, motions.T @ K @ motions)   # M⁻¹ K R = R S (K R = M R S)
+    s[:, :3], s[3:, :] = 0.0, 0.0
+    k_exact = low.T @ s @ np.linalg.inv(low.T)
+    order = np.argsort(np.abs(np.einsum("ij,ij->j", phi, (K + K.T) @ phi)))   # the six lowest: the rigid ones
+    phi_e = phi[:, np.sort(order[motions.shape[1]:])]
+    phi_e = phi_e - phi_r @ (phi_r.T @ (m @ phi_e))
+    w, v = np.linalg.eigh(phi_e.T @ m @ phi_e)
+    phi_e = phi_e @ (v / np.sqrt(w)) @ v.T
+    rigid = np.r_[np.ones(motions.shape[1], bool), np.zeros(phi_e.shape[1], bool)]
+    return np.hstack([phi_r, phi_e]), k_exact, rigid
 
 
 @kernel("void(c16[::1], c16[:, ::1])")

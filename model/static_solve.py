@@ -52,59 +52,48 @@ def solve_static(mbs, exu, load_factor: float, label: str = "plant") -> dict:
     return {"iterations": iterations, "residual": residual, "time_s": time.perf_counter() - t0}
 
 
-DIFFERENTIATION_STEP = 1e-5    # m or rad: the numerical Jacobian's step (Exudyn's default, 1e-9 for small
-                               # coordinates, resolves round-off of 1e10 N/m joints at a displaced state:
-                               # ~1e4 N/m of noise; 1e-5 brings it below 1 N/m, truncation stays < 1e-6)
+JACOBIAN_STEP = 1e-6           # m or rad: central-difference step of the stiffness (truncation ~k r³ h² < 0.01 N/m
+                               # for 1e10 N/m joints at 1 m; round-off ~1e10 N/m x 1e-15 m / h, a few N/m)
 
 
-LOAD_STEP = 1e-6               # m or rad: central-difference step of the load stiffness
-
-
-def linearized_system(mbs, exu, loads=()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def linearized_system(mbs, exu) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(M, K, D) about the Initial configuration (the equilibrium after :func:`solve_static`).
 
-    Exudyn's ``ComputeLinearizedSystem`` differentiates the bodies and connectors only (measured: a
-    follower and a fixed thrust give the same K), so the stiffness of the ``loads`` (load indices
-    whose vectors depend on the state: the follower thrust, gravity on the rotating FFRF frame) is
-    added as central differences of the generalized load forces, K_load = -dQ_load/dq.
+    M and D are Exudyn's (``ComputeLinearizedSystem``); K is -dQ/dq of Exudyn's whole ODE2 residual
+    (bodies, connectors and every load, the follower thrust and gravity on the turning FFRF frame
+    included) by central differences. Exudyn's own K is a forward difference (step 1e-5 here), whose
+    truncation error on the 1e10 N/m joints, k r² h / 2 with lever r, is ~5e4 N m/rad: it broke the
+    rigid-body invariance (a roll of the whole aircraft about its centre of mass gave a pitch moment
+    of 8.5e4 N m/rad on coarse, a divergence at 0.21 s⁻¹), and it ignores the loads' stiffness.
     """
-    st = exu.SimulationSettings()
-    nd = st.staticSolver.newton.numericalDifferentiation
-    nd.relativeEpsilon = DIFFERENTIATION_STEP
-    nd.minimumCoordinateSize = 1.0
-    m, k, d = (np.asarray(x) for x in mbs.ComputeLinearizedSystem(st))
-    if loads:
-        k = k + load_stiffness(mbs, exu, loads)
-    return m, k, d
+    m, _, d = (np.asarray(x) for x in mbs.ComputeLinearizedSystem(exu.SimulationSettings()))
+    return m, residual_stiffness(mbs, exu), d
 
 
-def load_stiffness(mbs, exu, loads) -> np.ndarray:
-    """(n, n) -d(generalized forces of ``loads``)/dq at the Initial configuration (central differences)."""
+def residual_stiffness(mbs, exu) -> np.ndarray:
+    """(n, n) -d(ODE2 residual)/dq at the Initial configuration, zero velocity (central differences)."""
     quiet = exu.SimulationSettings()
     quiet.solution.file.write = False               # no solution file in the working folder
     solver = exu.MainSolverStatic()
     solver.InitializeSolver(mbs, quiet)
     sd, cur = mbs.systemData, exu.ConfigurationType.Current
     q0 = np.asarray(sd.GetODE2Coordinates(configuration=exu.ConfigurationType.Initial))
-    vectors = [np.asarray(mbs.GetLoadParameter(i, "loadVector"), dtype=float) for i in loads]
+    v0 = np.asarray(sd.GetODE2Coordinates_t(configuration=cur))
 
-    def rhs(q, on: bool) -> np.ndarray:
-        for i, v in zip(loads, vectors):
-            mbs.SetLoadParameter(i, "loadVector", (v if on else 0.0 * v).tolist())
+    def rhs(q) -> np.ndarray:
         sd.SetODE2Coordinates(q.tolist(), configuration=cur)
         solver.ComputeODE2RHS(mbs)
         return np.asarray(solver.GetSystemResidual())[:len(q0)].copy()
 
     k = np.zeros((len(q0), len(q0)))
     try:
+        sd.SetODE2Coordinates_t(np.zeros(len(q0)).tolist(), configuration=cur)
         for j in range(len(q0)):
             dq = np.zeros(len(q0))
-            dq[j] = LOAD_STEP
-            diff = (rhs(q0 + dq, True) - rhs(q0 - dq, True)) - (rhs(q0 + dq, False) - rhs(q0 - dq, False))
-            k[:, j] = -diff / (2 * LOAD_STEP)
+            dq[j] = JACOBIAN_STEP
+            k[:, j] = -(rhs(q0 + dq) - rhs(q0 - dq)) / (2 * JACOBIAN_STEP)
     finally:
-        for i, v in zip(loads, vectors):
-            mbs.SetLoadParameter(i, "loadVector", v.tolist())
         sd.SetODE2Coordinates(q0.tolist(), configuration=cur)
+        sd.SetODE2Coordinates_t(v0.tolist(), configuration=cur)
         solver.FinalizeSolver(mbs, quiet)
     return k

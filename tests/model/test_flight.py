@@ -8,7 +8,7 @@ import pytest
 
 from davi.model import sarib as sr
 from davi.model.build import build
-from davi.model.equilibrium import current_center_of_mass, _fuselage_com_map
+from davi.model.equilibrium import current_center_of_mass, fuselage_com_map
 from davi.model.flight_report import static_figures
 from davi.model.linear import linearize
 from davi.model.modes import eigen
@@ -55,7 +55,7 @@ def test_statics_by_hand(coarse_plant, loaded_figures):
     # undeformed centre of mass, measured 0.5 mm from the thrust line)
     plant = coarse_plant
     hub = plant.mbs.GetObjectOutputBody(plant.hub_body, plant.exu.OutputVariableType.Position, list(plant.hub_local))
-    lever = np.asarray(hub) - current_center_of_mass(plant, _fuselage_com_map(plant), deformed=True)
+    lever = np.asarray(hub) - current_center_of_mass(plant, fuselage_com_map(plant), deformed=True)
     assert np.linalg.norm(np.cross(lever, eq.thrust_direction)) < 1e-3
     assert np.abs(eq.support_reaction[3:]).max() < 2e-5 * r["thrust_n"] * np.linalg.norm(lever)
     assert np.abs(eq.support_reaction[:3]).max() < 2e-5 * r["thrust_n"]
