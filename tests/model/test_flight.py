@@ -77,7 +77,11 @@ def test_unloaded_reproduces_the_reference(unloaded_plant):
     m = eigen(lp)
     assert m.asymmetry_k < 1e-6                         # symmetric without preload and follower load
     m_ref, k_ref, _ = (np.asarray(x) for x in p.mbs.ComputeLinearizedSystem())
-    assert np.array_equal(lp.K, k_ref) and np.array_equal(lp.M, m_ref)
+    assert np.array_equal(lp.M, m_ref)
+    # K: central differences with the rigid motions exact, against Exudyn's forward-difference Jacobian
+    # (its truncation on the 1e10 N/m joints, ~2e-8 of the largest entry here)
+    assert np.abs(lp.K - k_ref).max() < 1e-7 * np.abs(k_ref).max()
+    assert np.abs(lp.K @ lp.rigid).max() < 1e-9 * np.abs(k_ref).max()       # unloaded: the rigid motions are free
     assert isolated_unit_antiresonance(p.scenario)["model"] == pytest.approx(17.0, abs=1e-3)
 
 
