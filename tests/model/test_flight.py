@@ -8,7 +8,7 @@ import pytest
 
 from davi.model import sarib as sr
 from davi.model.build import build
-from davi.model.equilibrium import current_center_of_mass, _fuselage_com_map
+from davi.model.equilibrium import current_center_of_mass, fuselage_com_map
 from davi.model.flight_report import static_figures
 from davi.model.linear import linearize
 from davi.model.modes import eigen
@@ -55,7 +55,7 @@ def test_statics_by_hand(coarse_plant, loaded_figures):
     # undeformed centre of mass, measured 0.5 mm from the thrust line)
     plant = coarse_plant
     hub = plant.mbs.GetObjectOutputBody(plant.hub_body, plant.exu.OutputVariableType.Position, list(plant.hub_local))
-    lever = np.asarray(hub) - current_center_of_mass(plant, _fuselage_com_map(plant), deformed=True)
+    lever = np.asarray(hub) - current_center_of_mass(plant, fuselage_com_map(plant), deformed=True)
     assert np.linalg.norm(np.cross(lever, eq.thrust_direction)) < 1e-3
     assert np.abs(eq.support_reaction[3:]).max() < 2e-5 * r["thrust_n"] * np.linalg.norm(lever)
     assert np.abs(eq.support_reaction[:3]).max() < 2e-5 * r["thrust_n"]
@@ -77,7 +77,11 @@ def test_unloaded_reproduces_the_reference(unloaded_plant):
     m = eigen(lp)
     assert m.asymmetry_k < 1e-6                         # symmetric without preload and follower load
     m_ref, k_ref, _ = (np.asarray(x) for x in p.mbs.ComputeLinearizedSystem())
-    assert np.array_equal(lp.K, k_ref) and np.array_equal(lp.M, m_ref)
+    assert np.array_equal(lp.M, m_ref)
+    # K: central differences with the rigid motions exact, against Exudyn's forward-difference Jacobian
+    # (its truncation on the 1e10 N/m joints, ~2e-8 of the largest entry here)
+    assert np.abs(lp.K - k_ref).max() < 1e-7 * np.abs(k_ref).max()
+    assert np.abs(lp.K @ lp.rigid).max() < 1e-9 * np.abs(k_ref).max()       # unloaded: the rigid motions are free
     assert isolated_unit_antiresonance(p.scenario)["model"] == pytest.approx(17.0, abs=1e-3)
 
 
