@@ -124,7 +124,12 @@ def cmd_tone(a) -> int:
     from davi.model.results import SimulationResult
     info, path = _run(a, a.controller, "tone", tone_hz=a.frequency, switch_on=a.switch_on)
     res = SimulationResult.load(path)
-    figs = {"algorithm": res.meta.get("algorithm"), **tone_figures(res, a.switch_on)}
+    from davi.control.config import load_control
+    from davi.control.metrics import zone_points
+    zones = zone_points(load_control(a.control, a.params, a.algorithm).zones, res.sensor_names)
+    figs = {"algorithm": res.meta.get("algorithm"), **tone_figures(res, a.switch_on, zones=zones)}
+    if res.meta.get("supervisor") is not None:
+        figs["supervisor"] = res.meta["supervisor"]
     print(format_tone(figs))
     (path.parent / "tone.json").write_text(json.dumps(figs, indent=1))
     if a.json:

@@ -112,10 +112,11 @@ def make_controller(lp, scenario, control: ControlParams, controller_id: str, sw
     sampling = dict(sample_rate_hz=f.sample_rate_hz, computation_delay_samples=f.computation_delay_samples,
                     reference=make_reference(control), harmonics=f.harmonics,
                     path_error=path_error_factor(f.path_error_gain_db, f.path_error_phase_deg))
-    law = LAWS[controller_algorithm(control, controller_id)]
     inputs = LawInputs(path, model_lp, channels, scenario, f, sampling,
                        f.switch_on_time if switch_on is None else switch_on,
-                       cfg.mu_scale if mu_scale is None else mu_scale)
+                       cfg.mu_scale if mu_scale is None else mu_scale,
+                       build_law=lambda name: LAWS[name].build(inputs, control.law_params(name)))
+    law = LAWS[controller_algorithm(control, controller_id)]
     return law.build(inputs, control.law_params(law.name))
 
 

@@ -12,8 +12,25 @@ from davi.model.results import SimulationResult
 FRONT, REAR = (0, 1), (2, 3)     # FR FL | RR RL
 
 
-def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0) -> dict:
+def zone_attenuation(res: SimulationResult, zones: dict[str, list[str]], switch_on: float,
+                     window: float = 1.0) -> dict[str, float]:
+    """Per zone (name -> its accelerometers): 10 log10 of the zone's mean square (mean over its points of
+    |a|², three axes) over the last ``window`` s against the ``window`` s before switch-on [dB]: every
+    accelerometer of the zone, not only the error sensors, as the zones report them (true accelerations)."""
+    t = res.time
+    before = (t >= switch_on - window) & (t < switch_on)
+    after = t >= t[-1] - window
+    out = {}
+    for zone, points in zones.items():
+        a = res.sensor_acc[:, [res.sensor_names.index(p) for p in points]]
+        power = np.sum(a * a, axis=-1).mean(axis=1)                  # (T,) mean over the points of |a|²
+        out[zone] = float(10.0 * np.log10(np.mean(power[after]) / np.mean(power[before])))
+    return out
+
+
+def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0, zones=None) -> dict:
     """Attenuation [dB] per error channel (last ``window`` s vs the ``window`` s before switch-on),
+    per zone over all its accelerometers (``zone_attenuation_db``, :func:`zone_attenuation`, with ``zones``),
     the times to -20 dB after switch-on (:func:`time_to_drop`: of the bΩ component, ``time_to_20db_s``,
     and of the raw error level, ``time_to_20db_raw_s``), the weights' settling time, and the ratio
     of front to rear actuator force amplitude at the end."""
@@ -26,13 +43,16 @@ def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0) -
     rms_a = np.sqrt(np.mean(e[after] ** 2, axis=0))
     tone_level, raw_level = error_levels(res)
     amp = np.sqrt(2) * np.sqrt(np.mean(res.actuator_force[after] ** 2, axis=0))
-    return {"channels": list(res.error_sensor_names),
-            "attenuation_db": (20 * np.log10(rms_a / rms_b)).tolist(),
-            "time_to_20db_s": time_to_drop(t, tone_level, switch_on, window),
-            "time_to_20db_raw_s": time_to_drop(t, raw_level, switch_on, window),
-            "weights_settling_time_s": weights_settling_time(res, switch_on),
-            "force_amplitude_n": dict(zip(res.actuator_names, amp.tolist())),
-            "front_to_rear_force_ratio": float(amp[list(FRONT)].mean() / max(amp[list(REAR)].mean(), 1e-300))}
+    out = {"channels": list(res.error_sensor_names),
+           "attenuation_db": (20 * np.log10(rms_a / rms_b)).tolist(),
+           "time_to_20db_s": time_to_drop(t, tone_level, switch_on, window),
+           "time_to_20db_raw_s": time_to_drop(t, raw_level, switch_on, window),
+           "weights_settling_time_s": weights_settling_time(res, switch_on),
+           "force_amplitude_n": dict(zip(res.actuator_names, amp.tolist())),
+           "front_to_rear_force_ratio": float(amp[list(FRONT)].mean() / max(amp[list(REAR)].mean(), 1e-300))}
+    if zones is not None:
+        out["zone_attenuation_db"] = zone_attenuation(res, zones, switch_on, window)
+    return out
 
 
 def error_levels(res: SimulationResult, periods: int = 3) -> tuple[np.ndarray, np.ndarray]:
@@ -89,6 +109,9 @@ def format_tone(figs: dict) -> str:
               "", f"  {'actuator':8s}  {'force amplitude [N]':>19s}"]
     lines += [f"  {k:8s}  {v:19.1f}" for k, v in figs["force_amplitude_n"].items()]
     lines.append(f"  front/rear force ratio {figs['front_to_rear_force_ratio']:.2f}")
+    if "zone_attenuation_db" in figs:
+        lines += ["", f"  {'zone (every accelerometer)':28s}  {'attenuation [dB]':>16s}"]
+        lines += [f"  {z:28s}  {db:+16.2f}" for z, db in figs["zone_attenuation_db"].items()]
     return "\n".join(lines)
 
 

@@ -59,6 +59,10 @@ class Controller(Protocol):
         linear engine's ``plant`` (model.engine_block.BlockPlant: the blocks' tables and the state),
         or None (no such loop for this configuration)."""
 
+    def report(self) -> dict:
+        """After the run: what the result's metadata keeps of the controller's own decisions (e.g. a
+        supervisor's interventions, ``{"supervisor": [...]}``); merged into ``meta``."""
+
 
 class ControllerBase:
     """The defaults of :class:`Controller` (no history, blocks or stretches): a controller derived from it
@@ -84,6 +88,9 @@ class ControllerBase:
 
     def stretches(self, plant) -> Callable | None:    # no loop of its own
         return None
+
+    def report(self) -> dict:                  # nothing of its own to report
+        return {}
 
 
 class SimulationError(RuntimeError):
@@ -388,6 +395,7 @@ def finish(res: SimulationResult, logic: StepLogic, label: str, duration: float)
     controller, stop = logic.controller, logic.stop
     if controller is not None:
         res.controller_time, res.controller_state = controller.state_history()
+        res.meta.update(controller.report())
     t_bad = _first_bad_time(res)
     if t_bad is not None and not stop:
         stop.append(f"the state became non-finite or unbounded at t = {t_bad:.4f} s")

@@ -4,10 +4,10 @@ one entry of ``LAWS`` below. Light: the parameter dataclasses only; a law's cont
 by its build."""
 from __future__ import annotations
 
-from davi.control.laws import estimator, fxlms, observer
+from davi.control.laws import estimator, fxlms, observer, selftuning
 from davi.control.laws.law import Law, LawInputs
 
-LAWS: dict[str, Law] = {law.name: law for law in (estimator.LAW, observer.LAW, fxlms.LAW)}
+LAWS: dict[str, Law] = {law.name: law for law in (estimator.LAW, observer.LAW, fxlms.LAW, selftuning.LAW)}
 ALGORITHMS = tuple(LAWS)
 
 __all__ = ["ALGORITHMS", "LAWS", "Law", "LawInputs"]

@@ -16,7 +16,8 @@ class LawInputs:
     ``sampling_args``: the shared keyword arguments of
     :class:`~davi.control.laws.common.sampled.SampledController` (rate, delay, reference, harmonics,
     path error); ``switch_on``: the switch-on time [s]; ``mu_scale``: the controller table's step
-    scale (FXLMS)."""
+    scale (FXLMS); ``build_law``: name -> the controller of that law on the same inputs (a law that runs
+    another inside it)."""
     path: Any
     model_lp: Any
     channels: list
@@ -25,6 +26,7 @@ class LawInputs:
     sampling_args: dict
     switch_on: float
     mu_scale: float
+    build_law: Any = None
 
 
 @dataclass(frozen=True)

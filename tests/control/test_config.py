@@ -96,7 +96,7 @@ def test_a_partial_file_overrides_only_what_it_says(tmp_path):
     ("[estimator]\ngain = 1.5\n", r"estimator\.gain = 1\.5 is outside the allowed range \(0, 1\]"),
     ("[estimator]\ngain = 0.2\nstart_gain = 0.1\n", r"\[estimator\] start_gain = 0\.1 must be >= gain = 0\.2"),
     ("[observer]\neffort_reg = 2.0\n", r"observer\.effort_reg = 2\.0 is outside the allowed range"),
-    ("[law]\nalgorithm = \"pid\"\n", r"law\.algorithm = 'pid' is not one of \['estimator', 'observer', 'fxlms'\]"),
+    ("[law]\nalgorithm = \"pid\"\n", r"law\.algorithm = 'pid' is not one of \['estimator', 'observer', 'fxlms', 'selftuning'\]"),
     ("[controller_7]\nlabel = \"x\"\n", r"unknown table \[controller_7\] \(allowed: .*controller_6"),
     # the laws' keys of [fxlms] in older files: read as their tables' keys, errors name them as written
     ("[fxlms]\nestimator_gain = 1.5\n", r"fxlms\.estimator_gain = 1\.5 is outside the allowed range"),
@@ -157,7 +157,7 @@ def test_the_registry_builds_every_law():
     from davi.control.config import ALGORITHMS
     from davi.control.laws import LAWS
     c = load_control()
-    assert set(ALGORITHMS) == set(LAWS) == {"fxlms", "observer", "estimator"}
+    assert set(ALGORITHMS) == set(LAWS) == {"fxlms", "observer", "estimator", "selftuning"}
     for name, law in LAWS.items():
         assert isinstance(c.law_params(name), law.params) and callable(law.build)
 

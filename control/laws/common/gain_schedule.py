@@ -20,18 +20,23 @@ PERSISTENCE = 3          # updates in a row above that ratio before the gain is 
 class ErrorGainSchedule:
     """``gain`` the nominal gain, ``slow_gain`` (<= gain) the lowest; :attr:`gain_now` the gain to use."""
 
-    def __init__(self, gain: float, slow_gain: float):
+    def __init__(self, gain: float, slow_gain: float, floor: float = NOTCH_FLOOR):
         self.gain = self.gain_now = self.gain_ceiling = float(gain)
+        self.floor = float(floor)
         self.slow_gain = min(float(slow_gain), self.gain)
         self._over = 0                 # updates in a row with the error above the disturbance estimate
         self._mean = None              # running mean of the disturbance power
 
+    def mean_disturbance(self, disturbance_power: float) -> float:
+        """The running mean of the disturbance power, updated with this update's."""
+        m = self._mean
+        self._mean = disturbance_power if m is None else m + self.slow_gain * (disturbance_power - m)
+        return self._mean
+
     def update(self, error_power: float, disturbance_power: float) -> bool:
         """One update's powers; True when the gain was cut."""
-        m = self._mean
-        m = disturbance_power if m is None else m + self.slow_gain * (disturbance_power - m)
-        self._mean = m
-        reference = max(disturbance_power, NOTCH_FLOOR * m)
+        m = self.mean_disturbance(disturbance_power)
+        reference = max(disturbance_power, self.floor * m)
         self._over = self._over + 1 if error_power > ERROR_RATIO * reference else 0
         if self._over >= PERSISTENCE:
             self.gain_now = max(self.slow_gain, 0.5 * self.gain_now)
@@ -39,3 +44,104 @@ class ErrorGainSchedule:
             return True
         self.gain_now = min(self.gain_ceiling, self.gain_now * (1.0 + self.slow_gain))
         return False
+
+
+class Supervisor:
+    """The error schedule of a loop that identifies its own plant, with the interventions it may add.
+
+    Each update it is given the loop's error power, its disturbance estimate's power, whether the
+    command sits at the force limit and how far the identified model misses the data (the
+    identifier's normalised innovation power, about 1 when the model explains the data). It keeps
+    :class:`ErrorGainSchedule` as the one definition of "the error is above what the loop expects",
+    and adds:
+
+    - **re-identify** when the schedule cuts the gain (the first cut of an episode), when the
+      command is pinned at the force limit while the error grows, or when the innovation stays
+      above ``MISMATCH`` for ``PERSISTENCE`` updates (the plant changed: a mass event, a fault);
+    - **zero force** when the error still exceeds ``ERROR_RATIO`` x the disturbance after the gain
+      reached the slow gain, for ``off_updates`` updates in a row: the actuators go to zero force for
+      ``hold_updates`` updates, while the loop re-identifies, then resume at the slow gain.
+
+    :attr:`log` lists every intervention as {"t_s", "reason", "action"}.
+    """
+
+    MISMATCH = 30.0        # normalised innovation power above which the model misses the data
+
+    def __init__(self, gain: float, slow_gain: float, off_updates: int = 12, hold_updates: int = 24,
+                 take_over_floor: float = NOTCH_FLOOR):
+        self.schedule = ErrorGainSchedule(gain, slow_gain, floor=take_over_floor)
+        self.off_updates, self.hold_updates = int(off_updates), int(hold_updates)
+        self.log: list[dict] = []
+        self._cutting = False
+        self._mismatch = 0
+        self._stuck = 0
+        self._off = 0                  # updates left at zero force
+        self._last_error = None
+        self._growing = 0
+
+    @property
+    def gain_now(self) -> float:
+        return 0.0 if self._off else self.schedule.gain_now
+
+    @property
+    def off(self) -> bool:
+        """Whether the actuators are held at zero force now."""
+        return self._off > 0
+
+    def note(self, t: float, reason: str, action: str) -> None:
+        self.log.append({"t_s": round(float(t), 4), "reason": reason, "action": action})
+
+    def take_over(self, t: float, error_power: float, disturbance_power: float, pinned: bool) -> bool:
+        """While the loop follows another law: True when it should take over: when the schedule would
+        cut the gain (the error above the disturbance estimate, taken no lower than ``take_over_floor``
+        x its running mean), or the command is pinned at the force limit while the error grows."""
+        cut = self.schedule.update(error_power, disturbance_power)
+        growing = self._last_error is not None and error_power > self._last_error
+        self._last_error = error_power
+        self._growing = self._growing + 1 if (pinned and growing) else 0
+        if cut:
+            self.note(t, f"error power {error_power / max(disturbance_power, 1e-300):.2g} x the disturbance "
+                      "estimate", "take over from the followed law; re-identify")
+        elif self._growing >= PERSISTENCE:
+            self.note(t, "force at its limit while the error grows", "take over from the followed law; re-identify")
+        else:
+            return False
+        self.schedule = ErrorGainSchedule(self.schedule.gain, self.schedule.slow_gain)    # its own from here
+        self._growing = 0
+        return True
+
+    def review(self, t: float, error_power: float, disturbance_power: float, pinned: bool,
+               innovation: float) -> bool:
+        """One update; True when the loop should identify its plant again."""
+        if self._off:
+            self._off -= 1
+            if not self._off:
+                self.schedule.gain_now = self.schedule.slow_gain
+                self.note(t, "zero-force hold over", "resume at the slow gain")
+            return False
+        reidentify = False
+        cut = self.schedule.update(error_power, disturbance_power)
+        if cut and not self._cutting:
+            self.note(t, f"error power {error_power / max(disturbance_power, 1e-300):.2g} x the disturbance "
+                       "estimate", f"gain cut to {self.schedule.gain_now:.3g}; re-identify")
+            reidentify = True
+        self._cutting = cut
+        growing = self._last_error is not None and error_power > self._last_error
+        self._last_error = error_power
+        self._growing = self._growing + 1 if (pinned and growing) else 0
+        if self._growing == PERSISTENCE:
+            self.note(t, "force at its limit while the error grows", "re-identify")
+            reidentify = True
+        self._mismatch = self._mismatch + 1 if innovation > self.MISMATCH else 0
+        if self._mismatch == PERSISTENCE:
+            self.note(t, f"identified model misses the data (innovation {innovation:.3g})", "re-identify")
+            reidentify = True
+        at_floor = self.schedule.gain_now <= self.schedule.slow_gain * (1.0 + 1e-12)
+        over = error_power > ERROR_RATIO * disturbance_power
+        self._stuck = self._stuck + 1 if (at_floor and over) else 0
+        if self._stuck >= self.off_updates:
+            self._stuck = 0
+            self._off = self.hold_updates
+            self.note(t, "error above the disturbance estimate at the slow gain", "actuators to zero force; re-identify")
+            reidentify = True
+        return reidentify
