@@ -49,6 +49,9 @@ def add_parsers(sub, common, add_subparser) -> None:
     ro.add_argument("--controllers", metavar="LIST", default="1,3",
                     help="comma-separated controller ids or names (default: 1,3)")
     ro.add_argument("--ranges", metavar="FILE", help="perturbation ranges (default: data/robustness.toml)")
+    ro.add_argument("--controller-model", choices=["nominal", "own"], default="nominal",
+                    help="the controllers' model: the nominal aircraft, or each sample's own linearised plant (an "
+                    "upper reference, not a controller) (default: nominal)")
     ro.add_argument("--check-projection", metavar="K", type=value_type(integer(0, 100), "--check-projection"),
                     default=0, help="compare the fuselage projection of the first K samples with a fresh "
                     "Craig-Bampton reduction of each (about a minute each on the default preset) (default: 0)")
@@ -91,7 +94,7 @@ def cmd_robustness(a, run_options: dict) -> int:
     ids = tuple(x.strip() for x in a.controllers.split(",") if x.strip())
     res = run_robustness(Path(a.out), a.preset, a.params, a.control, a.samples, a.seed, ids, a.ranges,
                          a.scheduler, a.jobs, run_options, engine=a.engine, check_projection=a.check_projection,
-                         log=lambda m: print(m, flush=True))
+                         controller_model=a.controller_model, log=lambda m: print(m, flush=True))
     _json_copy(a.json, res)
     print(f"wrote {Path(a.out) / 'robustness.json'}", file=sys.stderr)
     return 0

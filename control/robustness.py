@@ -26,6 +26,7 @@ from davi.model.params_base import ParameterError
 
 GROWTH_NP = 1.0  # Np: an e-fold growth along the run (the summary's count of predicted runaways)
 NOMINAL = -1     # the sample index of the unperturbed aircraft (the reference of the spread)
+CONTROLLER_MODELS = ("nominal", "own")   # the controllers' model: the nominal aircraft, or each sample's own
 
 
 @functools.lru_cache(maxsize=2)
@@ -47,8 +48,11 @@ def _context(preset, params, control_file, ranges_file, options_json):
 
 
 def run_sample(preset, params, control_file, ranges_file, options_json, seed: int, sample: int,
-               controllers: tuple) -> dict:
-    """One perturbed aircraft: its draw, passive and controlled figures (a Dask task)."""
+               controllers: tuple, controller_model: str = "nominal") -> dict:
+    """One perturbed aircraft: its draw, passive and controlled figures (a Dask task). ``controller_model``:
+    "nominal" (every controller built on the nominal aircraft) or "own" (on the sample's own linearised
+    plant: an upper reference, not a controller)."""
+    from davi.control.config import controller_algorithm
     from davi.control.metrics import zone_points, zone_rms
     from davi.control.runs import make_controller
     from davi.model import perturb
@@ -61,8 +65,10 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
     engine = LinearEngine(lp, c["scenario"].solver.step_size, LinearEngine.rotations(c["plant"]))
     zones = {"global": zone_points(c["control"].zones, list(c["lp"].sensor_names))["global"]}
 
+    model = lp if controller_model == "own" else c["lp"]
+
     def run(cid):
-        ctrl = None if cid is None else make_controller(c["lp"], c["scenario"], c["control"], cid)   # nominal Ŝ
+        ctrl = None if cid is None else make_controller(model, c["scenario"], c["control"], cid)
         try:
             res = simulate(c["plant"], ctrl, duration=c["stop_at"], label=f"sample {sample}", progress=False,
                            engine="linear", linear_model=engine)
@@ -80,32 +86,25 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
             "global_change_pct": 100.0 * (zone_rms(res, zones)["global"] / rms_p - 1.0) if ok else None,
             "max_force_n": float(np.max(res.stat("abs_max", "actuator_force"))) if ok else None,
             "blocks": blocks(res, passive, c["control"].fxlms.force_limit),
-            "path": sample_path_figures(c, lp, cid, ctrl, passive)}
+            "law": controller_algorithm(c["control"], cid),
+            "supervisor_interventions": len(res.meta.get("supervisor", [])),
+            "path": sample_path_figures(c, lp, cid, ctrl, passive, model),
+            **self_tuning_figures(c, lp, ctrl, rms_p, model)}
     out["wall_time_s"] = time.perf_counter() - t0
     return out
 
 
-def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:
-    """Per bΩ of ``freq`` [Hz]: the nominal Ŝ of controller ``ctrl`` (``cid``) against the path of the
+def path_rates(c: dict, lp, cid: str, ctrl, freq, model_lp=None) -> dict:
+    """Per bΩ of ``freq`` [Hz]: the Ŝ of controller ``ctrl`` (``cid``; its model: ``model_lp``, default
+    the nominal aircraft) against the path of the
     perturbed plant ``lp`` (control/robustness_metrics.path_figures), with ``rate_per_s`` the averaged
     loop's growth rate [1/s] (the log growth per update x the updates per second), and the tables
     ``s_hat`` (the controller's Ŝ) and ``s_true`` (what its commands meet: the same known delays and
     amplifier lag, without the model error of ``[fxlms] path_error_*``)."""
-    from davi.control.laws.common.sampled import sampling_factor
-    from davi.control.config import controller_algorithm
-    from davi.control.laws.common.secondary_path import channel_response
-    from davi.model.actuator import CurrentAmplifier
-    f = c["control"].fxlms
     freq = np.atleast_1d(np.asarray(freq, dtype=float))
-    k = sampling_factor(freq, ctrl.h, ctrl.m, ctrl.delay)        # known delays: in the true loop too
-    known = k * CurrentAmplifier(c["scenario"].actuator, c["scenario"].solver.step_size).lag(freq)
-    model_error = ctrl.path_factor(freq) / k                       # [fxlms] path_error_*: Ŝ only
-    s_true = -channel_response(lp, ctrl.channels, freq, lp.B_act) * known[:, None, None]
-    s_hat = -channel_response(c["lp"], ctrl.channels, freq, c["lp"].B_act) * (known * model_error)[:, None, None]
-    algorithm = controller_algorithm(c["control"], cid)
-    laws = c["control"]
-    gain = laws.law_params("estimator").gain if algorithm == "estimator" \
-        else 1.0 / laws.law_params("observer").time_constant_periods
+    s_true = true_path(c, lp, ctrl, ctrl.channels, freq)
+    s_hat = model_path(c, model_lp, ctrl, freq)
+    algorithm, gain, ctrl = loop_of(c["control"], cid, ctrl)
     mus = None
     if algorithm not in HUB_LOAD_LAWS:   # the FXLMS step at each bΩ (normalised by Ŝ's power)
         mus = []
@@ -117,7 +116,74 @@ def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:
     return {**fig, "freq_hz": freq, "rate_per_s": fig["log_growth"] * updates_per_s, "s_hat": s_hat, "s_true": s_true}
 
 
-def sample_path_figures(c: dict, lp, cid: str, ctrl, passive) -> dict:
+def loop_of(control, cid: str, ctrl) -> tuple[str, float, object]:
+    """(the law whose loop the controller's model drives, its gain per period, its controller): a
+    self-tuning controller is judged by the law it follows (its own relaxed loop, |1 - g ν| per
+    period as the hub-load laws', when it follows none)."""
+    from davi.control.config import controller_algorithm
+    algorithm = controller_algorithm(control, cid)
+    if algorithm == "selftuning":
+        own = control.law_params("selftuning")
+        if own.follow == "none":
+            return "observer", own.gain, ctrl
+        algorithm, ctrl = own.follow, ctrl.law.inner
+    gain = control.law_params("estimator").gain if algorithm == "estimator" \
+        else 1.0 / control.law_params("observer").time_constant_periods
+    return algorithm, gain, ctrl
+
+
+def true_path(c: dict, lp, ctrl, channels, freq) -> np.ndarray:
+    """(F, E, R) what the commands of ``ctrl`` meet on the plant ``lp`` at ``channels``: the path with the
+    loop's known delays and the amplifier's lag (no model error)."""
+    from davi.control.laws.common.sampled import sampling_factor
+    from davi.control.laws.common.secondary_path import channel_response
+    from davi.model.actuator import CurrentAmplifier
+    k = sampling_factor(freq, ctrl.h, ctrl.m, ctrl.delay)
+    known = k * CurrentAmplifier(c["scenario"].actuator, c["scenario"].solver.step_size).lag(freq)
+    return -channel_response(lp, channels, freq, lp.B_act) * known[:, None, None]
+
+
+def model_path(c: dict, model_lp, ctrl, freq) -> np.ndarray:
+    """(F, E, R) the controller's Ŝ from its model ``model_lp`` (None: the nominal aircraft): as
+    :func:`true_path`, times the model error of ``[fxlms] path_error_*``."""
+    from davi.control.laws.common.sampled import sampling_factor
+    model_error = ctrl.path_factor(freq) / sampling_factor(freq, ctrl.h, ctrl.m, ctrl.delay)
+    return true_path(c, c["lp"] if model_lp is None else model_lp, ctrl, ctrl.channels, freq) * model_error[:, None, None]
+
+
+def self_tuning_figures(c: dict, lp, ctrl, passive_rms: float, model_lp=None) -> dict:
+    """For a self-tuning controller (``ctrl.periods()``), against the sample's own path ``lp``: the
+    largest phase error of the model its command used in each period (the followed law's Ŝ while
+    following, the identified Ĝ after; ``model_phase_error_deg``, the direct check of the 90°
+    criterion), the identified Ĝ's over the run (``identified_phase_error_deg``), and the probe's own
+    contribution to the global RMS, relative to the passive global RMS (``probe_global_rms_pct``);
+    {} for the other laws."""
+    from davi.control.laws.selftuning.controller import SelfTuningController
+    from davi.control.robustness_metrics import nonzero_eigs
+    if not isinstance(ctrl, SelfTuningController) or not len(ctrl.periods()[0]):
+        return {}
+    f = c["control"].fxlms
+    freq, following, G, probe = ctrl.periods()
+    grid = np.linspace(f.band_hz[0], f.band_hz[1], f.band_points)
+    at = np.clip(np.rint((freq - grid[0]) / (grid[1] - grid[0])).astype(int), 0, len(grid) - 1)
+    used = np.unique(at)
+    s_true = dict(zip(used, true_path(c, lp, ctrl, ctrl.channels, grid[used])))
+    s_model = dict(zip(used, model_path(c, model_lp, ctrl, grid[used])))
+
+    def phase(s, g):
+        lam = nonzero_eigs(s, np.linalg.pinv(g))
+        return float(np.degrees(np.abs(np.angle(lam)).max()))
+    identified = [phase(s_true[i], g) for i, g in zip(at, G)]
+    model = [phase(s_true[i], s_model[i]) if fol else ph for i, fol, ph in zip(at, following, identified)]
+    names = list(lp.sensor_names)
+    everywhere = [f"{n}:{axis}" for n in names for axis in "xyz"]
+    g_all = dict(zip(used, true_path(c, lp, ctrl, everywhere, grid[used])))
+    power = [np.sum(np.abs(g_all[i] @ p[0]) ** 2) / (2 * len(names)) for i, p in zip(at, probe)]
+    return {"model_phase_error_deg": max(model), "identified_phase_error_deg": max(identified),
+            "probe_global_rms_pct": 100.0 * float(np.sqrt(np.mean(power))) / passive_rms}
+
+
+def sample_path_figures(c: dict, lp, cid: str, ctrl, passive, model_lp=None) -> dict:
     """:func:`path_rates` over the table frequencies inside the bΩ range of the run ``passive``: the
     largest phase error, where, the law's margin there, the band beyond the margin [Hz] and the
     largest growth the averaged loop builds along the run [Np]."""
@@ -127,7 +193,7 @@ def sample_path_figures(c: dict, lp, cid: str, ctrl, passive) -> dict:
     freq = grid[(grid >= lo - 1e-9) & (grid <= hi + 1e-9)]
     if not len(freq):
         freq = np.array([0.5 * (lo + hi)])
-    fig = path_rates(c, lp, cid, ctrl, freq)
+    fig = path_rates(c, lp, cid, ctrl, freq, model_lp)
     i = int(np.argmax(fig["phase_error_deg"]))
     step = freq[1] - freq[0] if len(freq) > 1 else 0.0
     return {"phase_error_deg": float(fig["phase_error_deg"][i]), "at_hz": float(freq[i]),
@@ -178,7 +244,13 @@ def summary(samples: list[dict], controllers) -> dict:
                     "worse_than_passive": int(sum(worse)),
                     "worse_than_passive_beyond_margin": int(sum(w and b for w, b in zip(worse, beyond))),
                     "growth_above": int(sum(grows)),
-                    "runaways_growth_above": int(sum(r and g for r, g in zip(runaway, grows)))}
+                    "runaways_growth_above": int(sum(r and g for r, g in zip(runaway, grows))),
+                    "law": entries[0].get("law") if entries else None,
+                    "supervisor_interventions": _spread([e.get("supervisor_interventions", 0) for e in entries])}
+        for key in ("model_phase_error_deg", "identified_phase_error_deg", "probe_global_rms_pct"):
+            values = [e[key] for e in entries if key in e]
+            if values:
+                out[cid][key] = _spread(values)
     return out
 
 
@@ -188,7 +260,7 @@ def _spread(values) -> dict:
 
 def run_robustness(out: Path, preset="default", params=None, control_file=None, samples=50, seed=0,
                    controllers=("1", "3"), ranges_file=None, scheduler=None, jobs=None, run_options=None,
-                   engine="linear", check_projection=0, log=print) -> dict:
+                   engine="linear", check_projection=0, controller_model="nominal", log=print) -> dict:
     """Draw, run on Dask, write robustness.json and robustness.png into ``out``; returns the JSON dict."""
     import os
     from davi.control.cluster import dask_client
@@ -203,6 +275,8 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
         able = ", ".join(e.name for e in ENGINES.values() if e.perturbed_plants)
         raise ParameterError(f"robustness --engine {engine}: the perturbed aircraft exist as linearised plants; "
                              f"use --engine {able} (the default: linear)")
+    if controller_model not in CONTROLLER_MODELS:
+        raise ParameterError(f"--controller-model {controller_model!r}: choose one of {', '.join(CONTROLLER_MODELS)}")
     options = dict(run_options or {})
     if options.get("path_params"):
         raise ParameterError("robustness --path-params: every run uses the nominal aircraft's Ŝ (of --params); "
@@ -226,8 +300,9 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
     _context(*args)                      # builds the nominal plant and fills the caches before the tasks
     results, failed = [], []
     with dask_client(scheduler, jobs or os.cpu_count() or 1) as client:
-        futures = [client.submit(run_sample, *args, seed, i, tuple(controllers), pure=False) for i in range(samples)]
-        nominal = client.submit(run_sample, *args, seed, NOMINAL, tuple(controllers), pure=False)
+        futures = [client.submit(run_sample, *args, seed, i, tuple(controllers), controller_model, pure=False)
+                   for i in range(samples)]
+        nominal = client.submit(run_sample, *args, seed, NOMINAL, tuple(controllers), controller_model, pure=False)
         from distributed import as_completed
         for k, fut in enumerate(as_completed(futures), 1):
             try:
@@ -245,7 +320,8 @@ def run_robustness(out: Path, preset="default", params=None, control_file=None, 
             log(f"the nominal aircraft's runs failed: {nominal['message']}")
     results.sort(key=lambda s: s["sample"])
     report = {"samples": len(results), "requested_samples": samples, "seed": seed, "preset": preset,
-              "engine": "linear", "algorithm": laws, "controllers": summary(results, controllers),
+              "engine": "linear", "algorithm": laws, "controller_model": controller_model,
+              "controllers": summary(results, controllers),
               "failed_samples": failed,
               "nominal": {k: v for k, v in nominal.items() if k != "draw"},
               "ranges_file": str(ranges_file or "data/robustness.toml"),

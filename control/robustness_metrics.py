@@ -137,7 +137,7 @@ def runaway_parts(entry: dict) -> dict:
             "diverged": stopped or bool(bad.any())}
 
 
-def _nonzero_eigs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def nonzero_eigs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The non-zero eigenvalues of a b (= those of b a): of the smaller of the two products."""
     m = a @ b if a.shape[0] <= b.shape[0] else b @ a
     return np.linalg.eigvals(m)
@@ -156,10 +156,10 @@ def path_figures(s_true: np.ndarray, s_hat: np.ndarray, algorithm: str = "fxlms"
     mu_eff = np.zeros(F) if mu_eff is None else np.broadcast_to(np.asarray(mu_eff, dtype=float), (F,))
     for i, (s, sh) in enumerate(zip(s_true, s_hat)):
         if algorithm in HUB_LOAD_LAWS:
-            lam = _nonzero_eigs(s, np.linalg.pinv(sh))
+            lam = nonzero_eigs(s, np.linalg.pinv(sh))
             growth[i] = float(np.log(np.abs(1.0 - gain * lam)).max())
         else:
-            lam = _nonzero_eigs(sh.conj().T, s)
+            lam = nonzero_eigs(sh.conj().T, s)
             growth[i] = float(np.log(np.abs(1.0 - 0.5 * mu_eff[i] * lam)).max())
         k = int(np.argmax(np.abs(np.angle(lam))))
         phase[i] = float(np.degrees(np.abs(np.angle(lam[k]))))

@@ -52,6 +52,16 @@ class SelfTuningController(SampledController):
     def law_read_ahead(self, signals: np.ndarray) -> None:
         self.law.read_ahead(signals)
 
+    def periods(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per period of the run: (bΩ (K,) [Hz], whether the followed law commanded (K,), the identified
+        path of the first harmonic (K, E, R), the probe (K, H, R) [N])."""
+        log = self.law.period_log
+        E, R, H = len(self.channels), self.law.n_actuators, len(self.harmonics)
+        if not log:
+            return np.zeros(0), np.zeros(0, bool), np.zeros((0, E, R), complex), np.zeros((0, H, R), complex)
+        return (np.array([p[0] for p in log]), np.array([p[1] for p in log]),
+                np.array([p[2][0] for p in log]), np.array([p[3] for p in log]))
+
     def report(self) -> dict:
         """The law's part of the run's metadata: the supervisor's interventions, when the loop took
         over from the followed law, the excitation and the channels found dead."""

@@ -112,6 +112,7 @@ class SelfTuningLaw(TonalCommand):
         self.blocks = 0
         self.max_force = max_force_scale * self.force_limit
         self.excitation_log: list[tuple[float, float, float]] = []     # (t, worst spread, probe amplitude [N])
+        self.period_log: list[tuple] = []     # per period: (bΩ [Hz], following, [Ĝ per harmonic], probe (H, R))
         self.time = 0.0
         self.following = inner is not None
 
@@ -258,6 +259,8 @@ class SelfTuningLaw(TonalCommand):
                 self._Y[i] += g * (self._target(ident, w) - self._Y[i])
             self._Y[...] = project_amplitude_sum(self._Y, self.force_limit * (1.0 - self.probe_limit))
         self._probe_now = np.zeros_like(self._Y) if self.supervisor.off else self._probe()
+        self.period_log.append((frequency_hz, self.following, [ident.path for ident in self.identifiers],
+                                self._probe_now.copy()))
         big = float(np.abs(self._Y).max(initial=0.0))
         if not big < self.max_force:
             raise ControllerDiverged("command |Y| (N)", big, self.max_force)
