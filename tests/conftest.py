@@ -3,7 +3,9 @@
 The tests use a cache of their own, never the user's ``~/.cache/davi`` (where a stale or
 damaged entry could pass or fail them): a fresh private folder per session, removed at the
 end, or ``$DAVI_TEST_CACHE`` when set (to keep the coarse reduction between local sessions).
-Subprocesses started by the tests inherit it through ``DAVI_CACHE``.
+Subprocesses started by the tests inherit it through ``DAVI_CACHE``. numba's compiled kernels
+(model/jit.py) are kept across sessions either way: in ``$DAVI_TEST_CACHE/numba``, or else in
+``~/.cache/davi-test-kernels`` (``NUMBA_CACHE_DIR``, unless set), keyed by the kernels' sources.
 """
 from __future__ import annotations
 
@@ -16,6 +18,8 @@ import pytest
 _OWN = not os.environ.get("DAVI_TEST_CACHE")
 SESSION_CACHE = os.environ.get("DAVI_TEST_CACHE") or tempfile.mkdtemp(prefix="davi-test-cache-")
 os.environ["DAVI_CACHE"] = SESSION_CACHE
+if _OWN:
+    os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.expanduser("~"), ".cache", "davi-test-kernels"))
 
 
 def pytest_sessionfinish(session, exitstatus):
