@@ -191,11 +191,7 @@ def main(argv=None) -> int:
             options = {**_run_options(a), "case": a.case, "load_factor": a.load_factor, "duration": a.duration}
             return getattr(cli_scale, f"cmd_{a.cmd}")(a, options)
         return {"study": cmd_study, "tone": cmd_tone, "run": cmd_run}[a.cmd](a)
-    code = run_main("davi-simulate", command, a.debug)
-    if argv is None:         # the process is the command: it ends here
-        from davi.model.cli_args import end_process
-        end_process(code)
-    return code
+    return run_main("davi-simulate", command, a.debug)
 
 
 if __name__ == "__main__":

@@ -33,38 +33,15 @@ def start_method() -> str:
 
 
 def single_thread_blas() -> None:
-    """Limit the OpenBLAS libraries loaded in this process to one thread (a worker per core;
+    """Limit the BLAS libraries loaded in this process to one thread (a worker per core;
     :mod:`davi.model.blas`)."""
     from davi.model.blas import set_threads
     set_threads(1)
 
 
-def reuse_freed_memory() -> None:
-    """A worker's memory for its runs' temporaries (tens of MB each): glibc's malloc keeps the large
-    blocks it frees for the next allocations (M_MMAP_THRESHOLD and M_TRIM_THRESHOLD at 1 GiB)
-    instead of unmapping them and faulting in new, zeroed pages for the next ones, and numpy does not
-    ask for transparent huge pages for its arrays (the kernel then zeroes, and may first compact, a
-    2 MB page at each first touch). Measured on a worker's first run: 0.2-0.4 s of system time ->
-    0.05 s, and about none on the runs after it (0.03-0.1 s each before). The process keeps its peak
-    memory until it ends. Each part only where it applies (glibc; numpy's switch)."""
-    import ctypes
-    import numpy as np
-    switch = getattr(getattr(getattr(np, "_core", None), "multiarray", None), "_set_madvise_hugepage", None)
-    if switch is not None:
-        switch(False)
-    try:
-        mallopt = ctypes.CDLL("libc.so.6").mallopt
-    except (OSError, AttributeError):
-        return
-    m_trim_threshold, m_mmap_threshold = -1, -3          # glibc's malloc.h
-    for option in (m_mmap_threshold, m_trim_threshold):
-        mallopt(option, 1 << 30)
-
-
 def _after_fork_in_worker() -> None:
     """In a forked worker of the local cluster: default SIGTERM (the nanny's terminate ends it; the
-    command's handlers are the parent's), SIGINT stays ignored, BLAS on one thread, freed memory
-    reused (:func:`reuse_freed_memory`)."""
+    command's handlers are the parent's), SIGINT stays ignored, BLAS on one thread."""
     if not _FORKING["on"]:
         return
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -72,7 +49,6 @@ def _after_fork_in_worker() -> None:
     from davi.model import interrupt
     interrupt.reset()
     single_thread_blas()
-    reuse_freed_memory()
 
 
 if hasattr(os, "register_at_fork"):

@@ -4,10 +4,7 @@ rows, and the model's state at the block's end. The equations are those of contr
 the single-step loop (:meth:`~davi.control.load_estimator.LoadEstimator.step`, numpy) takes the same
 samples one at a time, and the tests hold the two to round-off.
 
-The matrix products are loops (:func:`product_nt`), not ``np.dot``: numba takes a product of arrays
-from scipy's BLAS, which a process would then import (0.2 s) for kernels whose products are small
-(P E rows by 2 m + 2 r columns by a dozen): there the register-blocked loop is faster than the call
-into BLAS (4 against 8 µs at 16 rows, 61 against 72 µs at 216).
+The matrix products are ``np.dot`` (numba calls scipy's BLAS for them).
 """
 from __future__ import annotations
 
@@ -17,42 +14,7 @@ import numpy as np
 
 from davi.model.jit import kernel
 
-__all__ = ["normal_equations", "product_nt", "read_block", "relaxed_command", "tonal_commands"]
-
-
-@kernel("void(f8[:, ::1], f8[:, ::1], f8[:, ::1])")
-def product_nt(a, bt, out):
-    """out = a btᵀ for a (N, K), bt (C, K): two rows by four columns at a time, each a dot product
-    over K that the fast-math flags vectorise (the row and column loads shared by eight sums)."""
-    N, K = a.shape
-    C = bt.shape[0]
-    for i in range(0, N, 2):
-        i1 = min(i + 1, N - 1)                          # an odd last row: computed twice, written once
-        c = 0
-        while c < C:
-            if c + 4 <= C:
-                s0 = s1 = s2 = s3 = t0 = t1 = t2 = t3 = 0.0
-                for k in range(K):
-                    x, y = a[i, k], a[i1, k]
-                    w0, w1, w2, w3 = bt[c, k], bt[c + 1, k], bt[c + 2, k], bt[c + 3, k]
-                    s0 += x * w0
-                    s1 += x * w1
-                    s2 += x * w2
-                    s3 += x * w3
-                    t0 += y * w0
-                    t1 += y * w1
-                    t2 += y * w2
-                    t3 += y * w3
-                out[i, c], out[i, c + 1], out[i, c + 2], out[i, c + 3] = s0, s1, s2, s3
-                out[i1, c], out[i1, c + 1], out[i1, c + 2], out[i1, c + 3] = t0, t1, t2, t3
-                c += 4
-            else:
-                s0 = t0 = 0.0
-                for k in range(K):
-                    s0 += a[i, k] * bt[c, k]
-                    t0 += a[i1, k] * bt[c, k]
-                out[i, c], out[i1, c] = s0, t0
-                c += 1
+__all__ = ["normal_equations", "read_block", "relaxed_command", "tonal_commands"]
 
 
 @kernel("f8(f8[::1], f8[::1], f8, f8[::1], i8, f8[::1], f8[:, ::1], f8[::1], f8[:, ::1], f8[::1], "
@@ -100,7 +62,7 @@ def read_block(phases, freqs, step, harmonics, n, v_prev, believed, force, rep_l
         for a in range(r2):
             zt[c, 2 * m + a] = X0[a, c]
     out = np.empty((P, E, cols))
-    product_nt(yd_real[:P].reshape((P * E, 2 * m + r2)), zt, out.reshape((P * E, cols)))
+    np.dot(yd_real[:P].reshape((P * E, 2 * m + r2)), zt.T, out.reshape((P * E, cols)))
     x0 = x_prev.copy()                                  # the previous sample's row
     ncol = x_prev.shape[1]
     rot = np.empty(H, dtype=np.complex128)
@@ -183,9 +145,7 @@ def normal_equations(rows, lam, beta, theta, decay, source_reg, work, target):
     beta + rho theta, rho = source_reg tr(lam) / n (+1e-300), by Cholesky in ``work``. Returns
     (rho, solved): not solved when the matrix is not positive definite to round-off."""
     n = lam.shape[0]
-    gram = np.empty((rows.shape[1], rows.shape[1]))
-    columns = np.ascontiguousarray(rows.T)
-    product_nt(columns, columns, gram)
+    gram = np.dot(rows.T, rows)
     trace = 0.0
     for a in range(n):
         for b in range(n):

@@ -106,21 +106,3 @@ def run_main(prog: str, command: Callable[[], int], debug: bool) -> int:
         print(f"{prog}: internal error: {type(exc).__name__}: {exc}"
               + ("" if debug else " (run with --debug for the traceback)"), file=sys.stderr)
         return EXIT_INTERNAL
-
-
-def end_process(code: int) -> None:
-    """End the command's process with exit code ``code`` once its work is done and written: the exit
-    handlers run (atexit: logging, multiprocessing's children, Dask's clients) and the standard
-    streams are flushed, as at any exit, but the interpreter's teardown of every loaded module is
-    skipped (os._exit): after a linear study numba's and Dask's modules took it 0.1 s, a few
-    per cent of the whole command. The command's own threads have ended by then (a study joins
-    them); what other threads remain are idle pools."""
-    import atexit
-    atexit._run_exitfuncs()
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-        except (OSError, ValueError):       # a closed or broken pipe: nothing more to say on it
-            pass
-    os._exit(code)
-

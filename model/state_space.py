@@ -1,10 +1,11 @@
-"""Exact discretisation of M q̈ + D q̇ + K q = B u and its modal (diagonal) form (numpy/scipy only).
+"""Exact discretisation of M q̈ + D q̇ + K q = B u and its modal (diagonal) form (numpy/scipy).
 
 Holds: over the step t_k -> t_{k+1} an input is either held at its end-of-step value u_{k+1}
 ("zoh") or interpolated linearly from u_k to u_{k+1} ("foh": a continuous load known at the
 samples, or the actuator force as the trapezoidal rule of the Exudyn engine takes it). Both are exact for inputs of
 that shape: x_{k+1} = Φ x_k + Γ0 u_k + Γ1 u_{k+1} with Φ = e^{A h} and Γ0, Γ1 from the matrix
-exponential (Van Loan's block form; per mode the functions φ1(x) = (eˣ - 1)/x and
+exponential (Van Loan's block form, scipy.linalg.expm: the first-order hold of
+scipy.signal.cont2discrete; per mode the functions φ1(x) = (eˣ - 1)/x and
 φ2(x) = (eˣ - 1 - x)/x², x = λ h).
 
 Modal form: the undamped modes (eigenvectors of K, M) split the free-flying aircraft's
@@ -30,52 +31,11 @@ RIGID_HZ = 0.5      # undamped modes below this are the free aircraft's rigid-bo
 FREE_HZ = 0.01      # below this a rigid-body mode's residual stiffness (measured 0.002 Hz) is round-off: dropped
 
 
-# Higham's scaling and squaring (SIAM J. Matrix Anal. Appl. 26, 2005, Table 2.3 and eq. 2.3), as scipy's
-# expm takes it: the Padé degree whose bound theta_m the 1-norm meets, degree 13 after scaling beyond
-_PADE_THETA = {3: 1.495585217958292e-2, 5: 2.539398330063230e-1, 7: 9.504178996162932e-1, 9: 2.097847961257068}
-_THETA_13 = 5.371920351148152
-_PADE = {3: (120, 60, 12, 1), 5: (30240, 15120, 3360, 420, 30, 1),
-         7: (17297280, 8648640, 1995840, 277200, 25200, 1512, 56, 1),
-         9: (17643225600, 8821612800, 2075673600, 302702400, 30270240, 2162160, 110880, 3960, 90, 1),
-         13: (64764752532480000, 32382376266240000, 7771770303897600, 1187353796428800, 129060195264000,
-              10559470521600, 670442572800, 33522128640, 1323241920, 40840800, 960960, 16380, 182, 1)}
-
-
-def expm(a: np.ndarray) -> np.ndarray:
-    """e^a of a square real matrix by Padé approximation with scaling and squaring (Higham 2005, the
-    algorithm of scipy.linalg.expm), in numpy: the linear engine's set-up then needs no scipy (its
-    import is 0.2 s of a linear study's serial start)."""
-    a = np.asarray(a, dtype=float)
-    eye = np.eye(len(a))
-    norm = np.abs(a).sum(axis=0).max(initial=0.0)
-    degree = next((d for d, theta in _PADE_THETA.items() if norm <= theta), 13)
-    squarings = 0
-    if degree == 13 and norm > _THETA_13:
-        squarings = int(np.ceil(np.log2(norm / _THETA_13)))
-        a = a / 2.0 ** squarings
-    b = _PADE[degree]
-    a2 = a @ a
-    if degree < 13:
-        powers = [eye, a2]                                      # a^0, a^2, a^4, ...
-        for _ in range(degree // 2 - 1):
-            powers.append(powers[-1] @ a2)
-        u = a @ sum(b[2 * k + 1] * p for k, p in enumerate(powers))
-        v = sum(b[2 * k] * p for k, p in enumerate(powers))
-    else:
-        a4 = a2 @ a2
-        a6 = a4 @ a2
-        u = a @ (a6 @ (b[13] * a6 + b[11] * a4 + b[9] * a2) + b[7] * a6 + b[5] * a4 + b[3] * a2 + b[1] * eye)
-        v = a6 @ (b[12] * a6 + b[10] * a4 + b[8] * a2) + b[6] * a6 + b[4] * a4 + b[2] * a2 + b[0] * eye
-    r = np.linalg.solve(v - u, v + u)
-    for _ in range(squarings):
-        r = r @ r
-    return r
-
-
 def discretize(A: np.ndarray, B: np.ndarray, h: float, hold: str = "zoh") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(Φ, Γ0, Γ1) of ẋ = A x + B u over one step h for the hold ``hold`` (see the module docstring)."""
     if hold not in HOLDS:
         raise ValueError(f"hold {hold!r} is not one of {HOLDS}")
+    from scipy.linalg import expm
     n, m = B.shape
     big = np.zeros((n + 2 * m, n + 2 * m))
     big[:n, :n], big[:n, n:n + m], big[n:n + m, n + m:] = A * h, B * h, np.eye(m)
@@ -197,7 +157,7 @@ class ModalSystem:
         if self.free:
             k_rr, d_rr = np.zeros((r, r)), np.zeros((r, r))
         self.A_r = np.block([[np.zeros((r, r)), np.eye(r)], [-k_rr, -d_rr]])
-        self.Phi_r = expm(self.A_r * h)
+        self.Phi_r = sla.expm(self.A_r * h)
         # elastic block: x_e = [eta_e, eta_e'] = W z, one eigenvalue per conjugate pair (weight 2) or real (weight 1)
         a_e = np.block([[np.zeros((ne, ne)), np.eye(ne)],
                         [-kt[np.ix_(~rigid, ~rigid)], -dt[np.ix_(~rigid, ~rigid)]]])

@@ -155,31 +155,3 @@ def test_ctrl_c_keeps_finished_runs_and_marks_the_missing(tmp_path):
         assert "parameters" in study["controllers"][label.removeprefix("controller_")]
     for k in finished:
         assert (tmp_path / ("passive.npz" if k == "passive" else f"controller_{k}.npz")).exists()
-
-
-_FAULTS_OF_A_REUSED_BLOCK = """
-import resource, sys
-import numpy as np
-from davi.control.cluster import reuse_freed_memory
-if sys.argv[1] == "reuse":
-    reuse_freed_memory()
-faults = []
-for _ in range(3):
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    block = np.ones(100_000_000 // 8)        # 100 MB, beyond glibc's default mmap threshold
-    faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
-    del block
-print(faults[-1])
-"""
-
-
-def test_a_worker_reuses_the_large_blocks_it_frees():
-    """With :func:`reuse_freed_memory` a freed 100 MB block is taken again without faulting its pages
-    in anew (glibc: without it, each one is mapped and zeroed again: 4 kB pages, or 2 MB ones where
-    numpy asks for transparent huge pages)."""
-    import platform
-    if platform.libc_ver()[0] != "glibc":
-        pytest.skip("glibc's malloc only")
-    faults = {mode: int(subprocess.run([sys.executable, "-c", _FAULTS_OF_A_REUSED_BLOCK, mode], capture_output=True,
-                                       text=True, check=True).stdout) for mode in ("default", "reuse")}
-    assert faults["default"] >= 100_000_000 // 2 ** 21 // 2 and faults["reuse"] * 10 <= faults["default"], faults

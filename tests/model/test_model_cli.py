@@ -48,23 +48,3 @@ def test_scene_and_result_pass_the_viewer_reader(tmp_path, capsys, coarse_plant,
     with np.load(scene_file) as z:
         assert z["mesh_hash"] == coarse_plant.reduced.cache_key
         assert z["fuselage_C"].shape[1] == coarse_tone_17.q.shape[1]
-
-
-def test_end_process_runs_the_exit_handlers_flushes_and_keeps_the_exit_code(tmp_path):
-    """A command's process ends without the interpreter's teardown, but as any exit would for what it
-    leaves: its exit handlers run, what it printed is flushed, and the exit code is the command's."""
-    import subprocess
-    import sys
-    script = ("import atexit, sys\n"
-              "from davi.model.cli_args import end_process\n"
-              f"atexit.register(lambda: open({str(tmp_path / 'handler')!r}, 'w').write('ran'))\n"
-              "print('to stdout', end='')\n"
-              "sys.stderr.write('to stderr')\n"
-              "end_process(3)\n"
-              "print('never')\n")
-    import os
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}      # buffered: the flush is needed
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60, env=env)
-    assert done.returncode == 3
-    assert done.stdout == "to stdout" and done.stderr == "to stderr"
-    assert (tmp_path / "handler").read_text() == "ran"

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from davi.model.state_space import ModalSystem, discretize, expm, phi_functions
+from davi.model.state_space import ModalSystem, discretize, phi_functions
 
 M, K, C = 2.0, 8.0e4, 40.0          # kg, N/m, N s/m: 31.8 Hz, zeta = 0.05
 H = 5e-4
@@ -141,39 +141,3 @@ def test_modal_system_from_the_cache_is_the_decomposed_one(session_cache, monkey
         z0, x0 = direct.trajectory([(direct.inputs(b, hold), u)])
         z1, x1 = read.trajectory([(read.inputs(b, hold), u)])
         assert np.array_equal(z0, z1) and np.array_equal(x0, x1)
-
-
-@pytest.mark.parametrize("scale", [0.0, 1e-6, 1e-2, 0.2, 0.9, 2.0, 5.0])
-def test_expm_is_scipys_for_every_pade_degree(scale):
-    """The numpy matrix exponential against scipy.linalg.expm (the same algorithm) over the 1-norms
-    the engine meets (its rigid block's step: below 5), from 0 through each Padé degree's bound to
-    the first scaling, dense and nilpotent (a free body's kind)."""
-    import scipy.linalg
-    rng = np.random.default_rng(int(scale * 100) + 3)
-    for n in (1, 2, 7, 24):
-        a = rng.normal(size=(n, n))
-        for m in (a, np.triu(a, 1)):
-            m = m * scale / max(np.abs(m).sum(axis=0).max(), 1e-300)
-            ours, theirs = expm(m), scipy.linalg.expm(m)
-            assert np.abs(ours - theirs).max() <= 1e-13 * np.abs(theirs).max()
-
-
-@pytest.mark.parametrize("scale", [0.5, 5.0, 40.0, 300.0])
-def test_expm_is_as_accurate_as_scipys_where_it_scales_and_squares(scale):
-    """Where many squarings amplify round-off, both algorithms err by ~1e-13 relative and differ by as
-    much: against the exact exponential of a symmetric matrix (V e^Λ Vᵀ, V orthogonal), ours errs no
-    more than scipy's (within a factor 4 and a few units of round-off)."""
-    import scipy.linalg
-    rng = np.random.default_rng(int(scale) + 11)
-    for n in (2, 7, 24):
-        a = rng.normal(size=(n, n))
-        a = 0.5 * (a + a.T)
-        a *= scale / np.abs(a).sum(axis=0).max()
-        lam, v = np.linalg.eigh(a)
-        exact = (v * np.exp(lam)) @ v.T
-        size = np.abs(exact).max()
-        ours, theirs = np.abs(expm(a) - exact).max(), np.abs(scipy.linalg.expm(a) - exact).max()
-        assert ours <= 4 * theirs + 64 * np.finfo(float).eps * n * size
-    theta = scale                                            # and a closed form: rotation by theta
-    np.testing.assert_allclose(expm(np.array([[0.0, -theta], [theta, 0.0]])),
-                               [[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]], atol=1e-12)
