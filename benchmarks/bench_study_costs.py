@@ -82,49 +82,29 @@ def costs(preset: str, jobs: int, repeats: int, out: Path) -> dict:
     rows["tables (results read + metrics)"] = _best(repeats, lambda: tables(out, infos, scenario, bounds, None,
                                                                             lambda m: None, load_results(infos)))
     from davi.control import study_report
-    from davi.control.prepared_maps import PreparedMaps
     from davi.control.study import complete_entries
     from davi.control.study_figures import rms_maps
-    from davi.control.time_histories import PreparedHistories, time_histories
+    from davi.control.time_histories import time_histories
     results, shown = load_results(infos), complete_entries(study)
-    rows["figures: set-up (matplotlib, scene, skins; the figure process)"] = _best(1, lambda: study_report.prepare_figures(preset))
+    rows["figures: set-up (matplotlib, scene, skins; while the runs compute)"] = _best(
+        1, lambda: study_report.prepare_figures(preset))
     scene = study_report._scene(preset)
-    rows["figures: RMS maps in one go"] = _best(repeats, lambda: rms_maps(out, shown, scene, results))
-    prepared: list = []
-    rows["figures: RMS maps' frame (while the runs compute)"] = _best(repeats, lambda: prepared.append(
-        PreparedMaps(shown, scene)))
-    for maps in prepared:
-        for label, res in results.items():
-            maps.add(label, res)
-    rows["figures: RMS maps' skins, blitted (at the end)"] = _best(repeats, lambda: prepared.pop().save(out, shown,
-                                                                                                       results))
-    rows["figures: time histories in one go"] = _best(repeats, lambda: time_histories(out, shown, results))
-    histories: list = []
-
-    def prepare_histories():
-        histories.append(PreparedHistories(shown))
-        for label, res in results.items():
-            histories[-1].add(label, res)
-    rows["figures: time histories' axes and curves (while the runs compute)"] = _best(repeats, prepare_histories)
-    rows["figures: time histories drawn (at the end, beside the skins)"] = _best(
-        repeats, lambda: histories.pop().save(out, shown, results))
+    rows["figures: RMS maps"] = _best(repeats, lambda: rms_maps(out, shown, scene, results))
+    rows["figures: time histories"] = _best(repeats, lambda: time_histories(out, shown, results))
     return {k: {"wall_s": w, "cpu_s": c} for k, (w, c) in rows.items()}, study["timing_s"]
-
-
-ALTERNATIVES = ("figures: RMS maps in one go", "figures: time histories in one go")     # what the study does not do when it can fork
 
 
 def print_costs(rows: dict, jobs: int, timing: dict) -> None:
     print(f"{'part':64s} {'wall [s]':>9s} {'CPU [s]':>9s}")
     for k, v in rows.items():
-        print(f"{k:64s} {v['wall_s']:9.3f} {v['cpu_s']:9.3f}" + ("  (not in the sum)" if k in ALTERNATIVES else ""))
+        print(f"{k:64s} {v['wall_s']:9.3f} {v['cpu_s']:9.3f}")
     wall, cpu = timing["wall"], timing["cpu"]
     print("\nthe whole command's study.json timing_s [s]:")
     print("  wall: " + ", ".join(f"{k} {v:.2f}" for k, v in wall.items()))
     print("  cpu:  " + ", ".join(f"{k} {v:.2f}" for k, v in cpu.items()))
     print(f"  total minus runs: {wall['total'] - wall['runs']:.2f} s wall, {cpu['total'] - cpu['runs']:.2f} s CPU "
-          "(this process; the figure process's work is under 'figures' only where it kept the command waiting)")
-    parts = {k: v["cpu_s"] for k, v in rows.items() if k != "whole command" and k not in ALTERNATIVES}
+          "(this process)")
+    parts = {k: v["cpu_s"] for k, v in rows.items() if k != "whole command"}
     tasks = sum(v for k, v in parts.items() if k.startswith(("run task", "bound task")))
     total = sum(parts.values())
     cores = min(jobs, os.cpu_count() or 1)

@@ -39,61 +39,12 @@ def project(points: np.ndarray, view: str) -> np.ndarray:
     return np.stack([points[..., h], points[..., v]], axis=-1)
 
 
-def without_setter_docstrings() -> None:
-    """For a process that only draws (the study's figure process), before matplotlib is imported:
-    the docstrings matplotlib writes for each Artist class's ``set`` method (every property's
-    accepted values, parsed from the setters' docstrings as each class is defined, 0.1-0.15 s of
-    pyplot's import) left empty. Nothing else changes; a no-op once pyplot is imported."""
-    import sys
-    if "matplotlib.pyplot" in sys.modules:
-        return
-    import matplotlib.artist
-    if callable(getattr(matplotlib.artist, "kwdoc", None)):
-        matplotlib.artist.kwdoc = lambda artist: ""
-
-
 def pyplot():
     """matplotlib.pyplot on the Agg backend (no display needed)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
-
-
-def write_canvas(fig, path, dpi: int):
-    """Write ``fig``'s Agg canvas as it stands (drawn or blitted) to the PNG ``path`` (:func:`write_png`:
-    the pixels ``savefig(path, dpi=dpi)`` writes), close the figure, return the path."""
-    import matplotlib
-    import matplotlib.pyplot as plt
-    write_png(path, np.asarray(fig.canvas.buffer_rgba()), dpi, f"davi (Matplotlib {matplotlib.__version__})")
-    plt.close(fig)
-    return path
-
-
-def write_png(path, rgba: np.ndarray, dpi: float, software: str = "davi"):
-    """Write the (H, W, 4) uint8 picture ``rgba`` (top row first) to the PNG file ``path``: 8-bit RGBA,
-    its resolution ``dpi`` and ``software`` in the file, each row unfiltered, zlib level 1.
-
-    Without the adaptive per-row filter of Pillow's encoder (five filters tried on every row) a
-    study's RMS maps (1350 x 1971 pixels) are written in about a third of the time (0.036 s instead
-    of 0.098 s in one measurement, 0.066 s instead of 0.163 s in another), 2 % larger."""
-    import struct
-    import zlib
-    height, width, _ = rgba.shape
-    rows = np.empty((height, 1 + 4 * width), np.uint8)
-    rows[:, 0] = 0                                            # filter type 0 (none)
-    rows[:, 1:] = rgba.reshape(height, -1)
-
-    def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
-    per_metre = int(round(dpi / 0.0254))
-    with open(path, "wb") as fh:
-        fh.write(b"".join((b"\x89PNG\r\n\x1a\n",
-                           chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 6, 0, 0, 0)),
-                           chunk(b"tEXt", b"Software\0" + software.encode("latin-1")),
-                           chunk(b"pHYs", struct.pack(">IIB", per_metre, per_metre, 1)),
-                           chunk(b"IDAT", zlib.compress(rows.tobytes(), 1)), chunk(b"IEND", b""))))
-    return path
 
 
 def save_figure(fig, path, dpi: int = 110, tight: bool = True):

@@ -209,30 +209,22 @@ def run_study(out: Path, preset="default", params=None, control_file=None, jobs=
     existing Dask cluster instead; ``figures``: False leaves out rms_maps.png and time_histories.png. On Ctrl-C the finished runs are kept, study.json marks the
     missing ones (``missing_runs``), and KeyboardInterrupt is raised again.
     """
-    from davi.control import study_report
     from davi.model.blas import one_thread
     from davi.model.engines import check_engine
     check_engine(engine)
-    # this process, the figures' and the workers share the cores: BLAS on one thread in each (idle
-    # OpenBLAS threads spin on the cores the others compute on: 0.4-0.5 s of the linear engine's
-    # default study went to the warm-up's products beside the figures' set-up); the forks inherit it
+    # this process and the workers share the cores: BLAS on one thread in each (idle OpenBLAS threads
+    # spin on the cores the others compute on); the forked workers inherit it
     with one_thread():
-        # first: the figures' process sets them up on the core this one's own start leaves free
-        drawer = study_report.FigureProcess.start(preset, params) if figures else None
-        try:
-            return _study(out, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler,
-                          store, run_options, figures, drawer)
-        finally:
-            if drawer is not None:
-                drawer.close()
+        return _study(out, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler,
+                      store, run_options, figures)
 
 
 def _study(out: Path, preset, params, control_file, jobs, controllers, duration, log, engine, scheduler, store,
-           run_options, figures, drawer) -> dict:
-    """:func:`run_study`'s work, ``drawer``: its :class:`~davi.control.study_report.FigureProcess` or None."""
+           run_options, figures) -> dict:
+    """:func:`run_study`'s work."""
     from davi.control import study_report
     from davi.control.cluster import SHORT_TASK_PRIORITY, dask_client, run_tasks, task_key
-    from davi.control.study_bounds import BoundsProcess, gather_bounds, submit_bounds
+    from davi.control.study_bounds import gather_bounds, submit_bounds
     from davi.control.config import controller_config
     from davi.model.provenance import record_provenance
     control = load_control(control_file)
@@ -255,16 +247,11 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
     closing: list = []                       # the local cluster closes while the tables and figures are made
     from davi.control.study_reductions import Reductions
     reductions = Reductions(load_harmonics(scenario), control.zones)
-    bounder = None                           # the bounds' process (local cluster), else their Dask tasks
     try:
         bound_of = functools.partial(bound_entry, preset, params, control_file, duration, run_options)
         if not scheduler:                    # before the local workers start: forked, they inherit it
-            def expect(sensor_names):    # the figures' process renders what it can of them meanwhile
-                if drawer is not None:
-                    drawer.expect(study_report.expected_figures(scenario, control, sensor_names, controllers))
-            warm_tasks(scenario, engine, control, controllers, on_plant=expect)
+            warm_tasks(scenario, engine, control, controllers)
             clock.mark("plant")
-            bounder = BoundsProcess.start(bound_of, controllers)   # on the core the cluster's start leaves idle
         with dask_client(scheduler, jobs, closing) as client:       # a scheduler that does not answer fails here, first
             clock.mark("cluster_start")
             if scheduler:
@@ -273,34 +260,17 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
             bounds = {}
 
             def meanwhile():            # the bounds' tasks after the runs (short: they fill the end), the figures' set-up
-                if bounder is None:
-                    bounds.update(submit_bounds(client, bound_of, controllers, task_key, SHORT_TASK_PRIORITY))
-                if figures and drawer is None:
+                bounds.update(submit_bounds(client, bound_of, controllers, task_key, SHORT_TASK_PRIORITY))
+                if figures:
                     study_report.prepare_figures(preset, params)
 
-            def on_result(info):         # while the other runs compute: the figures' and the tables' reading
-                if drawer is not None:
-                    drawer.finished(info["label"], info["path"])
-                reductions.add(info["label"], info["path"])
-            infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile, on_result=on_result)
+            infos, interrupted = run_tasks(client, specs, log=log, meanwhile=meanwhile,
+                                           on_result=lambda info: reductions.add(info["label"], info["path"]))
             clock.mark("runs")
-            requested = None             # the figures drawn from now on, while the bounds end and the tables are made
-            from davi.control.config import controller_sensors
-            if drawer is not None and "passive" in reductions.results and not interrupted and not any(
-                    controller_sensors(control, cid) for cid in controllers):        # placed sensors: after the bounds
-                requested = study_report.expected_figures(scenario, control, reductions.results["passive"].sensor_names,
-                                                          study_report.completed(infos, reductions.results))
-                drawer.request(out, requested)
-            bounds, interrupted = (bounder.gather(interrupted, log) if bounder is not None else
-                                   gather_bounds(client, bounds, interrupted, log))
+            bounds, interrupted = gather_bounds(client, bounds, interrupted, log)
             clock.mark("bounds")
         clock.mark("cluster_close")
         results = load_results(infos, reductions.results)     # once, for the tables and the figures
-        shown_figures = None if "passive" not in results else study_report.figure_study(
-            scenario, control, results["passive"].sensor_names, bounds, study_report.completed(infos, results))
-        if drawer is not None and requested is None and shown_figures is not None and not interrupted:
-            drawer.request(out, shown_figures)                  # drawn while the tables are made
-        redraw = requested is not None and requested != shown_figures
         study = tables(out, infos, scenario, bounds, control_file, log, results, reductions)
         clock.mark("tables")
         study["engine"] = engine
@@ -324,13 +294,7 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
         if "rms_m_s2" in shown["controllers"].get("passive", {}):
             log(study_report.format_tables(shown))
             if figures:
-                written, why = drawer.result() if drawer is not None else (None, "")
-                if redraw:                     # a bound failed, or placed sensors: not the figures the drawer had
-                    written, why = None, ""
-                if written is None:
-                    if why:
-                        log(f"figures: {why}; drawing them here")
-                    written = study_report.figures(out, shown, preset, params, lambda m: None, results)
+                written = study_report.figures(out, shown, preset, params, lambda m: None, results)
                 for path in written:
                     log(f"wrote {path}")
                 clock.mark("figures")
@@ -339,8 +303,6 @@ def _study(out: Path, preset, params, control_file, jobs, controllers, duration,
         log(format_timing(study["timing_s"]))
         return study
     finally:
-        if bounder is not None:
-            bounder.close()
         from davi.control.secondary_path import persist_responses
         persist_responses(False)             # warm_tasks' switch: for this study's plant only
         for thread in closing:

@@ -59,11 +59,10 @@ class SkinGeometry:
     """The drawing of the fuselage skins that does not depend on a run: per pair of views stacked in a
     panel (e.g. top skin above bottom skin) the skins' shifts and the panel's extent (:meth:`panel`),
     and the panel's faces seen at each pixel (:meth:`face_image`). Made once per scene and shared by
-    every panel of a figure (:func:`scene_skins`). ``digest``: the scene file's SHA-256, under which
-    the face images are kept in the cache (None: not kept)."""
+    every panel of a figure (:func:`scene_skins`)."""
 
-    def __init__(self, verts: np.ndarray, faces: np.ndarray, digest: str | None = None):
-        self.verts, self.faces, self.digest = verts, faces, digest
+    def __init__(self, verts: np.ndarray, faces: np.ndarray):
+        self.verts, self.faces = verts, faces
         self.panels: dict[tuple, list] = {}
         self.images: dict[tuple, np.ndarray] = {}
 
@@ -88,22 +87,10 @@ class SkinGeometry:
 
     def face_image(self, views: tuple, width: int, height: int) -> np.ndarray:
         """(height, width) index of the face seen at each pixel of the panel (-1: none), over its
-        :meth:`limits` (:meth:`render_faces`), rendered once per scene, panel size and matplotlib
-        version and kept in the cache (``skin-faces`` in ``$DAVI_CACHE``) when the scene's digest is known."""
+        :meth:`limits` (:meth:`render_faces`), rendered once per panel size."""
         key = (tuple(views), width, height)
         if key not in self.images:
-            if self.digest is None:
-                self.images[key] = self.render_faces(*key)
-            else:
-                import sys
-                import matplotlib
-                from davi.model.cache import get_or_compute
-                inputs = {"scene": self.digest, "views": list(key[0]), "size_px": [width, height],
-                          "matplotlib": matplotlib.__version__}
-                self.images[key] = get_or_compute(
-                    "skin-faces", inputs, [Path(__file__), Path(__file__).with_name("figure_style.py")],
-                    lambda: {"ids": self.render_faces(*key)},
-                    log=lambda m: print(m, file=sys.stderr, flush=True))["ids"]
+            self.images[key] = self.render_faces(*key)
         return self.images[key]
 
     def render_faces(self, views: tuple, width: int, height: int) -> np.ndarray:
@@ -136,20 +123,6 @@ class SkinGeometry:
         return np.where(rgba[..., 3] == 255, ids, -1).astype(np.int32)
 
 
-def scene_digest(scene_file: Path) -> str:
-    """The SHA-256 of the scene file: from its cache manifest beside it, else of the file."""
-    import hashlib
-    import json
-    try:
-        digest = json.loads(Path(scene_file).with_suffix(".json").read_text(encoding="utf-8"))["sha256"]
-        if isinstance(digest, str) and Path(scene_file).stat().st_size > 0:
-            return digest
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    with open(scene_file, "rb") as fh:
-        return hashlib.file_digest(fh, "sha256").hexdigest()
-
-
 _SCENES: dict = {}
 
 
@@ -165,13 +138,12 @@ def scene_skins(scene_file: Path) -> tuple[SkinGeometry, tuple, list[str], np.nd
         columns = np.flatnonzero(np.any(c != 0.0, axis=0))
         _SCENES.clear()
         rows = np.ascontiguousarray(c[:, columns], dtype=np.float32)    # the maps' colours: float32 products
-        _SCENES[key] = (SkinGeometry(verts, faces, scene_digest(scene_file)), (rows, columns), names, positions)
+        _SCENES[key] = (SkinGeometry(verts, faces), (rows, columns), names, positions)
     return _SCENES[key]
 
 
 def prepare(scene_file: Path) -> None:
-    """Do the figures' run-independent work ahead: matplotlib, the scene, the skins' panels (their
-    face images come with the RMS maps' frame, :func:`_skin_frame`)."""
+    """Do the figures' run-independent work ahead: matplotlib, the scene, the skins' panels."""
     pyplot()
     skins = scene_skins(scene_file)[0]
     for views in (("top", "bottom"), ("left", "right")):
@@ -301,12 +273,6 @@ def _map_runs(study: dict) -> list[tuple[str, dict | None]]:
     return [("passive", None)] + [(f"controller_{k}", v) for k, v in _controllers(study)]
 
 
-def map_inputs(study: dict) -> tuple:
-    """What :func:`rms_maps_frame` draws of ``study`` (two studies with the same share its frame)."""
-    return (study["preset"], load_case_text(study),
-            tuple((lab, run_title(lab, entry)) for lab, entry in _map_runs(study)))
-
-
 def rms_maps_frame(study: dict, scene_file: Path) -> dict:
     """The RMS maps' figure without what depends on the results (the skins' images and the colour
     bars, :func:`rms_maps_fill`): {"figure", "axes", "bars" (the colour bars' rectangles), "markers"
@@ -342,17 +308,14 @@ def map_rms(scene_file: Path, res) -> np.ndarray:
     return vertex_rms(c_rows, res.qdd_second_moment, columns)
 
 
-def rms_maps_fill(frame: dict, out: Path, study: dict, scene_file: Path, results: dict | None = None,
-                  rms_of: dict | None = None) -> tuple:
+def rms_maps_fill(frame: dict, out: Path, study: dict, scene_file: Path, results: dict | None = None) -> tuple:
     """Add to an :func:`rms_maps_frame` of ``study`` the runs' skins and the colour bars; returns the
-    artists added: (the images, the colour bars' axes). ``rms_of``: {label: :func:`map_rms`} of the
-    runs already reduced."""
+    artists added: (the images, the colour bars' axes)."""
     from matplotlib.colors import LogNorm, Normalize
     skins = scene_skins(scene_file)[0]
     fig, axes, bars = frame["figure"], frame["axes"], frame["bars"]
     runs = _map_runs(study)
-    rms = {lab: (rms_of or {}).get(lab) for lab, _ in runs}
-    rms = {lab: v if v is not None else map_rms(scene_file, _result(out, results, lab)) for lab, v in rms.items()}
+    rms = {lab: map_rms(scene_file, _result(out, results, lab)) for lab, _ in runs}
     change = {lab: 100.0 * (rms[lab] / rms["passive"] - 1.0) for lab, entry in runs if entry is not None}
     every = np.concatenate(list(rms.values()))
     norm_abs = LogNorm(max(np.percentile(every, 1), 1e-9), np.percentile(every, 99.5), clip=True)

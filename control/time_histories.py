@@ -1,19 +1,11 @@
-"""The study's time histories figure: zone RMS envelopes and actuator force versus time (and bΩ).
-
-:class:`PreparedHistories` makes it in steps for a study's figure process: the axes and each run's
-envelopes while the runs compute (as each result is saved), with the first of them the frame
-(titles, time axes, bΩ axis: :func:`history_frame`) rendered or read from the cache; at the end
-only the y axes, the lines, the spines and the legend are drawn over it (Agg blitting). The picture
-is that of :func:`time_histories_figure` in one go.
-"""
+"""The study's time histories figure: zone RMS envelopes and actuator force versus time (and bΩ)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from davi.control.figure_style import PASSIVE_STYLE, pyplot, run_style, save_figure, write_canvas
+from davi.control.figure_style import PASSIVE_STYLE, pyplot, run_style, save_figure
 from davi.control.metrics import moving_rms
 from davi.control.study_figures import ZONES, _controllers, _result, load_case_text, run_title
 
@@ -36,7 +28,7 @@ def _frequency_axis(ax, t: np.ndarray, f: np.ndarray) -> None:
     sec.set_xlabel("bΩ [Hz]", fontsize=9)
 
 
-SAVE_DPI = 110                # the saved resolution, also the figure's: the prepared frame is drawn at it
+SAVE_DPI = 110                # the saved resolution, also the figure's
 
 
 def time_histories(out: Path, study: dict, results: dict | None = None) -> Path:
@@ -123,138 +115,3 @@ def time_histories_figure(out: Path, study: dict, results: dict | None = None):
     history_frame(fig, axes, study, curves["passive"]["time"], curves["passive"]["frequency_hz"])
     history_lines(axes, study, curves)
     return fig
-
-
-def history_inputs(study: dict) -> tuple:
-    """What of ``study`` the time histories' curves and styles depend on (two studies with the same share them)."""
-    return (json.dumps(study["zones"], sort_keys=True),
-            tuple((lab, run_title(lab, entry)) for lab, entry in _runs(study)),
-            study["preset"], load_case_text(study))
-
-
-class PreparedHistories:
-    """The time histories of an expected study (its :func:`history_inputs`), prepared while the runs
-    compute: the axes made now; each run's curves as its result comes (:meth:`add`); with the first
-    ones, the frame (:func:`history_frame`, the time axis' limits) rendered without what depends on
-    the runs' levels (the y axes, the lines, the spines over them, the legend over them), or its
-    picture read from the cache (:func:`frame_picture`). :meth:`save` draws only those over it."""
-
-    def __init__(self, study: dict):
-        self.inputs, self.zones = history_inputs(study), study["zones"]
-        self.head = {"preset": study["preset"], "load_case": study["load_case"]}     # what the frame's suptitle says
-        self.controlled = {lab for lab, entry in _runs(study) if entry is not None}
-        self.figure = history_axes(pyplot())
-        self.runs = {lab: (k, entry) for k, (lab, entry) in enumerate(_runs(study))}
-        self.curves: dict = {}
-        self.lines: dict = {}      # {label: its lines}, drawn over the frame as each run comes
-        self.frame = None          # (t_ref, f_ref, x limits, picture) once the first curves are in
-
-    def add(self, label: str, res) -> None:
-        """Reduce run ``label``'s result to its curves now (and, with the first, render the frame), and
-        make its lines."""
-        self.curves[label] = history_curves(res, self.zones, label in self.controlled)
-        if self.frame is None:
-            self.frame = self._render_frame(self.curves[label])
-            for ax in self.figure[1]:            # the y axes' ticks made ahead (each drawing reuses them)
-                ax.yaxis.get_major_ticks(12)
-        if label in self.runs:
-            k, entry = self.runs[label]
-            self.lines[label] = run_lines(self.figure[1], k, label, entry, self.curves[label])
-
-    def _render_frame(self, run: dict):
-        """(t_ref, f_ref, x limits, picture) of the frame on run ``run``'s time grid and bΩ (all runs
-        share them): the x limits are those the run's lines give (every run's, when they span the
-        same times), the picture is the frame without the y axes and spines."""
-        fig, axes = self.figure
-        t, f = np.asarray(run["time"]), np.asarray(run["frequency_hz"])
-        probe = [ax.plot(t, level)[0] for ax, level in zip(axes, run["levels"])]
-        xlim = axes[0].get_xlim()                # autoscaled on these lines, as on every run's
-        for line in probe:
-            line.remove()
-        axes[0].set_xlim(*xlim)
-        history_frame(fig, axes, self.head, t, f)
-        return t, f, xlim, frame_picture(fig, axes, self.inputs, t, f)
-
-    def fits(self, study: dict) -> bool:
-        """Whether ``study``'s time histories have these axes and curves (the same runs, titles and zones)."""
-        return history_inputs(study) == self.inputs
-
-    def save(self, out: Path, study: dict, results: dict | None = None) -> Path:
-        """Write ``out/time_histories.png`` of ``study`` (which :meth:`fits`) once; the figure is closed after.
-        Over the frame's picture where the passive run has its time grid and bΩ and the lines give
-        its x limits; else drawn in one go."""
-        fig, axes = self.figure
-        curves = _all_curves(out, study, results, self.curves)
-        passive = curves["passive"]
-        path = out / "time_histories.png"
-
-        def in_one_go():                         # the lines again in the study's order, then the whole drawing
-            for line in [ln for lines in self.lines.values() for ln in lines]:
-                line.remove()
-            if self.frame is None:
-                history_frame(fig, axes, study, passive["time"], passive["frequency_hz"])
-            history_lines(axes, study, curves)
-            for ax in axes:
-                ax.relim()
-            return save_figure(fig, path, dpi=SAVE_DPI, tight=False)
-        if self.frame is None:
-            return in_one_go()
-        t_ref, f_ref, xlim, picture = self.frame
-        for lab, (k, entry) in self.runs.items():      # the runs not added (read here)
-            if lab not in self.lines:
-                self.lines[lab] = run_lines(axes, k, lab, entry, curves[lab])
-        ordered = [self.lines[lab] for lab in self.runs]          # the study's order
-        legend = history_legend(axes, [lines[0] for lines in ordered])
-        for ax in axes:                          # the limits of the lines now there (not the frame's probe)
-            ax.relim()
-        axes[0].set_autoscalex_on(True)          # the limits every run's lines give, as the one-shot drawing
-        same = (np.array_equal(passive["time"], t_ref) and np.array_equal(passive["frequency_hz"], f_ref)
-                and axes[0].get_xlim() == xlim)
-        if not same:                             # another frame: drawn in one go
-            legend.remove()
-            return in_one_go()
-        np.asarray(fig.canvas.get_renderer().buffer_rgba())[...] = picture
-        for ax in axes:
-            ax.get_ylim()                        # autoscaled on the lines now there
-            # in the one-shot drawing's order: by zorder, then lines (in the study's order), spines,
-            # the y axis and the legend, as the axes' children come
-            late = ([ln for lines in ordered for ln in lines if ln.axes is ax] + list(ax.spines.values())
-                    + [ax.yaxis] + ([legend] if ax is axes[0] else []))
-            for artist in sorted(late, key=lambda a: a.get_zorder()):
-                fig.draw_artist(artist)
-        return write_canvas(fig, path, SAVE_DPI)
-
-    def close(self) -> None:
-        """Close the figure (when it is not used)."""
-        import matplotlib.pyplot as plt
-        plt.close(self.figure[0])
-
-
-def frame_picture(fig, axes, inputs: tuple, t_ref: np.ndarray, f_ref: np.ndarray) -> np.ndarray:
-    """(H, W, 4) uint8 picture of the time histories' frame (:func:`history_frame` on the axes, their x
-    limits set) without the axes' y axes and spines: rendered once per frame (its :func:`history_inputs`,
-    time grid, bΩ and x limits, matplotlib's version, this code) and kept in the cache
-    (``history-frame`` in ``$DAVI_CACHE``, about 8 MB): its text and axes cost about 0.15 s."""
-    import hashlib
-    import sys
-    import matplotlib
-    from davi.model.cache import get_or_compute
-    hidden = [a for ax in axes for a in (ax.yaxis, *ax.spines.values())]
-
-    def render() -> dict:
-        for a in hidden:
-            a.set_visible(False)
-        try:
-            fig.canvas.draw()
-        finally:
-            for a in hidden:
-                a.set_visible(True)
-        return {"rgba": np.asarray(fig.canvas.buffer_rgba()).copy()}
-    grid = hashlib.sha256(np.ascontiguousarray(t_ref, dtype=float).tobytes()
-                          + np.ascontiguousarray(f_ref, dtype=float).tobytes()).hexdigest()
-    here = Path(__file__).parent
-    key = {"histories": list(inputs), "grid": grid, "xlim": list(axes[0].get_xlim()),
-           "matplotlib": matplotlib.__version__, "size_px": list(fig.canvas.get_width_height()), "dpi": fig.dpi}
-    sources = [here / "time_histories.py", here / "study_figures.py", here / "figure_style.py"]
-    return get_or_compute("history-frame", key, sources, render,
-                          log=lambda m: print(m, file=sys.stderr, flush=True))["rgba"]

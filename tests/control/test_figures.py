@@ -121,90 +121,16 @@ def test_skins_cull_the_faces_turned_away():
     assert np.all(centers[bottom] < 1.0 - 1e-9) and set(top).isdisjoint(bottom)
 
 
-def test_prepared_maps_draw_the_one_shot_picture(study, tmp_path):
-    """The RMS maps' frame rendered ahead (or its cached picture) and the skins blitted over it (the
-    study's figure process) give the very pixels of the one-shot drawing; a study with other titles
-    does not fit the frame."""
-    import matplotlib.image
-    from davi.control.prepared_maps import PreparedMaps
-    from davi.model.results import SimulationResult
-    folder, data, scene = study
-    one_shot = matplotlib.image.imread(rms_maps(folder, data, scene))
-    prepared = PreparedMaps(data, scene)
-    assert prepared.fits(data)
-    other = {**data, "controllers": {**data["controllers"], "1": {**data["controllers"]["1"], "label": "other set"}}}
-    assert not prepared.fits(other)
-    for label in ("passive", "controller_1"):          # reduced as they come, the last one read at the end
-        prepared.add(label, SimulationResult.load(folder / f"{label}.npz"))
-    for f in folder.glob("*.npz"):
-        (tmp_path / f.name).write_bytes(f.read_bytes())
-    blitted = matplotlib.image.imread(prepared.save(tmp_path, data))
-    assert blitted.shape == one_shot.shape and np.array_equal(blitted, one_shot)
-    again = PreparedMaps(data, scene)                   # its frame's picture from the cache this time
-    assert np.array_equal(matplotlib.image.imread(again.save(tmp_path, data)), one_shot)
-
-
-def test_skin_face_images_from_the_cache_are_the_drawn_ones(study):
-    """The panels' face images kept in the cache (keyed by the scene's digest) are those drawn
-    without it, and a second geometry of the same scene reads them instead of drawing them."""
-    from davi.control.study_figures import SkinGeometry, scene_digest
+def test_skin_face_images_show_the_skins_faces(study):
+    """A panel's face image: the faces' indices where the skins are, -1 around them."""
+    from davi.control.study_figures import SkinGeometry
     _, _, scene = study
     with np.load(scene) as z:
         verts, faces = z["fuselage_vertices"], z["fuselage_faces"]
-    views = ("top", "bottom")
-    drawn = SkinGeometry(verts, faces).face_image(views, 300, 140)
+    drawn = SkinGeometry(verts, faces).face_image(("top", "bottom"), 300, 140)
+    assert drawn.shape == (140, 300) and drawn.min() == -1
     assert 0.2 < (drawn >= 0).mean() < 0.9 and drawn.max() < len(faces)
-    assert np.array_equal(SkinGeometry(verts, faces, scene_digest(scene)).face_image(views, 300, 140), drawn)
-    again = SkinGeometry(verts, faces, scene_digest(scene))
-    again.render_faces = lambda *args: pytest.fail("drawn again although cached")
-    assert np.array_equal(again.face_image(views, 300, 140), drawn)
-
-
-def test_prepared_histories_draw_the_one_shot_picture(study, tmp_path, monkeypatch):
-    """The time histories' axes made, their frame rendered with the first curves (or read from the
-    cache) and each run's curves reduced as its result comes (the study's figure process), the rest
-    blitted over the frame, give the very pixels of the one-shot drawing; a study with other titles
-    or zones does not fit."""
-    import matplotlib.image
-    from davi.control.time_histories import PreparedHistories
-    from davi.model.results import SimulationResult
-    folder, data, _ = study
-    one_shot = matplotlib.image.imread(time_histories(folder, data))
-    prepared = PreparedHistories(data)
-    assert prepared.fits(data)
-    other = {**data, "controllers": {**data["controllers"], "1": {**data["controllers"]["1"], "label": "other set"}}}
-    assert not prepared.fits(other) and not prepared.fits({**data, "zones": {**data["zones"], "cabin": []}})
-    for label in ("controller_1", "passive"):          # as they come (not in the study's order), the last
-        # one read at the end
-        prepared.add(label, SimulationResult.load(folder / f"{label}.npz"))
-    assert prepared.frame is not None                  # rendered with the first curves
-    drawn = matplotlib.image.imread(prepared.save(tmp_path, data, {"controller_5": SimulationResult.load(
-        folder / "controller_5.npz")}))
-    assert drawn.shape == one_shot.shape and np.array_equal(drawn, one_shot)
-    again = PreparedHistories(data)                    # its frame's picture from the cache this time
-    again.figure[0].canvas.draw = lambda *a, **k: pytest.fail("the frame drawn again although cached")
-    for label in ("controller_1", "passive", "controller_5"):
-        again.add(label, SimulationResult.load(folder / f"{label}.npz"))
-    (tmp_path / "again").mkdir()
-    import davi.control.time_histories as histories    # blitted over the frame, not drawn in one go
-    monkeypatch.setattr(histories, "save_figure", lambda *a, **k: pytest.fail("drawn in one go"))
-    assert np.array_equal(matplotlib.image.imread(again.save(tmp_path / "again", data)), one_shot)
-
-
-def test_png_writer_keeps_every_pixel_and_the_resolution(tmp_path):
-    """The blitted figures' PNG writer: Pillow reads back the very pixels (transparency included),
-    the resolution and the software; matplotlib reads it as its own files."""
-    import matplotlib.image
-    from PIL import Image
-    from davi.control.figure_style import write_png
-    rgba = np.random.default_rng(4).integers(0, 256, (37, 53, 4), dtype=np.uint8)
-    rgba[:3] = (255, 255, 255, 255)
-    path = write_png(tmp_path / "p.png", rgba, 110, "davi test")
-    with Image.open(path) as im:
-        assert im.mode == "RGBA" and im.size == (53, 37)
-        assert np.array_equal(np.asarray(im), rgba)
-        assert im.info["Software"] == "davi test" and np.allclose(im.info["dpi"], 110, atol=0.01)
-    assert np.array_equal(np.round(matplotlib.image.imread(path) * 255).astype(np.uint8), rgba)
+    assert len(np.unique(drawn)) > 20
 
 
 def test_skin_panel_picture_is_drawn_pixel_for_pixel_over_its_axes():
@@ -238,32 +164,3 @@ def test_skin_panel_picture_is_drawn_pixel_for_pixel_over_its_axes():
     import matplotlib.image
     small = matplotlib.image.imread(io.BytesIO(buf.getvalue()))
     assert np.all(small[..., :3] == (1, 0, 0), axis=2).sum() > 0.8 * (h // 4) * (w // 2)
-
-
-def test_the_figure_process_skips_only_the_setters_docstrings(tmp_path):
-    """without_setter_docstrings (the figure process's pyplot import without matplotlib's generated
-    ``set`` docstrings): the same pixels as a process that builds them, and the docstrings empty."""
-    import subprocess
-    import sys
-    code = """
-import sys
-from davi.control import figure_style
-if sys.argv[1] == "skip":
-    figure_style.without_setter_docstrings()
-plt = figure_style.pyplot()
-from matplotlib.lines import Line2D
-print("Properties:" in Line2D.set.__doc__ or "agg_filter" in Line2D.set.__doc__)
-fig, ax = plt.subplots(figsize=(3, 2))
-ax.plot([0, 1, 2], [1, 0, 2], lw=2, label="a")
-ax.set_title("t"); ax.legend()
-fig.savefig(sys.argv[2], dpi=50)
-"""
-    shown = {}
-    for mode in ("skip", "keep"):
-        done = subprocess.run([sys.executable, "-c", code, mode, str(tmp_path / f"{mode}.png")],
-                              capture_output=True, text=True, timeout=120)
-        assert done.returncode == 0, done.stderr
-        shown[mode] = done.stdout.strip()
-    assert shown == {"skip": "False", "keep": "True"}
-    import matplotlib.image as mpimg
-    np.testing.assert_array_equal(mpimg.imread(tmp_path / "skip.png"), mpimg.imread(tmp_path / "keep.png"))

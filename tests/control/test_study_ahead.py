@@ -93,10 +93,9 @@ def _bound_failing_for_3(preset, params, control_file, duration, run_options, co
     return _bound_entry(preset, params, control_file, duration, run_options, controller_id)
 
 
-def test_figures_drawn_ahead_are_drawn_again_when_a_bound_fails(tmp_path, monkeypatch):
-    """The figure process draws the expected figures as soon as the runs end, before the bounds are
-    in; when a bound then fails, its controller leaves the tables and the figures are drawn again
-    without it (the RMS maps have a row per run shown: passive and controller 1)."""
+def test_a_failing_bound_leaves_its_controller_out_of_the_figures(tmp_path, monkeypatch):
+    """When a bound fails, its controller leaves the tables and the figures (the RMS maps have a row
+    per run shown: passive and controller 1)."""
     import matplotlib.image
     from davi.control import study
     from davi.control.study_figures import MAP_DPI, MAP_ROW_IN
@@ -115,42 +114,26 @@ def _bound_or_fail(cid):
     return {"controller": cid, "values": [float(cid)] * 3}
 
 
-def test_bounds_process_gives_each_bound_and_reports_the_failing_one():
-    """The bounds computed beside the runs (a forked process) come back as computed, in the
-    controllers' order; a failing one is reported with its controller and left out."""
-    from davi.control.study_bounds import BoundsProcess
+def test_bound_tasks_give_each_bound_and_report_the_failing_one():
+    """The bounds as Dask tasks come back as computed, by controller; a failing one is reported with
+    its controller and left out; after Ctrl-C only the finished ones are kept, without a report."""
+    from distributed import Client, wait
+    from davi.control.study_bounds import gather_bounds, submit_bounds
     messages = []
-    process = BoundsProcess(_bound_or_fail, ("1", "2", "3"))      # (start() declines once Exudyn is loaded)
-    bounds, interrupted = process.gather(False, messages.append)
-    assert bounds == {"1": _bound_or_fail("1"), "3": _bound_or_fail("3")} and not interrupted
-    assert messages == ["optimal bound of controller 2 failed: ValueError: no bound for 2"]
-    assert not process.process.is_alive()
-    assert BoundsProcess.start(_bound_or_fail, ()) is None          # nothing to compute
+    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
+        futures = submit_bounds(client, _bound_or_fail, ("1", "2", "3"), lambda label: f"test-{label}", 0)
+        bounds, interrupted = gather_bounds(client, futures, False, messages.append)
+        assert bounds == {"1": _bound_or_fail("1"), "3": _bound_or_fail("3")} and not interrupted
+        assert messages == ["optimal bound of controller 2 failed: ValueError: no bound for 2"]
+        messages.clear()
+        futures = submit_bounds(client, _bound_or_fail, ("1", "3"), lambda label: f"again-{label}", 0)
+        wait(futures["1"])
+        bounds, interrupted = gather_bounds(client, futures, True, messages.append)
+        assert interrupted and "1" in bounds and set(bounds) <= {"1", "3"} and messages == []
 
 
-def _ends_the_process(cid):
-    if cid == "2":
-        import os
-        os._exit(3)
-    return {"controller": cid}
-
-
-def test_bounds_process_that_ends_reports_the_missing_bounds():
-    """A process that dies half-way: the bounds it sent are kept, the others reported with its exit code;
-    after Ctrl-C the missing ones are not reported as failures."""
-    from davi.control.study_bounds import BoundsProcess
-    messages = []
-    bounds, _ = BoundsProcess(_ends_the_process, ("1", "2", "3")).gather(False, messages.append)
-    assert bounds == {"1": {"controller": "1"}}
-    assert messages == [f"optimal bound of controller {c} failed: the bounds' process ended before it (exit code 3)"
-                        for c in ("2", "3")]
-    messages.clear()
-    bounds, interrupted = BoundsProcess(_ends_the_process, ("1", "2", "3")).gather(True, messages.append)
-    assert interrupted and set(bounds) <= {"1"} and messages == []
-
-
-def test_a_study_command_s_bounds_from_its_process_are_the_bounds(tmp_path):
-    """The command (a fresh process: it forks the bounds' process) reports for each controller the
+def test_a_study_command_s_bounds_from_its_tasks_are_the_bounds(tmp_path):
+    """The command (a fresh process: the bounds are its workers' tasks) reports for each controller the
     bound that bound_entry computes here, and ends with exit code 0 after writing everything."""
     import json
     import subprocess
