@@ -40,8 +40,8 @@ def study_scenario(preset: str, params=None, control_file=None, duration=None, r
 
 
 def bound_entry(preset: str, params, control_file, duration, run_options, controller_id: str) -> dict:
-    """The optimal bounds of one controller over the study's run (control/study_bounds.py computes
-    them beside the runs; it builds, or reuses in its process, the linearised plant).
+    """The optimal bounds of one controller over the study's run (a Dask task, control/study_bounds.py;
+    it builds, or reuses in its process, the linearised plant).
 
     Taken over the run's time window (bΩ at 201 instants to the run's end): the bound under the
     controller's own constraints (force limit, the effort weight of its leak or regularisation:

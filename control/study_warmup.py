@@ -6,25 +6,22 @@ from __future__ import annotations
 import sys
 
 
-def warm_tasks(scenario, engine: str, control, controllers, on_plant=None) -> list[str] | None:
+def warm_tasks(scenario, engine: str, control, controllers) -> list[str] | None:
     """:func:`fill_cache`, and for the linear engine what every task does first, done once in this
     process before the local cluster forks its workers (control/cluster.py): the linear model, the
     imports, its engine, the engine's response to the hub load (:func:`hub_response_ahead`), a
     controller's secondary path (the plant's frequency response over the band, shared by every
-    controller), the code's version. Nothing here changes a result. ``on_plant``: called with the
-    linear model's sensor names as soon as it is loaded (the figures' process prepares with them
-    meanwhile). Returns those names (None for the Exudyn engine)."""
+    controller), the code's version. Nothing here changes a result. Returns the linear model's
+    sensor names (None for the Exudyn engine)."""
     if engine != "linear":
         fill_cache(scenario, engine)
         return None
     from davi.control.runs import linear_model_of
     _, lp = linear_model_of(scenario, log=_stderr)
-    if on_plant is not None:
-        on_plant(list(lp.sensor_names))
     from davi.control.runs import _linear_engine, make_controller
     from davi.control.secondary_path import persist_responses
     from davi.model.provenance import code_version
-    import davi.model.simulate  # noqa: F401 - the run's imports (the kernels' extension among them)
+    import davi.model.simulate  # noqa: F401 - the run's imports (the compiled kernels among them)
     code_version()               # every result's (two git calls, remembered): asked once, not in each worker
     persist_responses()          # the nominal plant's responses from the cache, here and in the forked workers
     hub_response_ahead(_linear_engine(scenario), scenario)
