@@ -11,35 +11,45 @@ from __future__ import annotations
 
 import contextlib
 
-from threadpoolctl import threadpool_info, threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 API = "blas"
 
 # while a one_thread() block is active: [the thread count before its outermost one, released() depth]
 _held: list[int] = []
+_found: list = []       # the ThreadpoolController of the libraries found last (finding them: a few ms)
+
+
+def _pools(find: bool = False):
+    """The BLAS libraries loaded in this process: found anew with ``find`` (or the first time), else
+    those found last (a library loaded since is not among them)."""
+    if find or not _found:
+        _found[:] = [ThreadpoolController()]
+    return _found[0].select(user_api=API)
 
 
 def threads() -> list[int]:
     """The thread count of each BLAS library loaded in this process."""
-    return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == API]
+    return [pool["num_threads"] for pool in _pools(find=True).info()]
 
 
 def set_threads(n: int) -> None:
     """Every loaded BLAS pool to ``n`` threads, for good (inside a :func:`one_thread` block also the
     count :func:`released` gives: a worker forked inside one keeps to ``n``)."""
-    threadpool_limits(limits=int(n), user_api=API)
+    _pools(find=True).limit(limits=int(n))
     if _held:
         _held[0] = int(n)
 
 
 @contextlib.contextmanager
 def one_thread():
-    """One BLAS thread inside the block, the previous counts restored after it."""
+    """One BLAS thread inside the block, the previous counts restored after it (the libraries are
+    looked for at the outermost block)."""
     outermost = not _held
     if outermost:
         _held[:] = [max(threads(), default=1), 0]
     try:
-        with threadpool_limits(limits=1, user_api=API):
+        with _pools().limit(limits=1):
             yield
     finally:
         if outermost:
@@ -55,10 +65,10 @@ def released():
         yield
         return
     _held[1] += 1
-    threadpool_limits(limits=_held[0], user_api=API)
+    _pools().limit(limits=_held[0])
     try:
         yield
     finally:
         _held[1] -= 1
         if _held[1] == 0:
-            threadpool_limits(limits=1, user_api=API)
+            _pools().limit(limits=1)
