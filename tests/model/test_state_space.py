@@ -118,18 +118,19 @@ def test_free_body_split_matches_the_dense_exact_system(hold):
     assert np.max(np.abs(qdd - want)) < 1e-8 * np.abs(want).max()
 
 
-def test_modal_system_from_the_cache_is_the_decomposed_one(session_cache, monkeypatch):
+def test_modal_system_from_the_cache_is_the_decomposed_one(tmp_path, monkeypatch):
     """The modal form kept in the on-disk cache steps as the one decomposed here, to the bit: the same
-    arrays, inputs and trajectories; the second time it is read back, not decomposed again."""
+    arrays, inputs and trajectories; the second time it is read back, not decomposed again (a cache
+    of its own: a kept session cache may hold the entry already)."""
+    monkeypatch.setenv("DAVI_CACHE", str(tmp_path))
     m = np.diag([3.0, 1.0, 2.0])
     k = 4e4 * np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]])
     k[0, 0] += 7.0e-2                           # a weak restraint: a rigid-body mode that is not free
     d = 3e-4 * k
     b = np.array([[1.0], [0.0], [-0.5]])
     direct = ModalSystem(m, k, d, H)
-    before = set(session_cache.glob("modal-system-*.npz"))
     stored = ModalSystem.cached(m, k, d, H)                  # decomposed, then written
-    assert len(set(session_cache.glob("modal-system-*.npz")) - before) == 1
+    assert len(list(tmp_path.glob("modal-system-*.npz"))) == 1
     monkeypatch.setattr(ModalSystem, "__init__", lambda *a: pytest.fail("decomposed again"))
     read = ModalSystem.cached(m, k, d, H)
     assert direct.r == read.r == 1 and direct.free == read.free and not read.free
