@@ -74,6 +74,31 @@ def test_damaged_entry_is_a_miss_that_says_so_and_rebuilds(tmp_path, damage):
     assert len(calls) == 2 and not log           # the rebuilt entry is good again
 
 
+@pytest.mark.parametrize("damage", ["flip8", "truncate", "manifest"])
+def test_ensure_file_rebuilds_a_damaged_entry_before_it_hands_out_its_path(tmp_path, damage):
+    """ensure_file (the path for a reader in another process: it does not read the arrays, so only the
+    manifest's size and SHA-256 stand between a damaged file and that reader) rebuilds a damaged
+    entry and says so: a few bytes flipped inside an array, a truncated file, a broken manifest."""
+    calls, log = [], []
+    path = cache.ensure_file("t", {"n": 1}, [], _compute_counter(calls), log=log.append, folder=tmp_path)
+    good = path.read_bytes()
+    if damage == "flip8":                             # inside the array's bytes as stored, same size
+        start = good.index(np.arange(5.0).tobytes()) + 8
+        path.write_bytes(good[:start] + bytes(b ^ 0xFF for b in good[start:start + 8]) + good[start + 8:])
+    elif damage == "truncate":
+        path.write_bytes(good[: len(good) // 2])
+    else:
+        _entry(tmp_path).manifest.write_text("{not json")
+    again = cache.ensure_file("t", {"n": 1}, [], _compute_counter(calls), log=log.append, folder=tmp_path)
+    assert again == path and len(calls) == 2
+    assert len(log) == 1 and str(path) in log[0] and "rebuilding" in log[0]
+    with np.load(again) as z:
+        np.testing.assert_array_equal(z["x"], np.arange(5.0))
+    log.clear()
+    cache.ensure_file("t", {"n": 1}, [], _compute_counter(calls), log=log.append, folder=tmp_path)
+    assert len(calls) == 2 and not log
+
+
 def _plant_pickle(entry, marker, forge_manifest: bool):
     payload = np.empty(1, dtype=object)
     payload[0] = Planted(str(marker))
