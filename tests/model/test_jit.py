@@ -45,32 +45,54 @@ _CHECK = """
 """
 
 
-def _cache_entries(folder):
-    return sorted(p for p in folder.rglob("*") if p.suffix in (".nbi", ".nbc"))
+def _halve(x):
+    """A kernel for the cache tests: x[:] = x / 2."""
+    for i in range(x.shape[0]):
+        x[i] *= 0.5
 
 
-def test_the_kernels_are_cached_and_a_damaged_entry_is_compiled_anew(tmp_path):
-    """A fresh cache folder gets the kernels' entries (under the sources' digest); a second process
-    reads them; entries truncated or overwritten with garbage: the same numbers, compiled anew, and
-    a message naming the folder and the remedy."""
-    env = {"NUMBA_CACHE_DIR": str(tmp_path / "numba")}
-    first = _python(_CHECK, **env)
+def _halved(kernel) -> list:
+    x = np.array([2.0, 6.0])
+    kernel(x)
+    return x.tolist()
+
+
+def test_kernels_are_cached_and_a_damaged_entry_is_compiled_anew(tmp_path, monkeypatch, capsys):
+    """The decorator's kernel goes into numba's cache in the kernels' folder and is read back from it
+    (a new dispatcher: as a new process); entries truncated or overwritten with garbage: the same
+    numbers, compiled anew, and a message naming the folder and the remedy."""
+    import numba
+    folder = tmp_path / "numba"
+    folder.mkdir(mode=0o700)
+    monkeypatch.setattr(jit, "_FOLDER", folder)
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(folder))
+    monkeypatch.setattr(jit, "_said", set())
+    first = jit.kernel("void(f8[::1])")(_halve)
+    assert _halved(first) == [1.0, 3.0]
+    entries = sorted(p for p in folder.rglob("*") if p.suffix in (".nbi", ".nbc"))
+    assert {p.suffix for p in entries} == {".nbi", ".nbc"}
+    again = jit.kernel("void(f8[::1])")(_halve)
+    assert _halved(again) == [1.0, 3.0] and sum(again.stats.cache_hits.values()) == 1
+    assert capsys.readouterr().err == ""
+    for damage in (lambda b: b[: len(b) // 2], lambda b: b"\x80\x05garbage" * 3):
+        for path in entries:
+            path.write_bytes(damage(path.read_bytes()))
+        jit._said.clear()
+        mended = jit.kernel("void(f8[::1])")(_halve)
+        assert _halved(mended) == [1.0, 3.0]
+        err = capsys.readouterr().err
+        assert "cannot be read" in err and str(folder) in err and "delete the folder" in err, err
+
+
+def test_the_kernels_cache_folder_is_private_and_named_by_the_sources(tmp_path):
+    """A fresh cache: the kernels' entries under the sources' digest, in a folder only its owner may
+    enter."""
+    first = _python(_CHECK, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
     assert first.returncode == 0, first.stderr
     assert first.stdout.strip() == "[1.0, 1.5, 1.75]"
     folder = tmp_path / "numba" / jit.kernel_sources_digest()
-    entries = _cache_entries(folder)
-    assert any(p.suffix == ".nbi" for p in entries) and any(p.suffix == ".nbc" for p in entries)
+    assert any(folder.rglob("*.nbi")) and any(folder.rglob("*.nbc"))
     assert oct(folder.stat().st_mode & 0o777) == "0o700"
-    again = _python(_CHECK, **env)
-    assert again.returncode == 0 and again.stdout == first.stdout and "kernels:" not in again.stderr
-    for damage in (lambda b: b[: len(b) // 2], lambda b: b"\x80\x05garbage" * 3):
-        for path in entries:
-            if path.exists():
-                path.write_bytes(damage(path.read_bytes()))
-        done = _python(_CHECK, **env)
-        assert done.returncode == 0, done.stderr
-        assert done.stdout == first.stdout
-        assert "cannot be read" in done.stderr and str(folder) in done.stderr and "delete the folder" in done.stderr
 
 
 def _read_only_python(code: str, folder, **env) -> subprocess.CompletedProcess:
