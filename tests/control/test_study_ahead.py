@@ -15,12 +15,12 @@ from davi.control import secondary_path
 from davi.control.secondary_path import channel_response, persist_responses
 
 
-def test_persisted_responses_are_the_computed_ones(coarse_linear, session_cache):
+def test_persisted_responses_are_the_computed_ones(coarse_linear, tmp_path, monkeypatch):
+    monkeypatch.setenv("DAVI_CACHE", str(tmp_path))       # a cache of its own: a kept one may hold the entry
     lp = coarse_linear
     freq = np.linspace(15.5, 18.5, 5)                    # a grid no other test asks for
     channels = [f"{lp.sensor_names[0]}:z", "strut_FR"]
     computed = channel_response(lp, channels, freq, lp.B_act)
-    before = set(session_cache.glob("frequency-response-*.npz"))
     secondary_path._RESPONSES.clear()
     persist_responses()
     try:
@@ -30,7 +30,7 @@ def test_persisted_responses_are_the_computed_ones(coarse_linear, session_cache)
     finally:
         persist_responses(False)
         secondary_path._RESPONSES.clear()
-    assert len(set(session_cache.glob("frequency-response-*.npz")) - before) == 1
+    assert len(list(tmp_path.glob("frequency-response-*.npz"))) == 1
     assert np.array_equal(stored, computed) and np.array_equal(read, computed)
 
 
