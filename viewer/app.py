@@ -14,9 +14,12 @@ import numpy as np
 import viser
 
 from . import geometry, plots
+from .artifacts import ArtifactError
 from .nodes import add_scene_nodes
 from .panels import build_panels, first_elastic_mode
+from .results_store import KEEP_RESULTS, LRU, ResultStore
 from .rms import RMS_ABS, RmsMaps
+from .webgl import SceneLighting
 
 PLOT_PERIOD_S = 0.25      # at most 4 time-marker redraws per second
 SLIDER_PERIOD_S = 0.1     # time slider follows playback at 10 Hz
@@ -56,31 +59,32 @@ class ViewState:
 class ViewerApp:
     """A running viewer over one scene and its results.
 
-    host/port: where to serve (0: a free port; read ``port``).
-    plain: no environment map, no shadows (software WebGL in tests).
+    results: a :class:`~davi.viewer.results_store.ResultStore` (runs read when chosen) or a list
+    of results already read. host/port: where to serve (0: a free port; read ``port``).
+    plain: the light scene for every tab (no environment map, no shadows); otherwise each tab
+    gets it when its WebGL is a software renderer, the full one on a GPU (viewer/webgl.py).
+    zones: the study's zones (study.json) for the table's RMS figures.
     """
 
     def __init__(self, scene, results=(), problems=(), host="127.0.0.1", port=8080,
-                 plain=False, fps=30.0, studies=None):
-        self.scene, self.results, self.problems = scene, list(results), list(problems)
+                 plain=False, fps=30.0, studies=None, zones=None):
+        self.scene, self.problems = scene, list(problems)
+        self.store = results if isinstance(results, ResultStore) else ResultStore.of(results)
         self.studies = dict(studies or {})      # placement / robustness summaries (viewer/studies.py)
         self.fps = fps
         self.lock = threading.RLock()
         self.state = ViewState(mode=first_elastic_mode(scene))
         self.stack = geometry.stack_scene(scene)
         self._mode_shapes = {}
-        self.rms = RmsMaps(scene, self.results) if self.results else None
-        self.run_plots = [plots.run_plot(r) for r in self.results]
-        self.run_scales = [geometry.auto_scale(self.stack, r.q) for r in self.results]
-        if self.results:
-            self.state.run_scale = round(self.run_scales[0], 3)
+        self.rms = RmsMaps(scene, self.store, zones) if len(self.store) else None
+        self._run_views = LRU(KEEP_RESULTS)     # run index -> (TimePlot, exaggeration)
         self.frames_sent = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="davi-view-anim", daemon=True)
         self._last_plot = self._last_slider = self._last_labels = 0.0
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
-        self._configure_rendering(plain)
-        self.nodes = add_scene_nodes(self.server, scene, self.stack, shadows=not plain)
+        self.lighting = SceneLighting(self.server, plain)
+        self.nodes = add_scene_nodes(self.server, scene, self.stack)
         if "placement" in self.studies:
             from .studies import add_placed_sensors
             self.placed = add_placed_sensors(self.server, self.studies["placement"], scene,
@@ -95,13 +99,16 @@ class ViewerApp:
     def url(self) -> str:
         return f"http://{self.server.get_host()}:{self.port}"
 
-    def _configure_rendering(self, plain: bool) -> None:
-        if plain:
-            self.server.scene.configure_environment_map(None)
-            self.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
-            self.server.scene.add_light_ambient("/lights/ambient", intensity=0.8)
-        else:
-            self.server.scene.configure_environment_map("studio", environment_intensity=0.6)
+    @property
+    def results(self) -> ResultStore:
+        return self.store
+
+    def run_view(self, i: int) -> tuple:
+        """(result, TimePlot, exaggeration) of run ``i``, read and drawn when first asked for."""
+        result = self.store.get(i)
+        plot, scale = self._run_views.get_or_make(
+            i, lambda: (plots.run_plot(result), geometry.auto_scale(self.stack, result.q)))
+        return result, plot, scale
 
     # ---- text -----------------------------------------------------------------
     def mode_text(self) -> str:
@@ -110,14 +117,29 @@ class ViewerApp:
         return (f"**Mode {k + 1}** — f = {0.0 if abs(f) < 0.5 else f:.3f} Hz  \n"
                 f"{self.scene.mode_descriptions[k]}")
 
-    def problems_text(self) -> str:
-        return "**problems** (files skipped, results flagged):\n\n" + "\n".join(f"- {p}" for p in self.problems)
+    def problems_text(self, shown: int = 8) -> str:
+        more = len(self.problems) - shown
+        return ("**problems** (files skipped, results flagged):\n\n"
+                + "\n".join(f"- {p}" for p in self.problems[:shown])
+                + (f"\n- … and {more} more (printed on the console)" if more > 0 else ""))
+
+    def report(self, problem: str) -> None:
+        """A problem met while serving (a run that cannot be read): console and problems panel."""
+        print(f"davi-view: problem: {problem}", flush=True)
+        self.problems.append(problem)
+        self.panels.problems.content = self.problems_text()
+        self.panels.problems.visible = True
 
     # ---- GUI actions (called from callbacks and tests) ---------------------------------
     def set_view(self, view: str) -> None:
         with self.lock:
             self.state.view = view
             self.state.dirty = True
+            self.panels.show_view(view)
+            if view == "run playback" and len(self.store):
+                self.select_run(self.state.run)
+            elif view == "RMS map" and self.rms is not None:
+                self.select_rms()
             self._show_rms_mesh()
 
     def select_mode(self, k: int) -> None:
@@ -133,11 +155,21 @@ class ViewerApp:
 
     def select_run(self, i: int) -> None:
         with self.lock:
+            try:
+                result, plot, scale = self.run_view(int(i))
+            except ArtifactError as exc:
+                self.report(str(exc))
+                return
             self.state.run = int(i)
-            self.state.run_time = 0.0
+            self.state.run_time = float(result.time[0])
             self.state.dirty = self.state.plot_dirty = True
-            self.panels.run_scale.value = round(self.run_scales[i], 3)
-            self.panels.run_time.value = 0.0
+            self.panels.run_note.content = result.note
+            self.panels.run_note.visible = bool(result.note)
+            self.panels.run_time.max = max(float(result.time[-1]), 1e-3)
+            self.panels.run_time.step = self.panels.run_time.max / 1000
+            self.panels.run_scale.value = round(scale, 3)
+            self.panels.run_time.value = self.state.run_time
+            self.panels.run_plot.image = plot.image
 
     def set_run_params(self, **values) -> None:
         """run_time [s], run_scale, run_speed, run_playing."""
@@ -146,13 +178,19 @@ class ViewerApp:
 
     def select_rms(self, result: int | None = None, kind: str | None = None) -> None:
         with self.lock:
+            previous = (self.state.rms_result, self.state.rms_kind)
             if result is not None:
                 self.state.rms_result = int(result)
             if kind is not None:
                 self.state.rms_kind = kind
-            self.panels.rms_bar.image = self.rms.colorbar(self.state.rms_kind)
-            self.panels.rms_info.content = self.rms.summary(self.state.rms_result,
-                                                            self.state.rms_kind)
+            try:
+                s = self.state
+                self.panels.rms_bar.image = self.rms.colorbar(s.rms_result, s.rms_kind)
+                self.panels.rms_info.content = self.rms.summary(s.rms_result, s.rms_kind)
+            except ArtifactError as exc:
+                self.state.rms_result, self.state.rms_kind = previous
+                self.report(str(exc))
+                return
             self._show_rms_mesh()
 
     def show_labels(self, visible: bool) -> None:
@@ -161,8 +199,12 @@ class ViewerApp:
 
     def _show_rms_mesh(self) -> None:
         s = self.state
-        glb = (self.rms.glb(s.rms_result, s.rms_kind)
-               if s.view == "RMS map" and self.rms is not None else None)
+        glb = None
+        if s.view == "RMS map" and self.rms is not None:
+            try:
+                glb = self.rms.glb(s.rms_result, s.rms_kind)
+            except ArtifactError:          # reported by select_rms; the plain mesh stays
+                pass
         self.nodes.show_rms(glb)
 
     # ---- animation --------------------------------------------------------------------
@@ -179,8 +221,8 @@ class ViewerApp:
         if s.view == "modes":
             factor = s.amplitude * (np.sin(s.phase) if s.playing else 1.0)
             return self.stack.rest + factor * self.mode_shape(s.mode)
-        if s.view == "run playback" and self.results:
-            result = self.results[s.run]
+        if s.view == "run playback" and len(self.store):
+            result = self.store.get(s.run)
             return geometry.deformed_vertices(self.stack.rest, self.stack.C,
                                               interpolate_q(result.time, result.q, s.run_time), s.run_scale)
         return self.stack.rest
@@ -191,8 +233,8 @@ class ViewerApp:
         if s.view == "modes" and s.playing:
             s.phase = (s.phase + 2 * np.pi * s.speed_hz * dt) % (2 * np.pi)
             s.dirty = True
-        elif s.view == "run playback" and s.run_playing and self.results:
-            time_ = self.results[s.run].time
+        elif s.view == "run playback" and s.run_playing and len(self.store):
+            time_ = self.store.get(s.run).time
             t = s.run_time + s.run_speed * dt
             s.run_time = float(time_[0]) if t > time_[-1] else t
             s.dirty = s.plot_dirty = True
@@ -218,7 +260,7 @@ class ViewerApp:
     def _sync_run_widgets(self) -> None:
         now = time.perf_counter()
         s = self.state
-        if not self.results or s.view != "run playback":
+        if not len(self.store) or s.view != "run playback":
             return
         if s.run_playing and now - self._last_slider >= SLIDER_PERIOD_S:
             self._last_slider = now
@@ -226,7 +268,7 @@ class ViewerApp:
         if s.plot_dirty and now - self._last_plot >= PLOT_PERIOD_S:
             self._last_plot = now
             s.plot_dirty = False
-            self.panels.run_plot.image = plots.mark_time(self.run_plots[s.run], s.run_time)
+            self.panels.run_plot.image = plots.mark_time(self.run_view(s.run)[1], s.run_time)
 
     def _loop(self) -> None:
         period = 1.0 / self.fps
@@ -246,6 +288,7 @@ class ViewerApp:
     def stop(self) -> None:
         """Stop the animation thread, then the server."""
         self._stop.set()
+        self.lighting.stop()
         if self._thread.is_alive():
             self._thread.join(timeout=5)
         self.server.stop()

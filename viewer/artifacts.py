@@ -158,19 +158,26 @@ class Result(_ArrayAttributes):
     path: Path
     arrays: dict
     meta: dict
+    note: str = ""          # why only part of the run is shown (a stopped run), else ""
 
     @property
     def label(self) -> str:
         return str(self.meta["label"])
 
+    @property
+    def rms_ok(self) -> bool:
+        """The second moment is finite (a stopped run's may not be): an RMS map can be drawn."""
+        return bool(np.all(np.isfinite(self.arrays["qdd_second_moment"])))
 
-def _read_npz(path: Path) -> dict:
-    """All arrays of an npz file, or ArtifactError if missing, truncated or pickled."""
+
+def _read_npz(path: Path, keys=None) -> dict:
+    """The arrays ``keys`` (default: all) of an npz file, or ArtifactError if missing, truncated
+    or pickled."""
     if not path.is_file():
         raise ArtifactError(f"{path}: no such file")
     try:
         with np.load(path, allow_pickle=False) as data:
-            return {key: data[key] for key in data.files}
+            return {key: data[key] for key in (data.files if keys is None else keys)}
     except PermissionError:
         raise ArtifactError(f"{path}: not readable (permissions)") from None
     except ValueError as exc:
@@ -196,20 +203,27 @@ def _dim_value(dim, dims: dict, key: str, path: Path, actual: int):
     return factor * dims[name]
 
 
-def _check_key(path: Path, raw: dict, key: str, kind: str, shape: tuple, dims: dict):
-    """Validate one array against its spec and return it cast to the reading dtype."""
+def _check_layout(path: Path, key: str, kind: str, shape: tuple, dtype: np.dtype, actual: tuple,
+                  dims: dict) -> None:
+    """Check one array's dtype and shape (from its data or only its .npy header) against its spec."""
+    if dtype.kind not in _KINDS[kind] or (kind == "uint8" and dtype != np.uint8):
+        raise ArtifactError(f"{path}: key '{key}': expected dtype {kind}, got {dtype}")
+    if len(actual) != len(shape):
+        raise ArtifactError(
+            f"{path}: key '{key}': expected {len(shape)} dimensions {shape}, got shape {actual}")
+    want = tuple(_dim_value(d, dims, key, path, a) for d, a in zip(shape, actual))
+    if want != tuple(actual):
+        raise ArtifactError(
+            f"{path}: key '{key}': expected shape {shape} = {want}, got {tuple(actual)}")
+
+
+def _check_key(path: Path, raw: dict, key: str, kind: str, shape: tuple, dims: dict, finite: bool = True):
+    """Validate one array against its spec and return it cast to the reading dtype
+    (``finite``: refuse NaN and inf in a float array)."""
     if key not in raw:
         raise ArtifactError(f"{path}: missing key '{key}'")
     arr = raw[key]
-    if arr.dtype.kind not in _KINDS[kind] or (kind == "uint8" and arr.dtype != np.uint8):
-        raise ArtifactError(f"{path}: key '{key}': expected dtype {kind}, got {arr.dtype}")
-    if arr.ndim != len(shape):
-        raise ArtifactError(
-            f"{path}: key '{key}': expected {len(shape)} dimensions {shape}, got shape {arr.shape}")
-    want = tuple(_dim_value(d, dims, key, path, a) for d, a in zip(shape, arr.shape))
-    if want != arr.shape:
-        raise ArtifactError(
-            f"{path}: key '{key}': expected shape {shape} = {want}, got {arr.shape}")
+    _check_layout(path, key, kind, shape, arr.dtype, arr.shape, dims)
     if kind == "str":
         return str(arr) if arr.ndim == 0 else [str(s) for s in arr]
     if kind == "float" and arr.ndim == 0:
@@ -217,19 +231,21 @@ def _check_key(path: Path, raw: dict, key: str, kind: str, shape: tuple, dims: d
     else:
         dtype = np.float32 if key in _FLOAT32_KEYS else _CASTS[kind]
         value = np.ascontiguousarray(arr, dtype=dtype)
-    if kind == "float" and not np.all(np.isfinite(value)):
+    if finite and kind == "float" and not np.all(np.isfinite(value)):
         raise ArtifactError(f"{path}: key '{key}': contains NaN or infinite values")
     return value
 
 
-def _validate(path: Path, raw: dict, spec: dict, fmt: str, first: str) -> tuple[dict, dict]:
-    """Check all keys of ``spec``, key ``first`` first (it fixes n); returns (arrays, dims)."""
+def _validate(path: Path, raw: dict, spec: dict, fmt: str, first: str,
+              may_be_infinite: tuple = ()) -> tuple[dict, dict]:
+    """Check all keys of ``spec``, key ``first`` first (it fixes n); returns (arrays, dims).
+    The keys ``may_be_infinite`` may hold NaN or inf (the caller deals with them)."""
     dims: dict[str, int] = {}
     out = {"format": _check_key(path, raw, "format", *spec["format"], dims)}
     if out["format"] != fmt:
         raise ArtifactError(f"{path}: key 'format': expected '{fmt}', got '{out['format']}'")
     for key in [first] + [k for k in spec if k not in (first, "format")]:
-        out[key] = _check_key(path, raw, key, *spec[key], dims)
+        out[key] = _check_key(path, raw, key, *spec[key], dims, finite=key not in may_be_infinite)
     return out, dims
 
 
@@ -252,44 +268,148 @@ def load_scene(path: str | Path) -> Scene:
     return Scene(path=path, arrays=arrays)
 
 
+META_FIELDS = {"label": str, "mesh_hash": str, "preset": str, "n_coordinates": int}
+
+
 def _decode_meta(path: Path, text: str) -> dict:
+    """The result's meta JSON; its required fields (:data:`META_FIELDS`) checked for type."""
     try:
         meta = json.loads(text)
-    except json.JSONDecodeError as exc:
+    except (json.JSONDecodeError, RecursionError) as exc:
         raise ArtifactError(f"{path}: key 'meta': not valid JSON ({exc})") from None
     if not isinstance(meta, dict):
         raise ArtifactError(f"{path}: key 'meta': expected a JSON object")
-    for field in ("label", "mesh_hash", "preset", "n_coordinates"):
+    for field, kind in META_FIELDS.items():
         if field not in meta:
             raise ArtifactError(f"{path}: key 'meta': missing field '{field}'")
+        value = meta[field]
+        if not isinstance(value, kind) or isinstance(value, bool) or (kind is int and value < 0):
+            want = "an integer >= 0" if kind is int else "a string"
+            raise ArtifactError(f"{path}: key 'meta': field '{field}' = {value!r}: expected {want}")
     return meta
 
 
-def load_result(path: str | Path, scene: Scene | None = None) -> Result:
-    """Read and validate a result file; with ``scene``, also check it belongs to that scene."""
+def _read_headers(path: Path) -> dict:
+    """{key: (dtype, shape)} of every array of an npz file from the .npy headers alone, plus the
+    values of the small string keys 'format' and 'meta'; ArtifactError if unreadable."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            out = {}
+            for info in archive.infolist():
+                key = info.filename.removesuffix(".npy")
+                with archive.open(info) as fh:
+                    version = np.lib.format.read_magic(fh)
+                    read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                            else np.lib.format.read_array_header_2_0)
+                    shape, _, dtype = read(fh)
+                out[key] = (dtype, shape)
+    except FileNotFoundError:
+        raise ArtifactError(f"{path}: no such file") from None
+    except PermissionError:
+        raise ArtifactError(f"{path}: not readable (permissions)") from None
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zipfile.LargeZipFile) as exc:
+        raise ArtifactError(f"{path}: unreadable or damaged npz ({type(exc).__name__}: {exc}); "
+                            "rebuild it (davi-simulate)") from None
+    if any(dtype.hasobject for dtype, _ in out.values()):
+        raise ArtifactError(f"{path}: holds pickled Python objects, which davi never writes; refused")
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class ResultHeader:
+    """What the list of results needs of a file, read without its arrays: meta and shapes."""
+
+    path: Path
+    meta: dict
+    n_samples: int
+
+    @property
+    def label(self) -> str:
+        return str(self.meta["label"])
+
+
+def read_result_header(path: str | Path, scene: Scene | None = None) -> ResultHeader:
+    """Check a result file's format, meta and every array's dtype and shape from the .npy headers
+    (the arrays are not read); with ``scene``, also that it belongs to the scene."""
     path = Path(path)
-    arrays, dims = _validate(path, _read_npz(path), RESULT_SPEC, RESULT_FORMAT, "q")
-    meta = _decode_meta(path, arrays["meta"])
-    if int(meta["n_coordinates"]) != dims["n"]:
-        raise ArtifactError(f"{path}: key 'meta': n_coordinates = {meta['n_coordinates']} "
-                            f"but 'q' has {dims['n']} columns")
-    result = Result(path=path, arrays=arrays, meta=meta)
+    headers = _read_headers(path)
+    dims: dict[str, int] = {}
+    for key in ["format", "meta", "q"] + [k for k in RESULT_SPEC if k not in ("q", "format", "meta")]:
+        if key not in headers:
+            raise ArtifactError(f"{path}: missing key '{key}'")
+        _check_layout(path, key, *RESULT_SPEC[key], *headers[key], dims)
+        if key == "meta":                 # two scalar strings checked: read them (a few bytes)
+            small = _read_npz(path, ("format", "meta"))
+            fmt, text = str(small["format"]), str(small["meta"])
+            if fmt != RESULT_FORMAT:
+                raise ArtifactError(f"{path}: key 'format': expected '{RESULT_FORMAT}', got '{fmt}'")
+    meta = _decode_meta(path, text)
+    _check_coordinates(path, meta, dims["n"])
+    header = ResultHeader(path=path, meta=meta, n_samples=dims["T"])
     if scene is not None:
-        check_matches(result, scene)
+        check_matches(header, scene, dims["n"])
+    return header
+
+
+def _check_coordinates(path: Path, meta: dict, n: int) -> None:
+    if meta["n_coordinates"] != n:
+        raise ArtifactError(f"{path}: key 'meta': n_coordinates = {meta['n_coordinates']} "
+                            f"but 'q' has {n} columns")
+
+
+HISTORY_KEYS = ("time", "q", "actuator_force", "error_signals", "sensor_acc")
+OPTIONAL_RESULT_KEYS = {"stat.mean_square.sensor_acc": ("float", ("Ns", 3))}
+
+
+def finite_samples(arrays: dict) -> int:
+    """Number of leading time samples in which every history is finite (a stopped run may store
+    NaN or inf past its stop point)."""
+    ok = np.ones(len(arrays["time"]), dtype=bool)
+    for key in HISTORY_KEYS:
+        a = arrays[key]
+        ok &= np.isfinite(a.reshape(len(a), -1)).all(axis=1)
+    return len(ok) if ok.all() else int(np.argmin(ok))
+
+
+def load_result(path: str | Path, scene: Scene | None = None) -> Result:
+    """Read and validate a result file; with ``scene``, also check it belongs to that scene.
+
+    A run whose histories turn NaN or inf (a stopped run) is cut to its finite part; ``note``
+    says so. Its second moment may then be non-finite: ``Result.rms_ok`` is False."""
+    path = Path(path)
+    raw = _read_npz(path)
+    arrays, dims = _validate(path, raw, RESULT_SPEC, RESULT_FORMAT, "q",
+                             may_be_infinite=HISTORY_KEYS + ("qdd_second_moment",))
+    for key, spec in OPTIONAL_RESULT_KEYS.items():
+        if key in raw:
+            arrays[key] = _check_key(path, raw, key, *spec, dims, finite=False)
+    meta = _decode_meta(path, arrays["meta"])
+    _check_coordinates(path, meta, dims["n"])
+    keep, note = finite_samples(arrays), ""
+    if keep < dims["T"]:
+        if keep == 0:
+            raise ArtifactError(f"{path}: key 'time': no sample in which every history is finite")
+        for key in HISTORY_KEYS:
+            arrays[key] = arrays[key][:keep]
+        note = (f"{meta.get('status', 'stopped')}; shown: its finite part, "
+                f"t = {arrays['time'][0]:.3f} to {arrays['time'][-1]:.3f} s")
+    result = Result(path=path, arrays=arrays, meta=meta, note=note)
+    if scene is not None:
+        check_matches(result, scene, dims["n"])
     return result
 
 
-def check_matches(result: Result, scene: Scene) -> None:
-    """Raise ArtifactError if the result was not computed on the scene's model."""
+def check_matches(result, scene: Scene, n: int) -> None:
+    """Raise ArtifactError if the result (a Result or ResultHeader with ``n`` coordinates) was
+    not computed on the scene's model."""
     path = result.path
     if result.meta["mesh_hash"] != scene.mesh_hash:
         raise ArtifactError(f"{path}: key 'meta': mesh_hash '{result.meta['mesh_hash']}' does not "
                             f"match the scene's '{scene.mesh_hash}' ({scene.path})")
-    if result.q.shape[1] != scene.n:
-        raise ArtifactError(f"{path}: key 'q': {result.q.shape[1]} coordinates, "
-                            f"the scene has {scene.n}")
+    if n != scene.n:
+        raise ArtifactError(f"{path}: key 'q': {n} coordinates, the scene has {scene.n}")
     n_vertices = result.meta.get("n_fuselage_vertices")
-    if n_vertices is not None and int(n_vertices) != len(scene.fuselage_vertices):
+    if n_vertices is not None and n_vertices != len(scene.fuselage_vertices):
         raise ArtifactError(f"{path}: key 'meta': n_fuselage_vertices = {n_vertices}, "
                             f"the scene has {len(scene.fuselage_vertices)}")
 
@@ -302,29 +422,3 @@ def other_plant(result: Result, scene: Scene) -> str | None:
         return None
     return (f"{result.path}: computed on another plant (plant_hash {theirs}, the scene's {ours}): shown, "
             "but drawn on this scene's plant; start davi-view with the run's --params")
-
-
-def load_results_dir(folder: str | Path | None, scene: Scene) -> tuple[list[Result], list[str]]:
-    """All valid results of ``folder`` (passive first, then by label) and a list of problems.
-
-    Non-npz files (study.json, PNGs) are ignored; bad npz files are skipped with a message.
-    """
-    if folder is None:
-        return [], []
-    folder = Path(folder)
-    if not folder.is_dir():
-        return [], [f"{folder}: results folder does not exist"]
-    results, problems = [], []
-    for path in sorted(folder.glob("*.npz")):
-        if path.name.startswith(("scene_", ".")):   # hidden: a temporary file of a writer
-            continue
-        try:
-            results.append(load_result(path, scene))
-        except ArtifactError as exc:
-            problems.append(str(exc))
-            continue
-        other = other_plant(results[-1], scene)
-        if other:
-            problems.append(other)
-    results.sort(key=lambda r: (r.label != "passive", r.label))
-    return results, problems

@@ -24,7 +24,7 @@ import sys
 import time
 from pathlib import Path
 
-from .artifacts import ArtifactError, load_results_dir, load_scene
+from .artifacts import ArtifactError, load_scene
 
 PLAIN_ENV = "DAVI_VIEW_PLAIN"
 
@@ -52,7 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="port (default: 8080; a busy one is refused; 0 picks a free one)")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error (default: off)")
     parser.add_argument("--plain", action="store_true",
-                        help=f"no environment map, no shadows (also ${PLAIN_ENV}=1) (default: off)")
+                        help=f"the light scene (no environment map, no shadows) in every tab, also on a GPU "
+                             f"(also ${PLAIN_ENV}=1) (default: off: each tab on software WebGL gets it, "
+                             "one on a GPU the full scene)")
     parser.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--load-factor", type=float, default=None, metavar="N",
                         help="flight load factor n in [0, 4] of the scene's plant (default: [flight] load_factor)")
@@ -144,19 +146,21 @@ def _main(args) -> int:
     except ArtifactError as exc:
         print(f"davi-view: cannot show the scene: {exc}", file=sys.stderr)
         return 2
-    results, problems = load_results_dir(args.results, scene)
+    from .results_store import ResultStore, print_progress, scan_results_dir
+    headers, problems = scan_results_dir(args.results, scene, progress=print_progress)
     from .studies import load_studies
     studies, study_problems = load_studies(args.results)
     problems = list(problems) + study_problems
     for problem in problems:
         print(f"davi-view: problem: {problem}", file=sys.stderr)
     print(f"davi-view: scene {scene_path} ({scene.n} coordinates, "
-          f"{len(scene.frequencies_hz)} modes); {len(results)} result(s)"
-          + (f" from {args.results}" if args.results else ""), flush=True)
+          f"{len(scene.frequencies_hz)} modes); {len(headers)} result(s)"
+          + (f" from {args.results} (each read when first shown)" if args.results else ""), flush=True)
     from .app import ViewerApp   # viser import only once the inputs are known to be fine
 
     plain = args.plain or os.environ.get(PLAIN_ENV, "") not in ("", "0")
-    app = ViewerApp(scene, results, problems, host=args.host, port=args.port, plain=plain, studies=studies)
+    app = ViewerApp(scene, ResultStore(headers, scene), problems, host=args.host, port=args.port, plain=plain,
+                    studies=studies, zones=studies.get("zones"))
     if args.port and app.port != args.port:      # taken between the check and the start
         app.stop()
         raise ViewerInputError(f"--port {args.port} on {args.host} was taken meanwhile; choose another or use --port 0")

@@ -82,14 +82,14 @@ def rms_from_second_moment(C: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     return np.sqrt(np.clip(rows.reshape(-1, 3).sum(axis=1), 0.0, None))
 
 
-def percent_change(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """100 (values - reference) / reference [%]; NaN where the reference is ~0."""
+def db_change(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """20 log10(values / reference) [dB]; NaN where the reference is ~0 (zero values: -200 dB)."""
     values = np.asarray(values, dtype=np.float64)
     reference = np.asarray(reference, dtype=np.float64)
     tiny = 1e-12 * max(float(np.nanmax(np.abs(reference), initial=0.0)), 1e-300)
     out = np.full(values.shape, np.nan)
     ok = np.abs(reference) > tiny
-    out[ok] = 100.0 * (values[ok] - reference[ok]) / reference[ok]
+    out[ok] = 20.0 * np.log10(np.maximum(np.abs(values[ok]), 1e-10 * np.abs(reference[ok])) / np.abs(reference[ok]))
     return out
 
 

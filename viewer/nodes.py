@@ -11,7 +11,7 @@ import numpy as np
 
 from . import geometry
 
-FUSELAGE_COLOR = (185, 190, 196)
+FUSELAGE_COLOR = (140, 150, 165)   # mid grey-blue: shaded faces read on the white background
 LINE_COLOR = (30, 30, 30)
 ZONE_COLORS = {"cockpit": (220, 40, 40), "cabin": (240, 150, 0), "fitting": (20, 150, 60),
                "nose": (160, 40, 200), "tail": (30, 110, 220), "engine": (120, 80, 40)}
@@ -77,13 +77,13 @@ def _add_sensors(server, scene, size: float):
     return cloud, labels
 
 
-def add_scene_nodes(server, scene, stack: geometry.Stack, shadows: bool = True) -> SceneNodes:
+def add_scene_nodes(server, scene, stack: geometry.Stack) -> SceneNodes:
     """Create all nodes at the rest geometry and point the initial camera at the aircraft."""
     size = 0.01 * _scale_of(stack)
     server.scene.set_up_direction("+z")
     fuselage = server.scene.add_mesh_simple(
         "/aircraft/fuselage", scene.fuselage_vertices, scene.fuselage_faces,
-        color=FUSELAGE_COLOR, side="double", cast_shadow=shadows, receive_shadow=shadows)
+        color=FUSELAGE_COLOR, side="double")
     grey = np.full((len(scene.fuselage_vertices), 3), 128, np.uint8)
     fuselage_rms = server.scene.add_glb(
         "/aircraft/fuselage_rms",
@@ -95,8 +95,7 @@ def add_scene_nodes(server, scene, stack: geometry.Stack, shadows: bool = True) 
         if len(faces):
             handle = server.scene.add_mesh_simple(
                 f"/aircraft/bodies/{name}", scene.body_vertices[ids], faces,
-                color=tuple(int(c) for c in color), side="double",
-                cast_shadow=shadows, receive_shadow=shadows)
+                color=tuple(int(c) for c in color), side="double")
             bodies.append((handle, ids))
     lines = None
     if len(scene.line_points):

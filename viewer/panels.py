@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 from . import plots
 from .rms import RMS_ABS
 
@@ -35,6 +37,13 @@ class Panels:
     rms_kind: object = None
     rms_bar: object = None
     rms_info: object = None
+    run_note: object = None
+    folders: dict = dataclasses.field(default_factory=dict)    # view -> its folder
+
+    def show_view(self, view: str) -> None:
+        """Show the folder of ``view`` only, so that its controls (the colour bar) sit near the top."""
+        for name, folder in self.folders.items():
+            folder.visible = name == view
 
 
 RIGID_HZ = 0.5    # modes below this are the free aircraft's rigid-body modes (shown as 0 Hz)
@@ -64,7 +73,7 @@ def mode_index(option: str) -> int:
 def _mode_panel(gui, app) -> dict:
     options = mode_options(app.scene, rigid=False)
     n_rigid = sum(is_rigid(f) for f in app.scene.frequencies_hz)
-    with gui.add_folder("Modes"):
+    with gui.add_folder("Modes") as folder:
         mode = gui.add_dropdown("mode", options,
                                 initial_value=next(o for o in options if mode_index(o) == app.state.mode))
         rigid = gui.add_checkbox(f"list the {n_rigid} rigid-body modes", False, visible=n_rigid > 0)
@@ -83,39 +92,43 @@ def _mode_panel(gui, app) -> dict:
     amplitude.on_update(lambda _: app.set_mode_params(amplitude=amplitude.value))
     speed.on_update(lambda _: app.set_mode_params(speed_hz=speed.value))
     playing.on_update(lambda _: app.set_mode_params(playing=playing.value))
-    return dict(mode=mode, mode_info=info, amplitude=amplitude, speed=speed, playing=playing, rigid=rigid)
+    return dict(mode=mode, mode_info=info, amplitude=amplitude, speed=speed, playing=playing, rigid=rigid,
+                folders={"modes": folder})
+
+
+PLACEHOLDER = np.full((8, 8, 3), 255, np.uint8)    # an image panel's content before a run is shown
 
 
 def _runs_panel(gui, app) -> dict:
-    labels = [r.label for r in app.results]
-    t_max = max(float(r.time[-1]) if len(r.time) else 0.0 for r in app.results)
-    with gui.add_folder("Runs"):
+    labels = app.store.options
+    with gui.add_folder("Runs", visible=False) as folder:
         run = gui.add_dropdown("run", labels, initial_value=labels[0])
-        run_time = gui.add_slider("time [s]", 0.0, max(t_max, 1e-3), max(t_max, 1e-3) / 1000, 0.0)
+        note = gui.add_markdown("", visible=False)
+        run_time = gui.add_slider("time [s]", 0.0, 1.0, 1e-3, 0.0)
         run_scale = gui.add_number("exaggeration ×", app.state.run_scale, min=0.0, step=0.1)
         run_speed = gui.add_slider("playback speed [× real time]", 0.005, 1.0, 0.005,
                                    app.state.run_speed)
         run_playing = gui.add_checkbox("play run", False)
-        run_plot = gui.add_image(app.run_plots[0].image, label="actuator forces, errors")
+        run_plot = gui.add_image(PLACEHOLDER, label="actuator forces, errors")
     run.on_update(lambda _: app.select_run(labels.index(run.value)))
     run_time.on_update(lambda _: app.set_run_params(run_time=run_time.value))
     run_scale.on_update(lambda _: app.set_run_params(run_scale=run_scale.value))
     run_speed.on_update(lambda _: app.set_run_params(run_speed=run_speed.value))
     run_playing.on_update(lambda _: app.set_run_params(run_playing=run_playing.value))
-    return dict(run=run, run_time=run_time, run_scale=run_scale, run_speed=run_speed,
-                run_playing=run_playing, run_plot=run_plot)
+    return dict(run=run, run_note=note, run_time=run_time, run_scale=run_scale, run_speed=run_speed,
+                run_playing=run_playing, run_plot=run_plot, folders={"run playback": folder})
 
 
 def _rms_panel(gui, app) -> dict:
     labels = app.rms.labels
-    with gui.add_folder("RMS maps"):
+    with gui.add_folder("RMS maps", visible=False) as folder:
+        bar = gui.add_image(PLACEHOLDER, label="colour bar")
         result = gui.add_dropdown("result", labels, initial_value=labels[0])
         kind = gui.add_dropdown("show", app.rms.kinds, initial_value=RMS_ABS)
-        bar = gui.add_image(app.rms.colorbar(RMS_ABS), label="colour bar")
-        info = gui.add_markdown(app.rms.summary(0, RMS_ABS))
+        info = gui.add_markdown("")
     result.on_update(lambda _: app.select_rms(result=labels.index(result.value)))
     kind.on_update(lambda _: app.select_rms(kind=kind.value))
-    return dict(rms_result=result, rms_kind=kind, rms_bar=bar, rms_info=info)
+    return dict(rms_result=result, rms_kind=kind, rms_bar=bar, rms_info=info, folders={"RMS map": folder})
 
 
 def build_panels(server, app) -> Panels:
@@ -130,16 +143,17 @@ def build_panels(server, app) -> Panels:
     labels = gui.add_checkbox("sensor labels", True)
     labels.on_update(lambda _: app.show_labels(labels.value))
     parts = _mode_panel(gui, app)
+    note = None
+    if len(app.store):             # the view folders first: the shown one sits under the view menu
+        for panel in (_runs_panel(gui, app), _rms_panel(gui, app)):
+            folders = parts.pop("folders") | panel.pop("folders")
+            parts.update(panel, folders=folders)
+    else:
+        note = gui.add_markdown(NO_RESULTS)
     with gui.add_folder("Transfer functions (passive)", expand_by_default=False):
         gui.add_image(plots.transfer_function_image(
             scene.tf_freq_hz, scene.tf_transmissibility, scene.tf_accelerance,
             scene.antiresonance_hz), label="transmissibility, accelerance")
     from .studies import studies_panel
     studies_panel(gui, getattr(app, "studies", {}))
-    note = None
-    if app.results:
-        parts.update(_runs_panel(gui, app))
-        parts.update(_rms_panel(gui, app))
-    else:
-        note = gui.add_markdown(NO_RESULTS)
     return Panels(view=view, labels=labels, problems=problems, note=note, **parts)

@@ -68,16 +68,24 @@ def _axes_pixels(fig: Figure, ax, t_range) -> tuple:
 
 
 def run_plot(result) -> TimePlot:
-    """Actuator forces [N] and error signals [m/s²] of one result vs time."""
+    """Actuator forces [N] and error signals [m/s²] of one result vs time; a run without actuator
+    force (passive) shows the vertical acceleration of its first accelerometers instead."""
     t = result.time
     n_err = result.error_signals.shape[1]
-    fig = Figure(figsize=(4.2, 3.8 if n_err else 2.2), dpi=100, layout="constrained")
+    forced = bool(np.any(result.actuator_force))
+    fig = Figure(figsize=(4.2, 3.8 if n_err else 2.4), dpi=100, layout="constrained")
     axes = fig.subplots(2 if n_err else 1, 1, sharex=True, squeeze=False)[:, 0]
-    for j, name in enumerate(result.actuator_names):
-        axes[0].plot(t, result.actuator_force[:, j], lw=0.7, label=name)
-    axes[0].set_ylabel("actuator force [N]")
+    if forced:
+        for j, name in enumerate(result.actuator_names):
+            axes[0].plot(t, result.actuator_force[:, j], lw=0.7, label=name)
+        axes[0].set_ylabel("actuator force [N]")
+        axes[0].set_title(result.label, fontsize=9)
+    else:
+        for j, name in enumerate(result.sensor_names[:4]):
+            axes[0].plot(t, result.sensor_acc[:, j, 2], lw=0.6, label=name)
+        axes[0].set_ylabel("vertical acc. [m/s²]")
+        axes[0].set_title(f"{result.label}: no actuator force (passive)", fontsize=9)
     axes[0].legend(fontsize=7, ncol=4, loc="upper right")
-    axes[0].set_title(result.label, fontsize=9)
     if n_err:
         step = max(1, n_err // 8)
         for j in range(0, n_err, step):

@@ -16,12 +16,28 @@ import numpy as np
 PLACED_COLOR = (230, 0, 200)
 
 
+def study_zones(path: Path) -> dict | None:
+    """The zones of a study.json ({zone: [accelerometer names]}), None without a valid one."""
+    try:
+        zones = json.loads(path.read_text()).get("zones")
+    except (OSError, ValueError, AttributeError):
+        return None
+    if not isinstance(zones, dict) or not all(isinstance(v, list) and all(isinstance(n, str) for n in v)
+                                              for v in zones.values()):
+        return None
+    return zones or None
+
+
 def load_studies(folder) -> tuple[dict, list[str]]:
-    """({"placement": dict, "robustness": dict, "robustness_png": Path} found, problems)."""
+    """({"placement": dict, "robustness": dict, "robustness_png": Path, "zones": dict} found, problems);
+    "zones" are the study's (study.json), for the zone figures of the RMS maps."""
     out, problems = {}, []
     if folder is None:
         return out, problems
     folder = Path(folder)
+    zones = study_zones(folder / "study.json") if (folder / "study.json").is_file() else None
+    if zones:
+        out["zones"] = zones
     for name, places in (("placement", (folder, folder.parent)), ("robustness", (folder,))):
         for place in places:
             path = place / f"{name}.json"
@@ -101,7 +117,7 @@ def studies_markdown(studies: dict) -> str:
 
 def studies_panel(gui, studies: dict) -> None:
     """The "Studies" folder (nothing without a study)."""
-    if not studies:
+    if not ("placement" in studies or "robustness" in studies):
         return
     with gui.add_folder("Studies (placement, robustness)", expand_by_default=True):
         gui.add_markdown(studies_markdown(studies))

@@ -9,16 +9,16 @@ import pytest
 
 from davi.viewer import geometry
 from davi.viewer.app import ViewerApp
-from davi.viewer.artifacts import load_results_dir, load_scene
+from davi.viewer.artifacts import load_scene
 from davi.viewer.panels import NO_RESULTS, mode_options
 from davi.viewer.rms import RMS_ABS, RMS_CHANGE
+from viewer_synthetic import open_case
 
 
 @pytest.fixture
 def app(case):
-    scene = load_scene(case[0])
-    results, problems = load_results_dir(case[1], scene)
-    viewer = ViewerApp(scene, results, problems + ["x.npz: a test problem"], port=0, plain=True)
+    scene, store, problems = open_case(case)
+    viewer = ViewerApp(scene, store, problems + ["x.npz: a test problem"], port=0, plain=True)
     yield viewer
     viewer.stop()
 
@@ -79,8 +79,8 @@ def test_rms_view_swaps_glb(app):
 def test_run_playback(app):
     app.panels.view.value = "run playback"
     app.panels.run.value = "controller 1"
-    result = app.results[1]
-    assert app.state.run == 1 and app.panels.run_scale.value == pytest.approx(app.run_scales[1], rel=1e-3)
+    result, _, scale = app.run_view(1)
+    assert app.state.run == 1 and app.panels.run_scale.value == pytest.approx(scale, rel=1e-3)
     t = 0.5 * (result.time[40] + result.time[41])       # between two stored samples: linear in between
     app.panels.run_time.value = t
     app.tick(0.0)

@@ -6,7 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from davi.viewer.artifacts import ArtifactError, load_result, load_results_dir, load_scene
+from davi.viewer.artifacts import ArtifactError, load_result, load_scene
+from davi.viewer.results_store import scan_results_dir as load_results_dir
 from viewer_synthetic import make_result, make_scene, save
 
 
@@ -18,7 +19,8 @@ def test_valid_scene_and_results_load(case):
     assert abs(scene.antiresonance_hz - 17.0) < 0.05
     found, problems = load_results_dir(results, scene)
     assert [r.label for r in found] == ["passive", "controller 1"] and problems == []
-    assert found[1].error_signals.shape[1] == 3 and found[0].error_signals.shape[1] == 0
+    loaded = [load_result(h.path, scene) for h in found]
+    assert loaded[1].error_signals.shape[1] == 3 and loaded[0].error_signals.shape[1] == 0
 
 
 @pytest.mark.parametrize("key, value, match", [

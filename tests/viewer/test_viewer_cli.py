@@ -83,7 +83,8 @@ def test_bad_port_and_open_host(case, capsys):
 def test_internal_error_exit_1(case, monkeypatch, capsys):
     def broken(*a, **k):
         raise RuntimeError("viewer bug")
-    monkeypatch.setattr(cli, "load_results_dir", broken)
+    from davi.viewer import results_store
+    monkeypatch.setattr(results_store, "scan_results_dir", broken)
     assert cli.main(["--scene", str(case[0]), "--port", "0"]) == 1
     err = capsys.readouterr().err
     assert "internal error: RuntimeError: viewer bug" in err and "Traceback" not in err

@@ -9,8 +9,9 @@ import numpy as np
 import trimesh
 
 from davi.viewer import geometry, plots
-from davi.viewer.artifacts import load_results_dir, load_scene
+from davi.viewer.artifacts import load_result, load_scene
 from davi.viewer.rms import RMS_ABS, RMS_CHANGE, RmsMaps
+from viewer_synthetic import open_case
 from viewer_synthetic import make_result, make_scene
 
 
@@ -55,18 +56,17 @@ def test_rms_from_second_moment_equals_direct_rms():
     np.testing.assert_allclose(fast, direct, rtol=1e-6)
 
 
-def test_percent_change_and_rms_maps(case):
-    np.testing.assert_allclose(geometry.percent_change([2.0, 1.0, 5.0], [1.0, 2.0, 0.0]),
-                               [100.0, -50.0, np.nan])
-    scene = load_scene(case[0])
-    results, _ = load_results_dir(case[1], scene)
-    maps = RmsMaps(scene, results)
+def test_db_change_and_rms_maps(case):
+    np.testing.assert_allclose(geometry.db_change([2.0, 1.0, 5.0, 0.0], [1.0, 2.0, 0.0, 1.0]),
+                               [20 * np.log10(2), 20 * np.log10(0.5), np.nan, -200.0])
+    scene, store, _ = open_case(case)
+    maps = RmsMaps(scene, store)
     assert maps.kinds == [RMS_ABS, RMS_CHANGE] and maps.passive == 0
     assert not np.any(maps.field(0, RMS_CHANGE))
-    vmin, vmax, _ = maps.color_range(RMS_ABS)
-    assert vmin == 0 and vmax == max(v.max() for v in maps.values)
-    vmin, vmax, _ = maps.color_range(RMS_CHANGE)
-    assert vmin == -vmax and 1.0 <= vmax <= 100.0
+    vmin, vmax, _ = maps.color_range(1, RMS_ABS)
+    assert vmin == 0 and vmax == max(maps.values(0).max(), maps.values(1).max())
+    vmin, vmax, _ = maps.color_range(1, RMS_CHANGE)
+    assert vmin == -vmax and 3.0 <= vmax <= 40.0
     assert "vs passive" in maps.summary(1, RMS_ABS)
 
 
@@ -102,8 +102,7 @@ def test_plots_render_and_time_marker(case):
     assert image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8
     bar = plots.colorbar_image(0.0, 2.0, "viridis", RMS_ABS)
     assert bar.shape[0] < bar.shape[1]
-    results, _ = load_results_dir(case[1], scene)
-    plot = plots.run_plot(results[1])
+    plot = plots.run_plot(load_result(case[1] / "controller_1.npz", scene))
     early, late = plots.mark_time(plot, plot.t_range[0]), plots.mark_time(plot, plot.t_range[1])
     red = np.all(early == plots.MARK_COLOR, axis=2).any(axis=0)
     red_late = np.all(late == plots.MARK_COLOR, axis=2).any(axis=0)

@@ -6,8 +6,9 @@ import json
 import numpy as np
 
 from davi.viewer.app import ViewerApp
-from davi.viewer.artifacts import load_results_dir, load_scene
+from davi.viewer.artifacts import load_scene
 from davi.viewer.studies import load_studies, placed_positions, studies_markdown
+from viewer_synthetic import open_case
 
 
 def _write_studies(case):
@@ -42,7 +43,7 @@ def test_placed_sensors_are_marked_and_the_figures_listed(case):
     text = studies_markdown(studies)
     assert "-91.5 %" in text and "in the loop -60.2" in text and "| 3 | 20 % | -70.0 / -50.0 / -10.0 | +80.0 / +120.0 | 40 % | 97 / 142 |" in text
     assert "| 1 | — | — / — / — | — / — | — | — |" in text          # a summary without the phase error
-    results, _ = load_results_dir(case[1], scene)
+    _, results, _ = open_case(case)
     app = ViewerApp(scene, results, port=0, plain=True, studies=studies)
     try:
         cloud = app.placed[0]

@@ -144,3 +144,13 @@ def write_case(folder: Path, subdivisions: int = 2, n: int = 8) -> tuple[Path, P
     save(results / "controller_1.npz", make_result(scene, "controller 1", 0.5, seed=2)[0])
     (results / "study.json").write_text("{}")
     return scene_path, results
+
+
+def open_case(case) -> tuple:
+    """(scene, ResultStore, problems) of a case written by :func:`write_case` (runs read lazily)."""
+    from davi.viewer.artifacts import load_scene
+    from davi.viewer.results_store import ResultStore, scan_results_dir
+
+    scene = load_scene(case[0])
+    headers, problems = scan_results_dir(case[1], scene)
+    return scene, ResultStore(headers, scene), problems
