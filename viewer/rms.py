@@ -14,7 +14,7 @@ from .results_store import LRU
 
 RMS_ABS = "RMS acceleration [m/s²]"
 RMS_CHANGE = "change vs passive [dB]"
-ABS_CMAP, CHANGE_CMAP = "viridis", "RdBu_r"
+ABS_CMAP, CHANGE_CMAP = "viridis", "coolwarm"   # coolwarm: its middle is grey, not the background white
 CHANGE_SPAN_DB = (3.0, 40.0)      # the change map's symmetric range: the run's largest |change|, within these
 
 
