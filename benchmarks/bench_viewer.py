@@ -24,7 +24,8 @@ import viewer_synthetic  # noqa: E402
 
 from davi.viewer import geometry  # noqa: E402
 from davi.viewer.app import ViewerApp  # noqa: E402
-from davi.viewer.artifacts import load_results_dir, load_scene  # noqa: E402
+from davi.viewer.artifacts import load_scene  # noqa: E402
+from davi.viewer.results_store import ResultStore, scan_results_dir  # noqa: E402
 
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
@@ -36,7 +37,7 @@ def frame_times(app: ViewerApp, view: str, frames: int) -> np.ndarray:
     """Wall time [ms] of ``frames`` calls of app.tick in ``view`` (no client connected)."""
     app.panels.view.value = view
     if view == "run playback":
-        app.panels.run.value = app.results[-1].label
+        app.panels.run.value = app.store.options[-1]
         app.panels.run_playing.value = True
     out = []
     for _ in range(frames):
@@ -52,7 +53,7 @@ def marker_ms(app: ViewerApp, repeats: int = 20) -> float:
 
     t0 = time.perf_counter()
     for i in range(repeats):
-        app.panels.run_plot.image = plots.mark_time(app.run_plots[-1], 0.05 * i)
+        app.panels.run_plot.image = plots.mark_time(app.run_view(len(app.store) - 1)[1], 0.05 * i)
     return 1e3 * (time.perf_counter() - t0) / repeats
 
 
@@ -137,12 +138,14 @@ def main() -> None:
         scene_path, results_dir = viewer_synthetic.write_case(Path(tmp), subdivisions=5, n=150)
         gen_s = time.perf_counter() - t0
         scene = load_scene(scene_path)
-        results, _ = load_results_dir(results_dir, scene)
+        headers, _ = scan_results_dir(results_dir, scene)
+        store = ResultStore(headers, scene)
+        results = [store.get(i) for i in range(len(store))]
         nv = len(scene.fuselage_vertices)
         stamps: list[float] = []
         counting = _count_windows(stamps)
         t0 = time.perf_counter()
-        app = ViewerApp(scene, results, port=0, plain=True)
+        app = ViewerApp(scene, store, port=0, plain=True)
         build_s = time.perf_counter() - t0
         rows = [("synthetic case", f"{nv} fuselage vertices, n = {scene.n}, "
                                    f"{len(results[0].time)} samples/run"),

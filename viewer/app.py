@@ -24,6 +24,7 @@ from .webgl import SceneLighting
 PLOT_PERIOD_S = 0.25      # at most 4 time-marker redraws per second
 SLIDER_PERIOD_S = 0.1     # time slider follows playback at 10 Hz
 LABEL_PERIOD_S = 0.2      # sensor labels follow an animation at 5 Hz (~0.1 ms per label)
+SOFTWARE_FPS = 10.0       # animation rate while a tab renders with software WebGL (each frame costs it)
 
 
 def interpolate_q(time: np.ndarray, q: np.ndarray, t: float) -> np.ndarray:
@@ -270,10 +271,13 @@ class ViewerApp:
             s.plot_dirty = False
             self.panels.run_plot.image = plots.mark_time(self.run_view(s.run)[1], s.run_time)
 
+    def frame_period(self) -> float:
+        """Seconds between animation frames: slower while a tab renders with software WebGL."""
+        return 1.0 / (min(self.fps, SOFTWARE_FPS) if self.lighting.software else self.fps)
+
     def _loop(self) -> None:
-        period = 1.0 / self.fps
         last = time.perf_counter()
-        while not self._stop.wait(period):
+        while not self._stop.wait(self.frame_period()):
             now = time.perf_counter()
             try:
                 self.tick(now - last)

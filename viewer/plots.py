@@ -57,6 +57,7 @@ class TimePlot:
     t_range: tuple
     x_px: tuple
     rows: list
+    title: str = ""
 
 
 def _axes_pixels(fig: Figure, ax, t_range) -> tuple:
@@ -79,12 +80,13 @@ def run_plot(result) -> TimePlot:
         for j, name in enumerate(result.actuator_names):
             axes[0].plot(t, result.actuator_force[:, j], lw=0.7, label=name)
         axes[0].set_ylabel("actuator force [N]")
-        axes[0].set_title(result.label, fontsize=9)
+        title = result.label
     else:
         for j, name in enumerate(result.sensor_names[:4]):
             axes[0].plot(t, result.sensor_acc[:, j, 2], lw=0.6, label=name)
         axes[0].set_ylabel("vertical acc. [m/s²]")
-        axes[0].set_title(f"{result.label}: no actuator force (passive)", fontsize=9)
+        title = f"{result.label}: no actuator force (passive)"
+    axes[0].set_title(title, fontsize=9)
     axes[0].legend(fontsize=7, ncol=4, loc="upper right")
     if n_err:
         step = max(1, n_err // 8)
@@ -101,7 +103,7 @@ def run_plot(result) -> TimePlot:
     FigureCanvasAgg(fig).draw()
     spans = [_axes_pixels(fig, ax, t_range) for ax in axes]
     image = figure_image(fig)
-    return TimePlot(image=image, t_range=t_range, x_px=spans[0][0], rows=[s[1] for s in spans])
+    return TimePlot(image=image, t_range=t_range, x_px=spans[0][0], rows=[s[1] for s in spans], title=title)
 
 
 def mark_time(plot: TimePlot, t: float) -> np.ndarray:

@@ -45,13 +45,15 @@ class SceneLighting:
     """The server's lights (the light scene) and the per-tab probe that upgrades GPU tabs.
 
     ``renderers``: client id -> renderer string once probed; ``full``: ids of the tabs that got
-    the full scene.
+    the full scene; ``software``: ids of the connected tabs on software WebGL (the animation runs
+    slower while there is one: see ViewerApp).
     """
 
     def __init__(self, server, plain: bool = False):
         self.server, self.plain = server, plain
         self.renderers: dict[int, str] = {}
         self.full: set[int] = set()
+        self.software: set[int] = set()
         self._stopped = threading.Event()
         scene = server.scene
         scene.configure_environment_map(None)
@@ -61,6 +63,7 @@ class SceneLighting:
         scene.add_light_directional("/lights/key", intensity=1.8, position=_from(*KEY_DIRECTION))
         scene.add_light_directional("/lights/fill", intensity=0.4, position=_from(-0.6, 0.4, -0.5))
         server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(lambda client: self.software.discard(client.client_id))
 
     def _on_connect(self, client) -> None:
         threading.Thread(target=self._probe, args=(client,), name=f"davi-view-webgl-{client.client_id}",
@@ -78,14 +81,19 @@ class SceneLighting:
         if self._stopped.is_set():
             return
         self.renderers[client.client_id] = renderer or "unavailable"
+        if is_software(renderer):
+            self.software.add(client.client_id)
         full = not self.plain and not is_software(renderer)
-        if full:
-            client.scene.configure_environment_map("studio", environment_intensity=0.35)
-            client.scene.add_light_directional("/lights/shadow_key", intensity=0.6, cast_shadow=True,
-                                               position=_from(*KEY_DIRECTION))
-            self.full.add(client.client_id)
-        why = ("--plain" if self.plain else f"WebGL renderer: {renderer or 'unavailable'}")
-        client.gui.add_markdown(f"rendering: {'full' if full else 'light'} scene ({why})")
+        why = "--plain" if self.plain else f"WebGL renderer: {renderer or 'unavailable'}"
+        try:
+            if full:
+                client.scene.configure_environment_map("studio", environment_intensity=0.25)
+                client.scene.add_light_directional("/lights/shadow_key", intensity=0.5, cast_shadow=True,
+                                                   position=_from(*KEY_DIRECTION))
+                self.full.add(client.client_id)
+            client.gui.add_markdown(f"rendering: {'full' if full else 'light'} scene ({why})")
+        except RuntimeError:          # the tab closed meanwhile
+            pass
 
     def stop(self) -> None:
         self._stopped.set()

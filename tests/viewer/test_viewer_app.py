@@ -59,8 +59,11 @@ def test_playing_mode_moves_every_frame(app):
 
 
 def test_rms_view_swaps_glb(app):
+    assert app.panels.folders["modes"].visible and not app.panels.folders["RMS map"].visible
     app.panels.view.value = "RMS map"
     assert app.nodes.fuselage_rms.visible and not app.nodes.fuselage.visible
+    assert app.panels.folders["RMS map"].visible          # the colour bar under the view menu, alone
+    assert not app.panels.folders["modes"].visible and not app.panels.folders["run playback"].visible
     abs_glb = app.nodes.fuselage_rms.glb_data
     assert abs_glb == app.rms.glb(0, RMS_ABS)
     bar = np.array(app.panels.rms_bar.image)
@@ -130,3 +133,10 @@ def test_busy_port_is_replaced_and_thread_stops(case):
         finally:
             app.stop()
         assert not app._thread.is_alive()
+
+
+def test_software_webgl_is_recognised():
+    from davi.viewer.webgl import is_software
+    assert is_software("ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device (Subzero)), SwiftShader driver)")
+    assert is_software("llvmpipe (LLVM 15.0.6, 256 bits)") and is_software(None) and is_software("unavailable: x")
+    assert not is_software("ANGLE (NVIDIA, NVIDIA GeForce RTX 3060 Direct3D11 vs_5_0 ps_5_0)")

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from davi.viewer.app import ViewerApp
+from davi.viewer.app import SOFTWARE_FPS, ViewerApp
 from davi.viewer.rms import RMS_CHANGE
 from viewer_synthetic import open_case
 
@@ -77,10 +77,18 @@ def _timed(page, what, act, answer):
     t0 = time.perf_counter()
     act()
     page.get_by_text(answer).first.wait_for(timeout=ANSWER_MS)
+    shown = time.perf_counter() - t0
     _painted(page)
     seconds = time.perf_counter() - t0
-    print(f"[viewer timing] {what}: {seconds:.2f} s")
+    print(f"[viewer timing] {what}: {seconds:.2f} s (its text on the page after {shown:.2f} s, then painted)")
     return seconds
+
+
+def _wait(predicate, timeout=30.0):
+    end = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < end, "the server did not see the change"
+        time.sleep(0.05)
 
 
 def _choose(page, current_prefix, option):
@@ -113,8 +121,12 @@ def test_the_tab_probes_its_webgl_and_gets_the_light_scene(served, browser):
     page = _open(browser, served.url)
     (client,) = served.lighting.renderers
     assert "swiftshader" in served.lighting.renderers[client].lower()
-    assert not served.lighting.full
+    assert not served.lighting.full and served.lighting.software == {client}
+    assert served.frame_period() == pytest.approx(1 / SOFTWARE_FPS)      # the animation slows for it
     page.get_by_text("SwiftShader").first.wait_for(timeout=ANSWER_MS)
+    page.close()
+    _wait(lambda: not served.lighting.software)
+    assert served.frame_period() == pytest.approx(1 / served.fps)
 
 
 def test_every_view_renders_and_answers_clicks(served, browser, shots):

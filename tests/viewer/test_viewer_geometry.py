@@ -103,6 +103,9 @@ def test_plots_render_and_time_marker(case):
     bar = plots.colorbar_image(0.0, 2.0, "viridis", RMS_ABS)
     assert bar.shape[0] < bar.shape[1]
     plot = plots.run_plot(load_result(case[1] / "controller_1.npz", scene))
+    assert plot.title == "controller 1"
+    passive = plots.run_plot(load_result(case[1] / "passive.npz", scene))
+    assert passive.title == "passive: no actuator force (passive)" and passive.rows
     early, late = plots.mark_time(plot, plot.t_range[0]), plots.mark_time(plot, plot.t_range[1])
     red = np.all(early == plots.MARK_COLOR, axis=2).any(axis=0)
     red_late = np.all(late == plots.MARK_COLOR, axis=2).any(axis=0)

@@ -119,7 +119,7 @@ def make_result(scene: dict, label: str, gain: float = 1.0, duration: float = 1.
     return {
         "format": np.array("davi-result-1"), "meta": np.array(json.dumps(meta)),
         "time": t, "q": q.astype(np.float32), "qdd_second_moment": qdd.T @ qdd / len(t),
-        "actuator_force": 100 * gain * np.sin(w * t[:, None] + np.arange(4)),
+        "actuator_force": (label != "passive") * 100 * gain * np.sin(w * t[:, None] + np.arange(4)),   # passive: none
         "actuator_names": np.array(["FR", "FL", "RR", "RL"]),
         "error_signals": sensor_acc[:, :n_err, 2].copy(),
         "error_sensor_names": np.array(list(scene["sensor_names"][:n_err]), dtype=str),
