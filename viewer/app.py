@@ -7,6 +7,7 @@ pushes vertices inside ``server.atomic()``; ``stop()`` ends it and the server.
 from __future__ import annotations
 
 import dataclasses
+import sys
 import threading
 import time
 
@@ -17,7 +18,7 @@ from . import geometry, plots
 from .artifacts import ArtifactError
 from .nodes import add_scene_nodes
 from .panels import build_panels, first_elastic_mode
-from .results_store import KEEP_RESULTS, LRU, ResultStore
+from .results_store import KEEP_RESULTS, LRU, ResultStore, read_headers
 from .rms import RMS_ABS, RmsMaps
 from .webgl import SceneLighting
 
@@ -126,10 +127,38 @@ class ViewerApp:
 
     def report(self, problem: str) -> None:
         """A problem met while serving (a run that cannot be read): console and problems panel."""
-        print(f"davi-view: problem: {problem}", flush=True)
+        print(f"davi-view: problem: {problem}", file=sys.stderr, flush=True)
         self.problems.append(problem)
         self.panels.problems.content = self.problems_text()
         self.panels.problems.visible = True
+
+    # ---- a listing that goes on while serving -----------------------------------------
+    def add_results(self, headers, problems=()) -> None:
+        """More listed runs: into the store and the run and RMS menus; their problems reported."""
+        with self.lock:
+            self.store.add(headers)
+            if self.panels.run is not None and headers:
+                self.panels.run.options = list(self.store.options)
+                self.panels.rms_result.options = list(self.store.options)
+            for problem in problems:
+                self.report(problem)
+
+    def list_in_background(self, paths, chunk_s: float = 1.0) -> threading.Thread:
+        """Read the headers of ``paths`` in a thread, adding the runs about every ``chunk_s`` seconds;
+        the panel shows how far it got."""
+        def work():
+            remaining, total = list(paths), len(paths)
+            while remaining and not self._stop.is_set():
+                headers, problems, remaining = read_headers(remaining, self.scene,
+                                                            deadline=time.monotonic() + chunk_s)
+                self.add_results(headers, problems)
+                self.panels.listing.content = (f"listing the results: {total - len(remaining)} of {total} "
+                                               "more files read")
+            self.panels.listing.visible = False
+        self.panels.listing.visible = bool(paths)
+        thread = threading.Thread(target=work, name="davi-view-listing", daemon=True)
+        thread.start()
+        return thread
 
     # ---- GUI actions (called from callbacks and tests) ---------------------------------
     def set_view(self, view: str) -> None:

@@ -170,14 +170,13 @@ class Result(_ArrayAttributes):
         return bool(np.all(np.isfinite(self.arrays["qdd_second_moment"])))
 
 
-def _read_npz(path: Path, keys=None) -> dict:
-    """The arrays ``keys`` (default: all) of an npz file, or ArtifactError if missing, truncated
-    or pickled."""
+def _read_npz(path: Path) -> dict:
+    """All arrays of an npz file, or ArtifactError if missing, truncated or pickled."""
     if not path.is_file():
         raise ArtifactError(f"{path}: no such file")
     try:
         with np.load(path, allow_pickle=False) as data:
-            return {key: data[key] for key in (data.files if keys is None else keys)}
+            return {key: data[key] for key in data.files}
     except PermissionError:
         raise ArtifactError(f"{path}: not readable (permissions)") from None
     except ValueError as exc:
@@ -289,12 +288,15 @@ def _decode_meta(path: Path, text: str) -> dict:
     return meta
 
 
+SMALL_KEYS = ("format", "meta")   # scalar strings a listing reads whole
+
+
 def _read_headers(path: Path) -> dict:
-    """{key: (dtype, shape)} of every array of an npz file from the .npy headers alone, plus the
-    values of the small string keys 'format' and 'meta'; ArtifactError if unreadable."""
+    """{key: (dtype, shape)} of every array of an npz file from the .npy headers alone, and
+    {key: value} of its scalar strings :data:`SMALL_KEYS`; ArtifactError if unreadable."""
     try:
         with zipfile.ZipFile(path) as archive:
-            out = {}
+            out, small = {}, {}
             for info in archive.infolist():
                 key = info.filename.removesuffix(".npy")
                 with archive.open(info) as fh:
@@ -303,6 +305,9 @@ def _read_headers(path: Path) -> dict:
                             else np.lib.format.read_array_header_2_0)
                     shape, _, dtype = read(fh)
                 out[key] = (dtype, shape)
+                if key in SMALL_KEYS and shape == () and dtype.kind == "U":
+                    with archive.open(info) as fh:
+                        small[key] = np.lib.format.read_array(fh, allow_pickle=False)
     except FileNotFoundError:
         raise ArtifactError(f"{path}: no such file") from None
     except PermissionError:
@@ -312,7 +317,7 @@ def _read_headers(path: Path) -> dict:
                             "rebuild it (davi-simulate)") from None
     if any(dtype.hasobject for dtype, _ in out.values()):
         raise ArtifactError(f"{path}: holds pickled Python objects, which davi never writes; refused")
-    return out
+    return out, small
 
 
 @dataclasses.dataclass(frozen=True)
@@ -332,14 +337,13 @@ def read_result_header(path: str | Path, scene: Scene | None = None) -> ResultHe
     """Check a result file's format, meta and every array's dtype and shape from the .npy headers
     (the arrays are not read); with ``scene``, also that it belongs to the scene."""
     path = Path(path)
-    headers = _read_headers(path)
+    headers, small = _read_headers(path)
     dims: dict[str, int] = {}
     for key in ["format", "meta", "q"] + [k for k in RESULT_SPEC if k not in ("q", "format", "meta")]:
         if key not in headers:
             raise ArtifactError(f"{path}: missing key '{key}'")
         _check_layout(path, key, *RESULT_SPEC[key], *headers[key], dims)
-        if key == "meta":                 # two scalar strings checked: read them (a few bytes)
-            small = _read_npz(path, ("format", "meta"))
+        if key == "meta":                 # both scalar strings: read with the headers
             fmt, text = str(small["format"]), str(small["meta"])
             if fmt != RESULT_FORMAT:
                 raise ArtifactError(f"{path}: key 'format': expected '{RESULT_FORMAT}', got '{fmt}'")

@@ -27,6 +27,7 @@ from pathlib import Path
 from .artifacts import ArtifactError, load_scene
 
 PLAIN_ENV = "DAVI_VIEW_PLAIN"
+LISTING_BUDGET_S = 4.0    # results listed before serving; the rest are listed while the page serves
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -146,8 +147,13 @@ def _main(args) -> int:
     except ArtifactError as exc:
         print(f"davi-view: cannot show the scene: {exc}", file=sys.stderr)
         return 2
-    from .results_store import ResultStore, print_progress, scan_results_dir
-    headers, problems = scan_results_dir(args.results, scene, progress=print_progress)
+    from .results_store import ResultStore, print_progress, read_headers, result_paths
+    paths, problems = result_paths(args.results)
+    headers, remaining, deadline = [], paths, time.monotonic() + LISTING_BUDGET_S
+    while remaining and (not headers or time.monotonic() < deadline):   # the rest: read while serving
+        more, more_problems, remaining = read_headers(remaining, scene, print_progress, deadline)
+        headers += more
+        problems += more_problems
     from .studies import load_studies
     studies, study_problems = load_studies(args.results)
     problems = list(problems) + study_problems
@@ -155,7 +161,8 @@ def _main(args) -> int:
         print(f"davi-view: problem: {problem}", file=sys.stderr)
     print(f"davi-view: scene {scene_path} ({scene.n} coordinates, "
           f"{len(scene.frequencies_hz)} modes); {len(headers)} result(s)"
-          + (f" from {args.results} (each read when first shown)" if args.results else ""), flush=True)
+          + (f" from {args.results} (each read when first shown)" if args.results else "")
+          + (f"; listing {len(remaining)} more while serving" if remaining else ""), flush=True)
     from .app import ViewerApp   # viser import only once the inputs are known to be fine
 
     plain = args.plain or os.environ.get(PLAIN_ENV, "") not in ("", "0")
@@ -165,6 +172,8 @@ def _main(args) -> int:
         app.stop()
         raise ViewerInputError(f"--port {args.port} on {args.host} was taken meanwhile; choose another or use --port 0")
     app.start()
+    if remaining:
+        app.list_in_background(remaining)
     print(f"davi-view: serving on {app.url}", flush=True)
     try:
         deadline = None if args.duration is None else time.monotonic() + args.duration

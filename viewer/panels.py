@@ -38,6 +38,7 @@ class Panels:
     rms_bar: object = None
     rms_info: object = None
     run_note: object = None
+    listing: object = None
     folders: dict = dataclasses.field(default_factory=dict)    # view -> its folder
 
     def show_view(self, view: str) -> None:
@@ -110,7 +111,7 @@ def _runs_panel(gui, app) -> dict:
                                    app.state.run_speed)
         run_playing = gui.add_checkbox("play run", False)
         run_plot = gui.add_image(PLACEHOLDER, label="actuator forces, errors")
-    run.on_update(lambda _: app.select_run(labels.index(run.value)))
+    run.on_update(lambda _: app.select_run(app.store.options.index(run.value)))
     run_time.on_update(lambda _: app.set_run_params(run_time=run_time.value))
     run_scale.on_update(lambda _: app.set_run_params(run_scale=run_scale.value))
     run_speed.on_update(lambda _: app.set_run_params(run_speed=run_speed.value))
@@ -126,7 +127,7 @@ def _rms_panel(gui, app) -> dict:
         result = gui.add_dropdown("result", labels, initial_value=labels[0])
         kind = gui.add_dropdown("show", app.rms.kinds, initial_value=RMS_ABS)
         info = gui.add_markdown("")
-    result.on_update(lambda _: app.select_rms(result=labels.index(result.value)))
+    result.on_update(lambda _: app.select_rms(result=app.store.options.index(result.value)))
     kind.on_update(lambda _: app.select_rms(kind=kind.value))
     return dict(rms_result=result, rms_kind=kind, rms_bar=bar, rms_info=info, folders={"RMS map": folder})
 
@@ -138,6 +139,7 @@ def build_panels(server, app) -> Panels:
     gui.add_markdown(f"**davi viewer** — `{scene.path.name}`, n = {scene.n} coordinates, "
                      f"{len(scene.fuselage_vertices)} fuselage vertices")
     problems = gui.add_markdown(app.problems_text(), visible=bool(app.problems))
+    listing = gui.add_markdown("", visible=False)
     view = gui.add_dropdown("view", VIEWS, initial_value=VIEWS[0])
     view.on_update(lambda _: app.set_view(view.value))
     labels = gui.add_checkbox("sensor labels", True)
@@ -156,4 +158,4 @@ def build_panels(server, app) -> Panels:
             scene.antiresonance_hz), label="transmissibility, accelerance")
     from .studies import studies_panel
     studies_panel(gui, getattr(app, "studies", {}))
-    return Panels(view=view, labels=labels, problems=problems, note=note, **parts)
+    return Panels(view=view, labels=labels, problems=problems, note=note, listing=listing, **parts)

@@ -40,36 +40,54 @@ def _order(label: str) -> tuple:
     return (label != "passive", label)
 
 
-def scan_results_dir(folder, scene, progress=None) -> tuple[list[ResultHeader], list[str]]:
-    """The headers of the valid results of ``folder`` (passive first, then by label) and a list of
-    problems. Non-npz files (study.json, PNGs) and writers' hidden temporary files are ignored;
-    ``progress(done, total)`` is called every few seconds of a long listing."""
+def result_paths(folder) -> tuple[list[Path], list[str]]:
+    """The result files of ``folder`` (passive.npz first) and a problem if it is no folder.
+    Non-npz files (study.json, PNGs), scene files and writers' hidden temporary files are left out."""
     if folder is None:
         return [], []
     folder = Path(folder)
     if not folder.is_dir():
         return [], [f"{folder}: results folder does not exist"]
-    paths = [p for p in sorted(folder.glob("*.npz")) if not p.name.startswith(("scene_", "."))]
+    paths = [p for p in folder.glob("*.npz") if not p.name.startswith(("scene_", "."))]
+    return sorted(paths, key=lambda p: (p.stem != "passive", p.name)), []
+
+
+def read_headers(paths, scene, progress=None, deadline: float | None = None):
+    """(headers sorted passive first then by label, problems, the paths not read) of ``paths``:
+    a bad file is a problem naming it. Reading stops at time.monotonic() ``deadline`` (after at least
+    one file); ``progress(done, total)`` is called every few seconds."""
     headers, problems = [], []
     last = time.monotonic()
+    done = 0
     for done, path in enumerate(paths, 1):
         try:
             header = read_result_header(path, scene)
         except ArtifactError as exc:
             problems.append(str(exc))
-            continue
+            header = None
         except Exception as exc:  # noqa: BLE001 - one unreadable file must not stop the viewer
             problems.append(f"{path}: cannot be read ({type(exc).__name__}: {exc}); skipped")
-            continue
-        headers.append(header)
-        other = other_plant(header, scene)
-        if other:
-            problems.append(other)
-        if progress is not None and time.monotonic() - last >= PROGRESS_PERIOD_S:
-            last = time.monotonic()
+            header = None
+        if header is not None:
+            headers.append(header)
+            other = other_plant(header, scene)
+            if other:
+                problems.append(other)
+        now = time.monotonic()
+        if progress is not None and now - last >= PROGRESS_PERIOD_S:
+            last = now
             progress(done, len(paths))
+        if deadline is not None and now >= deadline:
+            break
     headers.sort(key=lambda h: _order(h.label))
-    return headers, problems
+    return headers, problems, list(paths[done:])
+
+
+def scan_results_dir(folder, scene, progress=None) -> tuple[list[ResultHeader], list[str]]:
+    """The headers of every valid result of ``folder`` (passive first, then by label) and the problems."""
+    paths, problems = result_paths(folder)
+    headers, more, _ = read_headers(paths, scene, progress)
+    return headers, problems + more
 
 
 def print_progress(done: int, total: int) -> None:
@@ -85,15 +103,28 @@ class ResultStore:
     """
 
     def __init__(self, headers, scene=None, keep: int = KEEP_RESULTS, preloaded: dict | None = None):
-        self.headers = list(headers)
+        self.headers = sorted(headers, key=lambda h: _order(h.label))
         self.scene = scene
         self.loads = 0
         self._recent = LRU(keep)
         self._pinned: dict[int, Result] = dict(preloaded or {})
-        labels = [h.label for h in self.headers]
-        self.options = [lab if labels.count(lab) == 1 else f"{lab} ({h.path.name})"
-                        for lab, h in zip(labels, self.headers)]
-        self.passive = labels.index("passive") if "passive" in labels else None
+        self.options: list[str] = []
+        self.passive = None
+        self._name_options(self.headers)
+
+    def _name_options(self, headers) -> None:
+        labels = [h.label for h in headers]
+        taken = set(self.options)
+        for label, h in zip(labels, headers):
+            self.options.append(label if labels.count(label) == 1 and label not in taken
+                                else f"{label} ({h.path.name})")
+        if self.passive is None and "passive" in [h.label for h in self.headers]:
+            self.passive = [h.label for h in self.headers].index("passive")
+
+    def add(self, headers) -> None:
+        """More runs (a listing that goes on while the viewer serves), after the ones listed."""
+        self.headers.extend(headers)
+        self._name_options(headers)
 
     @classmethod
     def of(cls, results) -> "ResultStore":

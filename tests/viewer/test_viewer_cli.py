@@ -84,7 +84,7 @@ def test_internal_error_exit_1(case, monkeypatch, capsys):
     def broken(*a, **k):
         raise RuntimeError("viewer bug")
     from davi.viewer import results_store
-    monkeypatch.setattr(results_store, "scan_results_dir", broken)
+    monkeypatch.setattr(results_store, "result_paths", broken)
     assert cli.main(["--scene", str(case[0]), "--port", "0"]) == 1
     err = capsys.readouterr().err
     assert "internal error: RuntimeError: viewer bug" in err and "Traceback" not in err

@@ -10,7 +10,7 @@ import pytest
 import viewer_synthetic
 from davi.viewer.app import ViewerApp
 from davi.viewer.artifacts import load_result, load_scene
-from davi.viewer.results_store import KEEP_RESULTS, ResultStore, scan_results_dir
+from davi.viewer.results_store import KEEP_RESULTS, ResultStore, read_headers, result_paths, scan_results_dir
 from davi.viewer.rms import RMS_CHANGE, zone_change_pct
 
 
@@ -88,6 +88,37 @@ def test_results_are_read_only_when_shown_and_few_are_kept(many):
         assert store.loads == 13
     finally:
         app.stop()
+
+
+def test_a_long_listing_goes_on_while_serving(many):
+    scene, folder = many
+    (folder / "zz_bad.npz").write_bytes(b"not a zip")
+    paths, _ = result_paths(folder)
+    assert paths[0].name == "run_000.npz" or paths[0].stem == "passive"
+    headers, problems, rest = read_headers(paths, scene, deadline=0.0)     # stops after the first file
+    assert len(headers) == 1 and not problems and len(rest) == 40
+    store = ResultStore(headers, scene)
+    app = ViewerApp(scene, store, port=0, plain=True)
+    try:
+        app.list_in_background(rest, chunk_s=0.05).join(timeout=60)
+        assert len(store) == 40 and len(app.panels.run.options) == 40 and store.loads == 0
+        assert "zz_bad.npz: unreadable or damaged npz" in app.panels.problems.content
+        assert not app.panels.listing.visible
+        app.panels.view.value = "run playback"
+        app.panels.run.value = store.options[-1]
+        assert app.state.run == 39 and store.loads == 2          # the view showed run 0, then the chosen
+    finally:
+        app.stop()
+
+
+def test_the_command_serves_before_a_long_listing_ends(many, monkeypatch, capsys):
+    from davi.viewer import cli
+    scene, folder = many
+    monkeypatch.setattr(cli, "LISTING_BUDGET_S", 0.0)
+    assert cli.main(["--scene", str(scene.path), "--results", str(folder), "--port", "0", "--plain",
+                     "--duration", "1.5"]) == 0
+    out = capsys.readouterr().out
+    assert "1 result(s)" in out and "listing 39 more while serving" in out and "serving on" in out
 
 
 def test_a_run_damaged_after_the_listing_is_reported_when_chosen(many):
