@@ -112,8 +112,8 @@ def client_rates(app: ViewerApp, seconds: float, stamps: list, counting: bool):
     return updates, repaints
 
 
-def startup_s(scene_path: Path, results: Path) -> float:
-    """Seconds from launching davi-view --scene until it prints its URL."""
+def serve(scene_path: Path, results: Path) -> tuple[float, float]:
+    """(seconds from launching davi-view --scene until it prints its URL, its peak RSS [MB] then)."""
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "davi.viewer.cli", "--scene", str(scene_path),
                              "--results", str(results), "--port", "0", "--plain"],
@@ -121,11 +121,21 @@ def startup_s(scene_path: Path, results: Path) -> float:
     try:
         for line in proc.stdout:
             if "serving on" in line:
-                return time.perf_counter() - t0
+                seconds = time.perf_counter() - t0
+                status = Path(f"/proc/{proc.pid}/status").read_text().splitlines()
+                rss = next((int(s.split()[1]) / 1024 for s in status if s.startswith("VmHWM:")), float("nan"))
+                return seconds, rss
         raise RuntimeError("davi-view exited without serving")
     finally:
         proc.terminate()
         proc.wait(timeout=10)
+
+
+def print_table(rows) -> None:
+    width = max(len(r[0]) for r in rows)
+    print(f"\n{'quantity':<{width}}  value\n{'-' * width}  {'-' * 40}")
+    for name, value in rows:
+        print(f"{name:<{width}}  {value}")
 
 
 def main() -> None:
@@ -168,11 +178,8 @@ def main() -> None:
                 rows.append(("repaints of that tab (SwiftShader, no GPU)", f"{rates[1]:.1f} /s"))
         finally:
             app.stop()
-        rows.append(("start-up, davi-view --scene until URL", f"{startup_s(scene_path, results_dir):.2f} s"))
-    width = max(len(r[0]) for r in rows)
-    print(f"\n{'quantity':<{width}}  value\n{'-' * width}  {'-' * 40}")
-    for name, value in rows:
-        print(f"{name:<{width}}  {value}")
+        rows.append(("start-up, davi-view --scene until URL", f"{serve(scene_path, results_dir)[0]:.2f} s"))
+    print_table(rows)
 
 
 if __name__ == "__main__":

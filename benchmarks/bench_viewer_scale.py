@@ -10,7 +10,6 @@ times it until it prints its URL; reads its peak RSS from /proc while it serves.
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import tempfile
 import time
@@ -18,6 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "viewer"))
 import viewer_synthetic  # noqa: E402
+from bench_viewer import print_table, serve  # noqa: E402
 
 from davi.viewer.app import ViewerApp  # noqa: E402
 from davi.viewer.artifacts import load_scene  # noqa: E402
@@ -34,29 +34,6 @@ def write_folder(folder: Path, count: int) -> Path:
         raw, _ = viewer_synthetic.make_result(scene, label, 1.0 / (1 + i % 7), duration=2.0, dt=4e-3, seed=i)
         viewer_synthetic.save(results / f"run_{i:04d}.npz", raw)
     return scene_path
-
-
-def peak_rss_mb(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024
-    return float("nan")
-
-
-def serve_time(scene_path: Path, results: Path) -> tuple[float, float]:
-    """(seconds until davi-view prints its URL, its peak RSS [MB] then)."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen([sys.executable, "-m", "davi.viewer.cli", "--scene", str(scene_path),
-                             "--results", str(results), "--port", "0", "--plain"],
-                            stdout=subprocess.PIPE, text=True)
-    try:
-        for line in proc.stdout:
-            if "serving on" in line:
-                return time.perf_counter() - t0, peak_rss_mb(proc.pid)
-        raise RuntimeError("davi-view exited without serving")
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
 
 
 def show_times(scene_path: Path, results: Path) -> tuple[float, float, float]:
@@ -90,17 +67,14 @@ def main() -> None:
         results = Path(tmp) / "results"
         size_mb = sum(p.stat().st_size for p in results.iterdir()) / 1e6
         rows = [("folder", f"{args.results} results, {size_mb:.0f} MB, written in {time.perf_counter() - t0:.1f} s")]
-        seconds, rss = serve_time(scene_path, results)
+        seconds, rss = serve(scene_path, results)
         rows.append(("davi-view start until it serves", f"{seconds:.2f} s (target <= 10 s)"))
         rows.append(("its peak RSS then", f"{rss:.0f} MB"))
         listing, first, again = show_times(scene_path, results)
         rows.append(("listing the folder (headers only)", f"{listing:.2f} s"))
         rows.append(("showing a run the first time (read, plot)", f"{1e3 * first:.0f} ms"))
         rows.append(("showing it again (in memory)", f"{1e3 * again:.0f} ms"))
-    width = max(len(r[0]) for r in rows)
-    print(f"\n{'quantity':<{width}}  value\n{'-' * width}  {'-' * 40}")
-    for name, value in rows:
-        print(f"{name:<{width}}  {value}")
+    print_table(rows)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 import viewer_synthetic
-from davi.model.results import SimulationResult
 from davi.viewer.app import ViewerApp, interpolate_q
 from davi.viewer.artifacts import load_result, load_scene
 from davi.viewer.panels import mode_index
@@ -39,16 +38,7 @@ def test_opens_on_the_first_elastic_mode_and_lists_rigid_modes_on_request(free_s
 def test_a_compact_result_validates_and_plays_back(free_scene, tmp_path):
     scene, arrays = free_scene
     raw, _ = viewer_synthetic.make_result(arrays, "controller 1", duration=0.5, dt=5e-4)
-    n_t = len(raw["time"])
-    zeros = np.zeros((n_t, 4))
-    res = SimulationResult(
-        time=raw["time"], sensor_names=[str(s) for s in raw["sensor_names"]], sensor_acc=raw["sensor_acc"],
-        actuator_names=["FR", "FL", "RR", "RL"], actuator_force=raw["actuator_force"], actuator_velocity=zeros,
-        strut_force=zeros, current=zeros, voltage=zeros, power=zeros, hub_load=np.zeros((n_t, 6)),
-        frequency_hz=np.full(n_t, 17.0), phase=np.zeros(n_t), error_sensor_names=[str(s) for s in raw["error_sensor_names"]],
-        error_signals=raw["error_signals"], q=raw["q"], qdd_second_moment=raw["qdd_second_moment"],
-        meta={"label": "controller 1", "mesh_hash": str(arrays["mesh_hash"]), "preset": "synthetic",
-              "n_coordinates": raw["q"].shape[1], "status": "completed"})
+    res = viewer_synthetic.simulation_result(raw)
     result = load_result(res.save(tmp_path / "controller_1.npz"), scene)     # compact by default
     assert result.q.shape == (len(raw["time"][::8]), raw["q"].shape[1]) and result.meta["store"] == "compact"
     t = 0.5 * (result.time[10] + result.time[11])

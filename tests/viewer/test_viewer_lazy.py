@@ -188,16 +188,7 @@ def test_zone_figures_equal_the_study_table(tmp_path, scene_arrays):
     saved = {}
     for label, gain, seed in (("passive", 1.0, 1), ("controller 1", 0.3, 2)):
         raw, _ = viewer_synthetic.make_result(scene_arrays, label, gain, duration=0.5, dt=5e-4, seed=seed)
-        n_t = len(raw["time"])
-        zeros = np.zeros((n_t, 4))
-        res = SimulationResult(
-            time=raw["time"], sensor_names=[str(s) for s in raw["sensor_names"]], sensor_acc=raw["sensor_acc"],
-            actuator_names=["FR", "FL", "RR", "RL"], actuator_force=raw["actuator_force"], actuator_velocity=zeros,
-            strut_force=zeros, current=zeros, voltage=zeros, power=zeros, hub_load=np.zeros((n_t, 6)),
-            frequency_hz=np.full(n_t, 17.0), phase=np.zeros(n_t),
-            error_sensor_names=[str(s) for s in raw["error_sensor_names"]], error_signals=raw["error_signals"],
-            q=raw["q"], qdd_second_moment=raw["qdd_second_moment"],
-            meta={**json.loads(str(raw["meta"])), "status": "completed"})
+        res = viewer_synthetic.simulation_result(raw)
         saved[label] = res.save(tmp_path / f"{label.replace(' ', '_')}.npz")       # compact: thinned
     table = rms_change_pct(*(zone_rms(SimulationResult.load(saved[k]), zones) for k in ("controller 1", "passive")))
     ours = zone_change_pct(load_result(saved["controller 1"], scene), load_result(saved["passive"], scene), zones)

@@ -154,3 +154,20 @@ def open_case(case) -> tuple:
     scene = load_scene(case[0])
     headers, problems = scan_results_dir(case[1], scene)
     return scene, ResultStore(headers, scene), problems
+
+
+def simulation_result(raw: dict, **meta):
+    """The davi.model result object of a :func:`make_result` run (to be saved as davi writes it);
+    ``meta`` is added to the run's."""
+    from davi.model.results import SimulationResult
+
+    n_t = len(raw["time"])
+    zeros = np.zeros((n_t, 4))
+    return SimulationResult(
+        time=raw["time"], sensor_names=[str(s) for s in raw["sensor_names"]], sensor_acc=raw["sensor_acc"],
+        actuator_names=["FR", "FL", "RR", "RL"], actuator_force=raw["actuator_force"], actuator_velocity=zeros,
+        strut_force=zeros, current=zeros, voltage=zeros, power=zeros, hub_load=np.zeros((n_t, 6)),
+        frequency_hz=np.full(n_t, 17.0), phase=np.zeros(n_t),
+        error_sensor_names=[str(s) for s in raw["error_sensor_names"]], error_signals=raw["error_signals"],
+        q=raw["q"], qdd_second_moment=raw["qdd_second_moment"],
+        meta={**json.loads(str(raw["meta"])), "status": "completed", **meta})
