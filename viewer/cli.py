@@ -24,9 +24,10 @@ import sys
 import time
 from pathlib import Path
 
-from .artifacts import ArtifactError, load_results_dir, load_scene
+from .artifacts import ArtifactError, load_scene
 
 PLAIN_ENV = "DAVI_VIEW_PLAIN"
+LISTING_BUDGET_S = 4.0    # results listed before serving; the rest are listed while the page serves
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -52,7 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="port (default: 8080; a busy one is refused; 0 picks a free one)")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error (default: off)")
     parser.add_argument("--plain", action="store_true",
-                        help=f"no environment map, no shadows (also ${PLAIN_ENV}=1) (default: off)")
+                        help=f"the light scene (no environment map, no shadows) in every tab, also on a GPU "
+                             f"(also ${PLAIN_ENV}=1) (default: off: each tab on software WebGL gets it, "
+                             "one on a GPU the full scene)")
     parser.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)
     parser.add_argument("--load-factor", type=float, default=None, metavar="N",
                         help="flight load factor n in [0, 4] of the scene's plant (default: [flight] load_factor)")
@@ -144,23 +147,33 @@ def _main(args) -> int:
     except ArtifactError as exc:
         print(f"davi-view: cannot show the scene: {exc}", file=sys.stderr)
         return 2
-    results, problems = load_results_dir(args.results, scene)
+    from .results_store import ResultStore, print_progress, read_headers, result_paths
+    paths, problems = result_paths(args.results)
+    headers, remaining, deadline = [], paths, time.monotonic() + LISTING_BUDGET_S
+    while remaining and (not headers or time.monotonic() < deadline):   # the rest: read while serving
+        more, more_problems, remaining = read_headers(remaining, scene, print_progress, deadline)
+        headers += more
+        problems += more_problems
     from .studies import load_studies
     studies, study_problems = load_studies(args.results)
     problems = list(problems) + study_problems
     for problem in problems:
         print(f"davi-view: problem: {problem}", file=sys.stderr)
     print(f"davi-view: scene {scene_path} ({scene.n} coordinates, "
-          f"{len(scene.frequencies_hz)} modes); {len(results)} result(s)"
-          + (f" from {args.results}" if args.results else ""), flush=True)
+          f"{len(scene.frequencies_hz)} modes); {len(headers)} result(s)"
+          + (f" from {args.results} (each read when first shown)" if args.results else "")
+          + (f"; listing {len(remaining)} more while serving" if remaining else ""), flush=True)
     from .app import ViewerApp   # viser import only once the inputs are known to be fine
 
     plain = args.plain or os.environ.get(PLAIN_ENV, "") not in ("", "0")
-    app = ViewerApp(scene, results, problems, host=args.host, port=args.port, plain=plain, studies=studies)
+    app = ViewerApp(scene, ResultStore(headers, scene), problems, host=args.host, port=args.port, plain=plain,
+                    studies=studies, zones=studies.get("zones"))
     if args.port and app.port != args.port:      # taken between the check and the start
         app.stop()
         raise ViewerInputError(f"--port {args.port} on {args.host} was taken meanwhile; choose another or use --port 0")
     app.start()
+    if remaining:
+        app.list_in_background(remaining)
     print(f"davi-view: serving on {app.url}", flush=True)
     try:
         deadline = None if args.duration is None else time.monotonic() + args.duration

@@ -57,6 +57,7 @@ class TimePlot:
     t_range: tuple
     x_px: tuple
     rows: list
+    title: str = ""
 
 
 def _axes_pixels(fig: Figure, ax, t_range) -> tuple:
@@ -68,16 +69,25 @@ def _axes_pixels(fig: Figure, ax, t_range) -> tuple:
 
 
 def run_plot(result) -> TimePlot:
-    """Actuator forces [N] and error signals [m/s²] of one result vs time."""
+    """Actuator forces [N] and error signals [m/s²] of one result vs time; a run without actuator
+    force (passive) shows the vertical acceleration of its first accelerometers instead."""
     t = result.time
     n_err = result.error_signals.shape[1]
-    fig = Figure(figsize=(4.2, 3.8 if n_err else 2.2), dpi=100, layout="constrained")
+    forced = bool(np.any(result.actuator_force))
+    fig = Figure(figsize=(4.2, 3.8 if n_err else 2.4), dpi=100, layout="constrained")
     axes = fig.subplots(2 if n_err else 1, 1, sharex=True, squeeze=False)[:, 0]
-    for j, name in enumerate(result.actuator_names):
-        axes[0].plot(t, result.actuator_force[:, j], lw=0.7, label=name)
-    axes[0].set_ylabel("actuator force [N]")
+    if forced:
+        for j, name in enumerate(result.actuator_names):
+            axes[0].plot(t, result.actuator_force[:, j], lw=0.7, label=name)
+        axes[0].set_ylabel("actuator force [N]")
+        title = result.label
+    else:
+        for j, name in enumerate(result.sensor_names[:4]):
+            axes[0].plot(t, result.sensor_acc[:, j, 2], lw=0.6, label=name)
+        axes[0].set_ylabel("vertical acc. [m/s²]")
+        title = f"{result.label}: no actuator force (passive)"
+    axes[0].set_title(title, fontsize=9)
     axes[0].legend(fontsize=7, ncol=4, loc="upper right")
-    axes[0].set_title(result.label, fontsize=9)
     if n_err:
         step = max(1, n_err // 8)
         for j in range(0, n_err, step):
@@ -93,7 +103,7 @@ def run_plot(result) -> TimePlot:
     FigureCanvasAgg(fig).draw()
     spans = [_axes_pixels(fig, ax, t_range) for ax in axes]
     image = figure_image(fig)
-    return TimePlot(image=image, t_range=t_range, x_px=spans[0][0], rows=[s[1] for s in spans])
+    return TimePlot(image=image, t_range=t_range, x_px=spans[0][0], rows=[s[1] for s in spans], title=title)
 
 
 def mark_time(plot: TimePlot, t: float) -> np.ndarray:

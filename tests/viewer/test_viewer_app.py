@@ -9,16 +9,16 @@ import pytest
 
 from davi.viewer import geometry
 from davi.viewer.app import ViewerApp
-from davi.viewer.artifacts import load_results_dir, load_scene
+from davi.viewer.artifacts import load_scene
 from davi.viewer.panels import NO_RESULTS, mode_options
 from davi.viewer.rms import RMS_ABS, RMS_CHANGE
+from viewer_synthetic import open_case
 
 
 @pytest.fixture
 def app(case):
-    scene = load_scene(case[0])
-    results, problems = load_results_dir(case[1], scene)
-    viewer = ViewerApp(scene, results, problems + ["x.npz: a test problem"], port=0, plain=True)
+    scene, store, problems = open_case(case)
+    viewer = ViewerApp(scene, store, problems + ["x.npz: a test problem"], port=0, plain=True)
     yield viewer
     viewer.stop()
 
@@ -59,8 +59,11 @@ def test_playing_mode_moves_every_frame(app):
 
 
 def test_rms_view_swaps_glb(app):
+    assert app.panels.folders["modes"].visible and not app.panels.folders["RMS map"].visible
     app.panels.view.value = "RMS map"
     assert app.nodes.fuselage_rms.visible and not app.nodes.fuselage.visible
+    assert app.panels.folders["RMS map"].visible          # the colour bar under the view menu, alone
+    assert not app.panels.folders["modes"].visible and not app.panels.folders["run playback"].visible
     abs_glb = app.nodes.fuselage_rms.glb_data
     assert abs_glb == app.rms.glb(0, RMS_ABS)
     bar = np.array(app.panels.rms_bar.image)
@@ -79,8 +82,8 @@ def test_rms_view_swaps_glb(app):
 def test_run_playback(app):
     app.panels.view.value = "run playback"
     app.panels.run.value = "controller 1"
-    result = app.results[1]
-    assert app.state.run == 1 and app.panels.run_scale.value == pytest.approx(app.run_scales[1], rel=1e-3)
+    result, _, scale = app.run_view(1)
+    assert app.state.run == 1 and app.panels.run_scale.value == pytest.approx(scale, rel=1e-3)
     t = 0.5 * (result.time[40] + result.time[41])       # between two stored samples: linear in between
     app.panels.run_time.value = t
     app.tick(0.0)
@@ -130,3 +133,10 @@ def test_busy_port_is_replaced_and_thread_stops(case):
         finally:
             app.stop()
         assert not app._thread.is_alive()
+
+
+def test_software_webgl_is_recognised():
+    from davi.viewer.webgl import is_software
+    assert is_software("ANGLE (Google, Vulkan 1.3.0 (SwiftShader Device (Subzero)), SwiftShader driver)")
+    assert is_software("llvmpipe (LLVM 15.0.6, 256 bits)") and is_software(None) and is_software("unavailable: x")
+    assert not is_software("ANGLE (NVIDIA, NVIDIA GeForce RTX 3060 Direct3D11 vs_5_0 ps_5_0)")

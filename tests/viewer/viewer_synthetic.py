@@ -119,7 +119,7 @@ def make_result(scene: dict, label: str, gain: float = 1.0, duration: float = 1.
     return {
         "format": np.array("davi-result-1"), "meta": np.array(json.dumps(meta)),
         "time": t, "q": q.astype(np.float32), "qdd_second_moment": qdd.T @ qdd / len(t),
-        "actuator_force": 100 * gain * np.sin(w * t[:, None] + np.arange(4)),
+        "actuator_force": (label != "passive") * 100 * gain * np.sin(w * t[:, None] + np.arange(4)),   # passive: none
         "actuator_names": np.array(["FR", "FL", "RR", "RL"]),
         "error_signals": sensor_acc[:, :n_err, 2].copy(),
         "error_sensor_names": np.array(list(scene["sensor_names"][:n_err]), dtype=str),
@@ -144,3 +144,30 @@ def write_case(folder: Path, subdivisions: int = 2, n: int = 8) -> tuple[Path, P
     save(results / "controller_1.npz", make_result(scene, "controller 1", 0.5, seed=2)[0])
     (results / "study.json").write_text("{}")
     return scene_path, results
+
+
+def open_case(case) -> tuple:
+    """(scene, ResultStore, problems) of a case written by :func:`write_case` (runs read lazily)."""
+    from davi.viewer.artifacts import load_scene
+    from davi.viewer.results_store import ResultStore, scan_results_dir
+
+    scene = load_scene(case[0])
+    headers, problems = scan_results_dir(case[1], scene)
+    return scene, ResultStore(headers, scene), problems
+
+
+def simulation_result(raw: dict, **meta):
+    """The davi.model result object of a :func:`make_result` run (to be saved as davi writes it);
+    ``meta`` is added to the run's."""
+    from davi.model.results import SimulationResult
+
+    n_t = len(raw["time"])
+    zeros = np.zeros((n_t, 4))
+    return SimulationResult(
+        time=raw["time"], sensor_names=[str(s) for s in raw["sensor_names"]], sensor_acc=raw["sensor_acc"],
+        actuator_names=["FR", "FL", "RR", "RL"], actuator_force=raw["actuator_force"], actuator_velocity=zeros,
+        strut_force=zeros, current=zeros, voltage=zeros, power=zeros, hub_load=np.zeros((n_t, 6)),
+        frequency_hz=np.full(n_t, 17.0), phase=np.zeros(n_t),
+        error_sensor_names=[str(s) for s in raw["error_sensor_names"]], error_signals=raw["error_signals"],
+        q=raw["q"], qdd_second_moment=raw["qdd_second_moment"],
+        meta={**json.loads(str(raw["meta"])), "status": "completed", **meta})
