@@ -220,6 +220,32 @@ def plant_for(spec: RunSpec, scenario):
     return plant, (linearize(plant) if spec.controller_id is not None else None), None
 
 
+def run_faults(spec: RunSpec, scenario, sensor_names):
+    """The run's noise, faults and events (model/faults.py) of its preset's and ``--params`` files, checked
+    for its duration and engine (a mass event needs an engine that changes its plant mid-run)."""
+    from davi.model.faults import check_events_engine, load_faults
+    from davi.model.params_base import preset_files
+    from davi.model.paths import data_dir
+    layers = preset_files(spec.preset, data_dir()) + ([spec.params] if spec.params else [])
+    duration = spec.stop_at if spec.stop_at is not None else scenario.rotor_load.duration
+    faults = load_faults(layers, duration, sensor_names, scenario.fuselage, spec.seed)
+    check_events_engine(faults, spec.engine)
+    return faults
+
+
+def event_changes(spec: RunSpec, scenario, lp, faults) -> list:
+    """The plant changes (model/engines.PlantChange) of the run's mass events on its linearised plant ``lp``."""
+    if not faults.events:
+        return []
+    from davi.model import perturb_zones
+    from davi.model.engines import PlantChange
+    from davi.model.mass_event import event_plants
+    from davi.model.perturb import fuselage_frame
+    built, _ = linear_plant_of(spec.preset, spec.params, scenario.key())
+    zm = perturb_zones.zone_matrices(built.reduced, log=lambda m: None)
+    return [PlantChange(t, p) for t, p in event_plants(lp, fuselage_frame(built), zm, faults.events)]
+
+
 def run_one(spec: RunSpec) -> dict:
     """Build, (linearise,) simulate and save one run; returns {label, path, status, wall_time_s, ...}.
 
@@ -246,6 +272,9 @@ def run_one(spec: RunSpec) -> dict:
     plant, lp, engine = plant_for(spec, scenario)
     if engine is not None:
         plant, lp, engine = placed_plant(spec, control, plant, lp, engine)
+    from davi.model.run_meta import plant_view
+    faults = run_faults(spec, scenario, plant_view(plant)[0])
+    changes = event_changes(spec, scenario, lp, faults)
     controller = None
     if spec.controller_id is not None:
         controller = make_controller(lp, scenario, control, spec.controller_id, spec.switch_on, spec.mu_scale,
@@ -253,7 +282,7 @@ def run_one(spec: RunSpec) -> dict:
     with interrupt.deferred():          # a signal stops the run at its next step; the result is kept
         try:
             res = simulate(plant, controller, duration=spec.stop_at, label=spec.label, progress=spec.progress,
-                           engine=spec.engine, linear_model=engine)
+                           engine=spec.engine, linear_model=engine, plant_changes=changes, faults=faults)
             message = None
         except SimulationError as exc:
             res, message = exc.partial, str(exc)

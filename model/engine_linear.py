@@ -32,13 +32,15 @@ from __future__ import annotations
 
 import hashlib
 import time as wall
+from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
 from .blas import one_thread
 from .jit import kernel
 from .linear import LinearPlant
-from .state_space import ModalSystem, Outputs
+from .state_space import ModalSystem, Outputs, diagonal_recursion
 from .engine_block import MAX_BLOCK, BlockPlant, BlockSignals
 from .step_logic import StepLogic, second_moment
 
@@ -120,12 +122,15 @@ class LinearEngine:
             self._hub_cache = (key, *self.sys.trajectory([(self.hub, hub)]))
         return self._hub_cache[1], self._hub_cache[2]
 
-    def _loop(self, logic: StepLogic, t: np.ndarray, hub: np.ndarray, z_hub, r_hub):
+    def _loop(self, logic: StepLogic, t: np.ndarray, hub: np.ndarray, z_hub, r_hub, start: "Start | None" = None):
         """Step the actuator-driven part with the controller: (forces U (T, 4), last step index reached).
         The loop keeps the modal states only where it needs them (not inside the blocks): the run's
         trajectory is made from the forces after it (:meth:`run`)."""
         n_steps = len(t) - 1
+        final = start is None or start.final
         U = np.zeros((len(t), self.lp.B_act.shape[1]))
+        if start is not None:
+            U[0] = start.u0
         if logic.controller is None:
             return U, n_steps
         n_hub, n_ch = self.lp.B_hub.shape[1], len(logic.channels)
@@ -145,6 +150,7 @@ class LinearEngine:
         # actuator forces are internal (equal and opposite at the bob): they move no rigid-body mode
         rigid = np.abs(gr1).max(initial=0.0) > 1e-6 * np.abs(gz1).max(initial=1e-300)
         V = np.zeros((len(t), m2 + U.shape[1]))
+        V[:, m2:] = U
         Z, U = V[:, :m2].view(complex), V[:, m2:]
         X = np.zeros((len(t), 2 * self.sys.r))
         logic.schedule(t)
@@ -172,16 +178,19 @@ class LinearEngine:
             F = logic.block_forces(commands)
             S, z_end, x_end = blocks.signals(Z[k], X[k] if rigid else None, U[k], F)
             S += e_hub[k:k + P + 1]              # the channels before each step, and after the last
+            S[:, :n_ch] = logic.measured(k, S[:, :n_ch])
             taken = logic.take_block(F, S[:P, :n_ch], S[:P, n_ch:])
             if taken < 0:                        # the amplifier's limits act: the same steps one by one
                 for j in range(P):
                     S[j] = signals_at(k + j)
+                    S[j, :n_ch] = logic.measured(k + j, S[j, :n_ch])
                     f = logic.take_planned(j, S[j, :n_ch], S[j, n_ch:])
                     if f is None:
                         logic.end_block(S[:j, :n_ch], j)
                         return j, False
                     step(k + j, f)
                 S[P] = signals_at(k + P)
+                S[P, :n_ch] = logic.measured(k + P, S[P, :n_ch])
                 taken = P
             else:
                 U[k + 1:k + taken + 1] = F[:taken]
@@ -189,7 +198,8 @@ class LinearEngine:
                     Z[k + P] = z_end
                     if rigid:
                         X[k + P] = x_end
-            return taken, logic.end_block(S[:P + 1 if taken == P else taken, :n_ch], taken) and taken == P
+            ahead = taken == P and (final or k + P < n_steps)    # the next step's signals: this plant's
+            return taken, logic.end_block(S[:P + 1 if ahead else taken, :n_ch], taken) and taken == P
 
         k = 0
         while k < n_steps:
@@ -223,22 +233,32 @@ class LinearEngine:
             k += 1
         if k < n_steps:
             return U[:k + 1], k
-        signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
-        logic.last_signals(float(t[n_steps]), signals[:n_ch])
+        if final:
+            signals = e_hub[n_steps] + yc @ V[n_steps] + (yr @ X[n_steps] if rigid else 0.0)
+            logic.last_signals(float(t[n_steps]), signals[:n_ch])
         return U, n_steps
 
-    def run(self, logic: StepLogic, duration: float) -> dict:
-        """The run of ``duration`` [s]: the result's arrays, ``meta`` (hold, warnings) and ``wall_time_s``."""
-        start = wall.perf_counter()
-        n_steps = int(round(duration / self.h))
-        t = np.arange(n_steps + 1) * self.h
+    def run(self, logic: StepLogic, duration: float, start: "Start | None" = None) -> dict:
+        """The run of ``duration`` [s] (from ``start``, a :class:`Start`, to ``duration``; from rest at 0
+        without one): the result's arrays, ``meta`` (hold, warnings) and ``wall_time_s``."""
+        wall0 = wall.perf_counter()
+        first = 0 if start is None else start.first
+        n_steps = int(round(duration / self.h)) - first
+        t = (first + np.arange(n_steps + 1)) * self.h
         hub = logic.hub_load(t).reshape(-1, 6)
+        if start is not None and start.loads is not None:
+            hub = np.hstack([hub, start.loads(t)])
         z_hub, r_hub = self.hub_response(hub)
+        if start is not None:                  # the free response from the state at the start (superposition)
+            z_free, r_free = self.free_response(start.z0, start.x0, len(t))
+            z_hub, r_hub = z_hub + z_free, r_hub + r_free
         with one_thread():                     # thousands of small products: a second BLAS thread only waits
-            U, reached = self._loop(logic, t, hub, z_hub, r_hub)
+            U, reached = self._loop(logic, t, hub, z_hub, r_hub, start)
         t, hub = t[:reached + 1], hub[:reached + 1]
         if U.any():      # the trajectory under both loads (in one recursion, from the forces), else the hub load's
             z, x_r = self.sys.trajectory([(self.hub, hub), (self.act, U)])
+            if start is not None:
+                z, x_r = z + z_free[:reached + 1], x_r + r_free[:reached + 1]
         else:
             z, x_r = z_hub[:reached + 1], r_hub[:reached + 1]
         u = np.hstack([hub, U])
@@ -257,8 +277,45 @@ class LinearEngine:
         return {"time": t, "sensor_names": list(self.lp.sensor_names),
                 "sensor_acc": out["sensor_acc"].reshape(len(t), -1, 3), "strut_force": out["strut_force"],
                 "actuator_velocity": out["actuator_velocity"], "stroke": out["stroke"], "q": out["q"],
-                "qdd_second_moment": second_moment(qdd), "meta": meta,
-                "wall_time_s": wall.perf_counter() - start}
+                "qdd_second_moment": second_moment(qdd), "meta": meta, "forces": U, "z": z, "x_r": x_r,
+                "wall_time_s": wall.perf_counter() - wall0}
+
+    def free_response(self, z0: np.ndarray, x0: np.ndarray, T: int) -> tuple[np.ndarray, np.ndarray]:
+        """(Z (T, m), X_r (T, 2 r)) of the unforced system from the modal state (z0, x0) at the first row."""
+        z = np.zeros((T, self.sys.m), dtype=complex)
+        z[0] = z0
+        diagonal_recursion(np.ascontiguousarray(self.sys.Ez, dtype=complex), z)
+        x = np.zeros((T, 2 * self.sys.r))
+        x[0] = x0
+        return z, self.sys._rigid_trajectory(x)
+
+    def physical_state(self, z: np.ndarray, x_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q̇) (n,) of the modal state (z (m,), x_r (2 r,)) about the equilibrium."""
+        r = self.sys.r
+        return ((self.sys._w_top @ z).real + self.sys.phi_r @ x_r[:r],
+                (self.sys._w_bot @ z).real + self.sys.phi_r @ x_r[r:])
+
+    def modal_state(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(z (m,), x_r (2 r,)) of this plant's modes for the physical state (q, q̇): the modes are
+        M-orthonormal (η = Φᵀ M q) and z = left eigenvectors of the first-order elastic block x_e."""
+        s, M = self.sys, 0.5 * (self.lp.M + self.lp.M.T)
+        mq, mqd = M @ q, M @ qd
+        x_r = np.concatenate([s.phi_r.T @ mq, s.phi_r.T @ mqd])
+        return s.left_top @ (s.phi_e.T @ mq) + s._left @ (s.phi_e.T @ mqd), x_r
+
+
+@dataclass(frozen=True)
+class Start:
+    """A run's part that starts at the time index ``first`` from the modal state (z0, x0) of its plant,
+    with the actuator force ``u0`` (4,) held there; ``loads``: t (T,) -> (T, k) the values of the extra
+    input columns of its plant's B_hub (beyond the six hub loads), or None; ``final``: the run's last
+    part (it logs the last signals)."""
+    first: int
+    z0: np.ndarray
+    x0: np.ndarray
+    u0: np.ndarray
+    loads: Callable | None = None
+    final: bool = True
 
 
 @kernel("void(c16[::1], c16[:, ::1], c16[:, ::1], c16[::1], f8[::1], f8[::1], c16[::1])")

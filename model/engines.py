@@ -48,7 +48,7 @@ def _linear():
 ENGINES: dict[str, EngineInfo] = {e.name: e for e in (
     EngineInfo("exudyn", "the multibody model", _exudyn, "multibody", stops=True),
     EngineInfo("linear", "the same plant linearised and stepped exactly (fast; small motion only)", _linear,
-               "linear", placed_sensors=True, perturbed_plants=True),
+               "linear", placed_sensors=True, supports_plant_change=True, perturbed_plants=True),
 )}
 
 

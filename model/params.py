@@ -19,6 +19,7 @@ from .params_base import (ParameterError, apply_layers, flag, from_table, intege
 PLANT_FILES = ("fuselage.toml", "suspension.toml", "flight.toml", "loads.toml", "actuator.toml", "solver.toml")
 CONTROL_FILE = "control.toml"   # the controllers' tables: an override file's are read by the controllers' loader
 LOAD_FACTOR_RANGE = (0.0, 4.0)
+RUN_TABLES = ("faults", "events", "noise")   # a run's faults, events and noise: model/faults.py reads them
 PRESETS = ("default", "coarse")
 
 
@@ -210,7 +211,7 @@ def load_scenario(preset: str = "default", overrides: Path | str | None = None,
         raise ParameterError(f"preset {preset!r} is not one of {list(PRESETS)}")
     table, origin = _plant_table(data)
     layers = preset_files(preset, data) + ([Path(overrides)] if overrides else [])
-    table, origin = apply_layers(table, origin, layers, skip=control_tables(data))
+    table, origin = apply_layers(table, origin, layers, skip=control_tables(data) + RUN_TABLES)
     _profile_duration_default(table, layers)
     if load_factor is not None:
         table = merge(table, {"flight": {"load_factor": load_factor}})

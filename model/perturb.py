@@ -126,22 +126,11 @@ class Sensitivities:
 def sensitivities(plant) -> Sensitivities:
     """The sensitivities of ``plant`` about its equilibrium (set first: after a run the plant's state is
     that run's last one)."""
-    from .equilibrium import at_rest
-    from .linear import rigid_point_rows, rotation_rate_map
+    from .linear import rigid_point_rows
     from .static_solve import linearized_system
     mbs, exu = plant.mbs, plant.exu
-    if plant.equilibrium is not None:
-        at_rest(mbs, exu, plant.equilibrium.q0)
+    frame = fuselage_frame(plant)
     cur = exu.ConfigurationType.Current
-    frame = mbs.GetNodeODE2Index(plant.fuselage.node_rigid)
-    modal = mbs.GetNodeODE2Index(plant.fuselage.node_modal)
-    m = plant.fuselage.n_modes
-    idx = np.r_[frame:frame + 6, modal:modal + m]
-    a = np.asarray(mbs.GetNodeOutput(plant.fuselage.node_rigid, exu.OutputVariableType.RotationMatrix,
-                                     configuration=cur)).reshape(3, 3)
-    g = rotation_rate_map(mbs, exu, plant.fuselage.node_rigid)
-    s = np.eye(6 + m)
-    s[:3, :3], s[3:6, 3:6] = a.T, a.T @ g
     bob = {}
     for u in plant.units:
         j = rigid_point_rows(mbs, exu, u.node, u.geometry.bob)
@@ -173,7 +162,28 @@ def sensitivities(plant) -> Sensitivities:
                     mbs.SetObjectParameter(obj, "damping", d6)
                     mbs.SetObjectParameter(obj, "offset", off)
             springs[(u.name, name)] = (k1 - k0, d1 - d0)
-    return Sensitivities(idx, s, plant.scenario.fuselage.damping_ratio, bob, springs, plant.scenario.sarib.bob_mass)
+    return dataclasses.replace(frame, bob=bob, springs=springs)
+
+
+def fuselage_frame(plant) -> Sensitivities:
+    """The fuselage's part of :func:`sensitivities` (what a zone change needs: ``fus_index``, ``S``,
+    ``damping_ratio``; no unit's), about the plant's equilibrium (set here)."""
+    from .equilibrium import at_rest
+    from .linear import rotation_rate_map
+    mbs, exu = plant.mbs, plant.exu
+    if plant.equilibrium is not None:
+        at_rest(mbs, exu, plant.equilibrium.q0)
+    cur = exu.ConfigurationType.Current
+    frame = mbs.GetNodeODE2Index(plant.fuselage.node_rigid)
+    modal = mbs.GetNodeODE2Index(plant.fuselage.node_modal)
+    m = plant.fuselage.n_modes
+    idx = np.r_[frame:frame + 6, modal:modal + m]
+    a = np.asarray(mbs.GetNodeOutput(plant.fuselage.node_rigid, exu.OutputVariableType.RotationMatrix,
+                                     configuration=cur)).reshape(3, 3)
+    g = rotation_rate_map(mbs, exu, plant.fuselage.node_rigid)
+    s = np.eye(6 + m)
+    s[:3, :3], s[3:6, 3:6] = a.T, a.T @ g
+    return Sensitivities(idx, s, plant.scenario.fuselage.damping_ratio, {}, {}, plant.scenario.sarib.bob_mass)
 
 
 def perturbed_plant(lp, sens: Sensitivities, zm: dict, sample: dict):

@@ -10,6 +10,7 @@ from .actuator import CurrentAmplifier
 from .channels import parse_channel
 from .engine_interface import PlantChange
 from .engines import engine_info
+from .faults import CoilFaults, Measurement, acting
 from .loads import RotorLoad
 from .plant_facts import plant_facts  # noqa: F401 (re-exported)
 from .run_meta import plant_view, run_meta  # noqa: F401 (re-exported)
@@ -20,7 +21,7 @@ from .travel import installed_travel, run_statistics
 
 def simulate(plant, controller: Controller | None = None, duration: float | None = None,
              label: str = "passive", progress: bool | str | None = None, engine: str = "exudyn",
-             linear_model=None, plant_changes: Sequence[PlantChange] = ()):
+             linear_model=None, plant_changes: Sequence[PlantChange] = (), faults=None):
     """Run the plant until ``duration`` [s] (default: the load case's duration; at most that: stopping
     early does not change the load case) with ``controller`` (None: passive).
 
@@ -34,6 +35,9 @@ def simulate(plant, controller: Controller | None = None, duration: float | None
     or None (``solver.progress``).
     ``plant_changes``: the plant from a time on (:class:`~davi.model.engines.PlantChange`), for an
     engine that ``supports_plant_change``.
+    ``faults``: the run's measurement noise, faults and events (:class:`~davi.model.faults.RunFaults`;
+    None: exact readings, no fault); the events' plants come as ``plant_changes``. ``meta["faults"]``
+    and ``meta["events"]`` record those that acted.
 
     Raises :class:`SimulationError` (with the partial result) when the engine fails, the controller
     raises, or an accelerometer becomes non-finite or exceeds ``ACC_LIMIT``.
@@ -53,8 +57,16 @@ def simulate(plant, controller: Controller | None = None, duration: float | None
         parse_channel(ch, sensors)
     bar = Progress(label, duration, sc.solver.progress if progress is None else progress)
     amplifier = CurrentAmplifier(sc.actuator, sc.solver.step_size, len(unit_names)) if controller is not None else None
-    logic = StepLogic(RotorLoad(sc.rotor_load), controller, len(unit_names), sc.solver.step_size, bar, amplifier)
+    measurement = coils = None
+    if faults is not None and controller is not None:
+        measurement = Measurement(faults, channels, sc.solver.step_size, sensors)
+        coils = CoilFaults(faults, unit_names, sc.solver.step_size) if any(f.kind == "actuator" for f in faults.faults) \
+            else None
+    logic = StepLogic(RotorLoad(sc.rotor_load), controller, len(unit_names), sc.solver.step_size, bar, amplifier,
+                      measurement, coils)
     out = info.load()(linear_model).run(plant, logic, duration, label, plant_changes)
+    if faults is not None:
+        out["meta"].update(acting(faults, measurement, coils, duration, out["meta"].pop("plant_changes", [])))
     stats = run_statistics(unit_names, out.pop("travel"), installed, amplifier, engine, info.stops)
     out["meta"]["warnings"] = out["meta"].get("warnings", []) + stats.pop("warnings")
     out["meta"].update(stats)

@@ -160,7 +160,7 @@ class ModalSystem:
                                 log=lambda m: print(m, file=sys.stderr, flush=True))
         return cls.from_arrays(arrays)
 
-    _ARRAYS = ("phi_r", "A_r", "Phi_r", "lam", "Ez", "_w_top", "_w_bot", "_left", "phi_e", "minv")
+    _ARRAYS = ("phi_r", "A_r", "Phi_r", "lam", "Ez", "_w_top", "_w_bot", "_left", "left_top", "phi_e", "minv")
     _SCALARS = ("h", "n", "m", "r", "coupling", "rigid_residual_hz", "free")
 
     def arrays(self) -> dict:
@@ -219,6 +219,7 @@ class ModalSystem:
         self._w_top = phi_e @ (vec[:ne, keep] * weight)        # q_e = Re(w_top z)
         self._w_bot = phi_e @ (vec[ne:, keep] * weight)        # q̇_e
         self._left = left[keep][:, ne:]                        # z' = lam z + left_bot phi_eᵀ B u
+        self.left_top = left[keep][:, :ne]                     # z = left_top eta_e + left_bot eta_e'
         self.phi_e = phi_e
         self.minv = phi @ phi.T                                # M⁻¹ (mass-normalised modes)
         self.m, self.r = len(self.lam), r

@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
-import time as wall
 from typing import Callable, Protocol, Sequence
 
 import numpy as np
 
 from . import interrupt
 from .actuator import coil_signals
+from .progress import Progress  # noqa: F401 (the run's progress bar, re-exported)
 from .results import SimulationResult
 
 ACC_LIMIT = 1.0e4      # m/s², an accelerometer beyond this means the run diverged
@@ -95,39 +94,15 @@ class SimulationError(RuntimeError):
         self.partial = partial
 
 
-class Progress:
-    """Progress on stderr: a bar redrawn twice a second on a terminal, a line per 10 % otherwise."""
-
-    def __init__(self, label: str, t_end: float, enabled: bool | str):
-        self.label, self.t_end, self.enabled = label, t_end, bool(enabled) and t_end > 0
-        self.start = self.last = wall.monotonic()
-        self.tty = sys.stderr.isatty() and enabled != "lines"
-        self.next_tenth = 1
-        self.next_check = 0.0
-
-    def update(self, t: float, force: bool = False):
-        if not self.enabled or (t < self.next_check and not force):
-            return
-        self.next_check = t + 0.01 * self.t_end          # the clock is read at most 100 times a run
-        now = wall.monotonic()
-        frac = min(max(t / self.t_end, 0.0), 1.0)
-        if self.tty and (now - self.last >= 0.5 or force):
-            self.last = now
-            sys.stderr.write(f"\r{self.label} [{'#' * int(30 * frac):<30}] t = {t:6.2f}/{self.t_end:.2f} s"
-                             f"  wall {now - self.start:6.1f} s" + ("\n" if force else ""))
-        elif not self.tty and (frac * 10 >= self.next_tenth or (force and frac * 10 > self.next_tenth - 1)):
-            self.next_tenth = int(frac * 10) + 1
-            sys.stderr.write(f"{self.label}: t = {t:.2f}/{self.t_end:.2f} s, wall {now - self.start:.1f} s\n")
-        sys.stderr.flush()
-
-
 class StepLogic:
     """Hub load, controller call and checks, logs and progress of one run (see the module docstring)."""
 
     def __init__(self, load, controller: Controller | None, n_actuators: int, step_size: float,
-                 progress: Progress, amplifier=None):
+                 progress: Progress, amplifier=None, measurement=None, coil_faults=None):
         self.load, self.controller, self.h = load, controller, step_size
         self.amplifier = amplifier            # actuator.CurrentAmplifier: commanded -> delivered forces (None: exact)
+        self.measurement = measurement        # faults.Measurement: noise and sensor faults of the readings (None: exact)
+        self.coil_faults = coil_faults        # faults.CoilFaults: coils that deliver no force (None: none)
         self.commands: list[np.ndarray] = []  # the controller's commanded forces (``forces`` are delivered)
         self.voltages: list[np.ndarray] = []  # the amplifier's coil voltage over each step
         self.channels = list(controller.channels) if controller is not None else []
@@ -153,6 +128,23 @@ class StepLogic:
         :meth:`control_at`; the same numbers as :meth:`control` evaluates step by step."""
         self._grid = (np.asarray(t, dtype=float).tolist(), np.asarray(self.load.phase_rad(t), dtype=float).tolist(),
                       np.asarray(self.load.frequency_hz(t), dtype=float).tolist())
+        self._index0 = self.index(t[0])
+
+    def index(self, t: float) -> int:
+        """The time index of t (t / h): the noise's and the faults' clock, whatever the engine's path."""
+        return int(round(t / self.h))
+
+    @property
+    def exact_paths(self) -> bool:
+        """Whether the readings are the true channels and every coil works (a controller's own compiled
+        loop, :meth:`stretch`, may then take the steps)."""
+        return (self.measurement is None or not self.measurement.active) and self.coil_faults is None
+
+    def measured(self, k: int, signals: np.ndarray) -> np.ndarray:
+        """The readings of the true ``signals`` (P, E) of the grid times k, k + 1, .. (or (E,) of k)."""
+        if self.measurement is None:
+            return signals
+        return self.measurement.read(self._index0 + k, signals)
 
     def control_at(self, k: int, signals: np.ndarray, velocity: np.ndarray | None = None) -> np.ndarray | None:
         """:meth:`control` for the step ending at the k-th time of :meth:`schedule`'s grid."""
@@ -167,6 +159,8 @@ class StepLogic:
         self.bar.update(t)
         if self.controller is None:
             return None
+        if self.measurement is not None:
+            signals = self.measurement.read(self.index(t) - 1, signals)
         if not self._read(t - self.h, signals):
             return None
         try:
@@ -200,6 +194,8 @@ class StepLogic:
             self.commands.append(forces)
             forces = self.amplifier.step(forces, velocity)
             self.voltages.append(self.amplifier.voltage)
+        if self.coil_faults is not None:
+            forces = self.coil_faults.apply(self.index(t), forces)
         self.force_t.append(t)
         self.forces.append(forces)
         return forces
@@ -230,10 +226,13 @@ class StepLogic:
 
     def block_forces(self, commands: np.ndarray) -> np.ndarray:
         """(P, n) delivered forces of a planned block if the amplifier's limits do not act in it."""
-        if self.amplifier is None:
-            return commands
-        self._currents = self.amplifier.unlimited(commands)
-        return self.amplifier.p.force_constant * self._currents
+        forces = commands
+        if self.amplifier is not None:
+            self._currents = self.amplifier.unlimited(commands)
+            forces = self.amplifier.p.force_constant * self._currents
+        if self.coil_faults is not None:
+            forces = self.coil_faults.apply(self._index0 + self._block[0], forces)
+        return forces
 
     def take_block(self, forces: np.ndarray, signals: np.ndarray, velocity: np.ndarray) -> int:
         """The planned block of :meth:`plan` with the ``forces`` of :meth:`block_forces`, its ``signals``
@@ -275,8 +274,9 @@ class StepLogic:
         """The steps ending at the grid times k, k + 1, .. (at most ``limit``) that the controller's
         ``runner`` takes on its own (its compiled loop over several blocks, model.engine_block.BlockPlant):
         the :class:`~davi.model.engine_block.Stretch` taken, logged and the amplifier advanced, or None
-        (none taken: :meth:`plan` goes on). After a Stretch whose ``failure`` says why, :attr:`stop` does."""
-        if interrupt.requested() is not None:
+        (none taken: :meth:`plan` goes on; always with noise or faults: the loop reads the true channels).
+        After a Stretch whose ``failure`` says why, :attr:`stop` does."""
+        if interrupt.requested() is not None or not self.exact_paths:
             return None
         self.bar.update(self._grid[0][k])
         out = runner(k, limit, self._grid)
@@ -292,7 +292,8 @@ class StepLogic:
 
     def take_planned(self, j: int, signals: np.ndarray, velocity: np.ndarray | None) -> np.ndarray | None:
         """Step j of the planned block taken alone (the amplifier's limits act in the block): as
-        :meth:`control_at` with the planned command; None: stop (:attr:`stop` says why)."""
+        :meth:`control_at` with the planned command and the ``signals`` as read (:meth:`measured`);
+        None: stop (:attr:`stop` says why)."""
         k, commands = self._block
         t = self._grid[0][k + j]
         if not self._read(t - self.h, signals):
@@ -328,7 +329,7 @@ class StepLogic:
         """The channels at the end of the run (read by no controller step), so the log covers every time."""
         if self.controller is not None and not self.stop:
             self.signal_t.append(t)
-            self.signals.append(signals)
+            self.signals.append(signals if self.measurement is None else self.measurement.read(self.index(t), signals))
 
     def force_history(self, t: np.ndarray) -> np.ndarray:
         """(T, 4) delivered forces on the result's time grid (0 before the first)."""
