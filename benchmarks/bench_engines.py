@@ -2,6 +2,7 @@
 
     python benchmarks/bench_engines.py study [--preset default] [--engines linear,exudyn] [--jobs 2]
     python benchmarks/bench_engines.py realtime [--preset default] [--controller 6] [--duration 10] [--control FILE]
+        [--params FILE]
 
 ``study`` runs ``davi-simulate study`` as a subprocess per engine (and per --jobs value, e.g.
 ``--jobs 1,2``) and times the whole command, wall and CPU time (the command and every process it
@@ -132,7 +133,7 @@ def _best_of(repeats: int, run) -> tuple[list[float], list[float], object]:
 
 
 def bench_realtime(preset: str, controller: str, duration: float, repeats: int, out: Path,
-                   control_file: str | None = None) -> dict:
+                   control_file: str | None = None, params: str | None = None) -> dict:
     """One controlled run of ``duration`` on the linear engine, plant and engine built beforehand: its
     wall and CPU time (best of ``repeats``), next to the same run passive (the engine's bulk work)
     and with a controller that commands nothing (the loop without a control law); then
@@ -141,16 +142,20 @@ def bench_realtime(preset: str, controller: str, duration: float, repeats: int, 
     from davi.control.runs import RunSpec, make_controller, plant_for, scenario_for
     from davi.model.simulate import simulate
     spec = RunSpec("bench", controller, str(out / "bench.npz"), preset, case="sweep", duration=duration,
-                   progress=False, engine="linear", control_file=control_file)
+                   progress=False, engine="linear", control_file=control_file, params=params)
     scenario = scenario_for(spec)
     t0 = time.perf_counter()
     plant, lp, engine = plant_for(spec, scenario)
     setup = time.perf_counter() - t0
-    control = load_control(control_file)
+    control = load_control(control_file, params)
+
+    from davi.control.runs import run_faults
+    from davi.model.run_meta import plant_view
+    faults = run_faults(spec, scenario, plant_view(plant)[0])      # the default measurement noise
 
     def run(ctrl):
         return lambda: simulate(plant, ctrl() if ctrl else None, label="bench", progress=False, engine="linear",
-                                linear_model=engine)
+                                linear_model=engine, faults=faults)
 
     walls, cpus, res = _best_of(repeats, run(lambda: make_controller(lp, scenario, control, controller)))
     channels = make_controller(lp, scenario, control, controller).channels
@@ -158,7 +163,8 @@ def bench_realtime(preset: str, controller: str, duration: float, repeats: int, 
              "zero controller": _best_of(repeats, run(lambda: _ZeroController(channels)))}
     t0 = time.perf_counter()
     cmd = [_cli(), "run", "--preset", preset, "--engine", "linear", "--controller", controller, "--case", "sweep",
-           "--out", str(out / "run")] + (["--control", control_file] if control_file else [])
+           "--out", str(out / "run")] + (["--control", control_file] if control_file else []) \
+        + (["--params", params] if params else [])
     proc = subprocess.run(cmd, capture_output=True, text=True)
     command = time.perf_counter() - t0
     if proc.returncode != 0:
@@ -194,6 +200,7 @@ def main(argv=None) -> int:
     rt.add_argument("--duration", type=float, default=10.0)
     rt.add_argument("--repeats", type=int, default=3)
     rt.add_argument("--control", help="control TOML (default data/control.toml), e.g. to pick [fxlms] algorithm")
+    rt.add_argument("--params", help="plant TOML of the run, e.g. [noise] without noise or [[faults]]")
     for p in (st, rt):
         p.add_argument("--out", default="results/bench_engines")
         p.add_argument("--json", help="write the numbers here")
@@ -205,7 +212,7 @@ def main(argv=None) -> int:
         print_study(rows)
         result = {"study": rows}
     else:
-        result = {"realtime": bench_realtime(a.preset, a.controller, a.duration, a.repeats, out, a.control)}
+        result = {"realtime": bench_realtime(a.preset, a.controller, a.duration, a.repeats, out, a.control, a.params)}
     if a.json:
         Path(a.json).write_text(json.dumps(result, indent=1))
     return 0

@@ -60,12 +60,13 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
     lp = perturb.perturbed_plant(c["lp"], c["sens"], c["zm"], draw)
     engine = LinearEngine(lp, c["scenario"].solver.step_size, LinearEngine.rotations(c["plant"]))
     zones = {"global": zone_points(c["control"].zones, list(c["lp"].sensor_names))["global"]}
+    faults, changes = sample_faults(c, params, lp, sample)
 
     def run(cid):
         ctrl = None if cid is None else make_controller(c["lp"], c["scenario"], c["control"], cid)   # nominal Ŝ
         try:
             res = simulate(c["plant"], ctrl, duration=c["stop_at"], label=f"sample {sample}", progress=False,
-                           engine="linear", linear_model=engine)
+                           engine="linear", linear_model=engine, plant_changes=changes, faults=faults)
         except SimulationError as exc:
             res = exc.partial
         return res, ctrl
@@ -83,6 +84,21 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
             "path": sample_path_figures(c, lp, cid, ctrl, passive)}
     out["wall_time_s"] = time.perf_counter() - t0
     return out
+
+
+def sample_faults(c: dict, params, lp, sample: int) -> tuple:
+    """(model.faults.RunFaults, plant changes) of a sample: the noise (seeded with the sample), faults
+    and events of the preset's and ``params`` files; a mass event changes the sample's own plant ``lp``."""
+    from davi.model.engines import PlantChange
+    from davi.model.faults import load_faults
+    from davi.model.mass_event import event_plants
+    from davi.model.params_base import preset_files
+    from davi.model.paths import data_dir
+    sc = c["scenario"]
+    layers = preset_files(sc.preset, data_dir()) + ([params] if params else [])
+    duration = c["stop_at"] if c["stop_at"] is not None else sc.rotor_load.duration
+    faults = load_faults(layers, duration, list(lp.sensor_names), sc.fuselage, run_seed=max(sample, 0) + 1)
+    return faults, [PlantChange(t, p) for t, p in event_plants(lp, c["sens"], c["zm"], faults.events)]
 
 
 def path_rates(c: dict, lp, cid: str, ctrl, freq) -> dict:

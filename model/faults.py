@@ -243,7 +243,8 @@ class Measurement:
     def __init__(self, run: RunFaults, channels, h: float, sensor_names):
         from .channels import parse_channel
         self.channels = list(channels)
-        kinds = [parse_channel(c, sensor_names)[0] for c in self.channels]
+        parsed = [parse_channel(c, sensor_names) for c in self.channels]
+        kinds = [p[0] for p in parsed]
         self.rms = np.array([run.noise.strut_force_rms_n if k == "strut" else run.noise.accelerometer_rms_m_s2
                              for k in kinds])
         seed = (run.noise.seed, run.run_seed)
@@ -252,9 +253,9 @@ class Measurement:
         self.extra: list[tuple[int, int, float, WhiteNoise]] = []
         self.acting: list = []                            # the faults that act on a read channel
         for n, f in enumerate(run.faults):
-            if f.kind != "sensor" or f.target not in self.channels:
+            if f.kind != "sensor" or parse_channel(f.target, sensor_names) not in parsed:   # "fitting_FR" is "fitting_FR:z"
                 continue
-            c, first = self.channels.index(f.target), int(np.ceil(f.at_s / h - 1e-9))
+            c, first = parsed.index(parse_channel(f.target, sensor_names)), int(np.ceil(f.at_s / h - 1e-9))
             self.acting.append(f)
             if f.mode == "dead":
                 self.dead.append((c, first))

@@ -136,8 +136,7 @@ class StepLogic:
 
     @property
     def exact_paths(self) -> bool:
-        """Whether the readings are the true channels and every coil works (a controller's own compiled
-        loop, :meth:`stretch`, may then take the steps)."""
+        """The readings are the true channels and every coil works: a compiled loop (:meth:`stretch`) may run."""
         return (self.measurement is None or not self.measurement.active) and self.coil_faults is None
 
     def measured(self, k: int, signals: np.ndarray) -> np.ndarray:

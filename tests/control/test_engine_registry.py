@@ -49,4 +49,4 @@ def test_capabilities_come_from_the_registry(tmp_path, counting_engine):
         check_placed_engine(placed, "3", "counting")
     with pytest.raises(ParameterError, match=r"unknown engine 'nope': choose one of exudyn, linear, counting"):
         engines.check_engine("nope")
-    assert not any(e.supports_plant_change for e in engines.ENGINES.values())    # the hook is declared, unused yet
+    assert engines.ENGINES["linear"].supports_plant_change and not engines.ENGINES["exudyn"].supports_plant_change
