@@ -287,13 +287,13 @@ class LinearEngine:
         diagonal_recursion(np.ascontiguousarray(self.sys.Ez, dtype=complex), z)
         x = np.zeros((T, 2 * self.sys.r))
         x[0] = x0
-        return z, self.sys._rigid_trajectory(x)
+        return z, self.sys.rigid_trajectory(x)
 
     def physical_state(self, z: np.ndarray, x_r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(q, q̇) (n,) of the modal state (z (m,), x_r (2 r,)) about the equilibrium."""
         r = self.sys.r
-        return ((self.sys._w_top @ z).real + self.sys.phi_r @ x_r[:r],
-                (self.sys._w_bot @ z).real + self.sys.phi_r @ x_r[r:])
+        return ((self.sys.w_top @ z).real + self.sys.phi_r @ x_r[:r],
+                (self.sys.w_bot @ z).real + self.sys.phi_r @ x_r[r:])
 
     def modal_state(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(z (m,), x_r (2 r,)) of this plant's modes for the physical state (q, q̇): the modes are
@@ -301,7 +301,7 @@ class LinearEngine:
         s, M = self.sys, 0.5 * (self.lp.M + self.lp.M.T)
         mq, mqd = M @ q, M @ qd
         x_r = np.concatenate([s.phi_r.T @ mq, s.phi_r.T @ mqd])
-        return s.left_top @ (s.phi_e.T @ mq) + s._left @ (s.phi_e.T @ mqd), x_r
+        return s.left_top @ (s.phi_e.T @ mq) + s.left_bot @ (s.phi_e.T @ mqd), x_r
 
 
 @dataclass(frozen=True)

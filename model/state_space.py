@@ -120,7 +120,7 @@ class ModalSystem:
                                 log=lambda m: print(m, file=sys.stderr, flush=True))
         return cls.from_arrays(arrays)
 
-    _ARRAYS = ("phi_r", "A_r", "Phi_r", "lam", "Ez", "_w_top", "_w_bot", "_left", "left_top", "phi_e", "minv")
+    _ARRAYS = ("phi_r", "A_r", "Phi_r", "lam", "Ez", "w_top", "w_bot", "left_bot", "left_top", "phi_e", "minv")
     _SCALARS = ("h", "n", "m", "r", "coupling", "rigid_residual_hz", "free")
 
     def arrays(self) -> dict:
@@ -176,9 +176,9 @@ class ModalSystem:
         weight = np.where(real, 1.0, 2.0)[keep]
         self.lam = np.where(real, lam.real, lam)[keep]
         self.Ez = np.exp(self.lam * h)
-        self._w_top = phi_e @ (vec[:ne, keep] * weight)        # q_e = Re(w_top z)
-        self._w_bot = phi_e @ (vec[ne:, keep] * weight)        # q̇_e
-        self._left = left[keep][:, ne:]                        # z' = lam z + left_bot phi_eᵀ B u
+        self.w_top = phi_e @ (vec[:ne, keep] * weight)        # q_e = Re(w_top z)
+        self.w_bot = phi_e @ (vec[ne:, keep] * weight)        # q̇_e
+        self.left_bot = left[keep][:, ne:]                        # z' = lam z + left_bot phi_eᵀ B u
         self.left_top = left[keep][:, :ne]                     # z = left_top eta_e + left_bot eta_e'
         self.phi_e = phi_e
         self.minv = phi @ phi.T                                # M⁻¹ (mass-normalised modes)
@@ -195,7 +195,7 @@ class ModalSystem:
         return d
 
     def _discrete(self, B: np.ndarray, hold: str) -> Discrete:
-        bz = self._left @ (self.phi_e.T @ B)                   # (m, n_u)
+        bz = self.left_bot @ (self.phi_e.T @ B)                   # (m, n_u)
         p1, p2 = phi_functions(self.lam * self.h)
         br = np.vstack([np.zeros((self.r, B.shape[1])), self.phi_r.T @ B])
         _, gr0, gr1 = discretize(self.A_r, br, self.h, hold)
@@ -213,13 +213,13 @@ class ModalSystem:
         yr = np.zeros((p, 2 * r))
         yu = np.zeros((p, 0 if B is None else B.shape[1]))
         if Cq is not None:
-            yz += Cq @ self._w_top
+            yz += Cq @ self.w_top
             yr[:, :r] += Cq @ self.phi_r
         if Cv is not None:
-            yz += Cv @ self._w_bot
+            yz += Cv @ self.w_bot
             yr[:, r:] += Cv @ self.phi_r
         if Ca is not None:
-            yz += (Ca @ self._w_bot) * self.lam
+            yz += (Ca @ self.w_bot) * self.lam
             yr += (Ca @ self.phi_r) @ self.A_r[r:]
             if B is not None:
                 yu = Ca @ (self.minv @ B)
@@ -241,9 +241,9 @@ class ModalSystem:
                 else:
                     f[1:] += uu @ g
         diagonal_recursion(np.ascontiguousarray(self.Ez, dtype=complex), force)   # z_k = Ez z_{k-1} + force_k
-        return force, self._rigid_trajectory(force_r)
+        return force, self.rigid_trajectory(force_r)
 
-    def _rigid_trajectory(self, force_r: np.ndarray) -> np.ndarray:
+    def rigid_trajectory(self, force_r: np.ndarray) -> np.ndarray:
         """x_r[k] = Φ_r x_r[k-1] + force_r[k] from rest; by cumulative sums for the free body's double
         integrator (Φ_r = [[I, h I], [0, I]]), step by step otherwise."""
         r, h = self.r, self.h
