@@ -28,23 +28,39 @@ def zone_attenuation(res: SimulationResult, zones: dict[str, list[str]], switch_
     return out
 
 
+def true_error_signals(res: SimulationResult) -> np.ndarray:
+    """(T, E) the error channels as the structure moves them: each accelerometer channel from the
+    result's accelerations, each strut channel from its strut force, without the measurement noise or
+    the sensor faults of what the controller read (``res.error_signals``)."""
+    from davi.model.channels import parse_channel
+    cols = []
+    for ch in res.error_sensor_names:
+        kind, name, axis = parse_channel(ch, res.sensor_names)
+        cols.append(res.strut_force[:, res.actuator_names.index(name)] if kind == "strut"
+                    else res.sensor_acc[:, res.sensor_names.index(name), axis])
+    return np.stack(cols, axis=1) if cols else np.zeros((len(res.time), 0))
+
+
 def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0, zones=None) -> dict:
-    """Attenuation [dB] per error channel (last ``window`` s vs the ``window`` s before switch-on),
+    """Attenuation [dB] per error channel of the true signals (:func:`true_error_signals`; last
+    ``window`` s vs the ``window`` s before switch-on; ``read_attenuation_db``: the same of what the
+    controller read, measurement noise and faults included),
     per zone over all its accelerometers (``zone_attenuation_db``, :func:`zone_attenuation`, with ``zones``),
     the times to -20 dB after switch-on (:func:`time_to_drop`: of the bΩ component, ``time_to_20db_s``,
     and of the raw error level, ``time_to_20db_raw_s``), the weights' settling time, and the ratio
     of front to rear actuator force amplitude at the end."""
-    t, e = res.time, res.error_signals
+    t, e, read = res.time, true_error_signals(res), res.error_signals
     if switch_on - window < 0 or t[-1] - window <= switch_on:
         raise ParameterError(f"tone run of {t[-1]:.2f} s too short for switch-on at {switch_on} s and a {window} s window")
     before = (t >= switch_on - window) & (t < switch_on)
     after = t >= t[-1] - window
     rms_b = np.sqrt(np.mean(e[before] ** 2, axis=0))
     rms_a = np.sqrt(np.mean(e[after] ** 2, axis=0))
-    tone_level, raw_level = error_levels(res)
+    tone_level, raw_level = error_levels(res, e)
     amp = np.sqrt(2) * np.sqrt(np.mean(res.actuator_force[after] ** 2, axis=0))
     out = {"channels": list(res.error_sensor_names),
            "attenuation_db": (20 * np.log10(rms_a / rms_b)).tolist(),
+           "read_attenuation_db": _db_ratio(np.mean(read[after] ** 2, axis=0), np.mean(read[before] ** 2, axis=0)),
            "time_to_20db_s": time_to_drop(t, tone_level, switch_on, window),
            "time_to_20db_raw_s": time_to_drop(t, raw_level, switch_on, window),
            "weights_settling_time_s": weights_settling_time(res, switch_on),
@@ -55,12 +71,17 @@ def tone_figures(res: SimulationResult, switch_on: float, window: float = 1.0, z
     return out
 
 
-def error_levels(res: SimulationResult, periods: int = 3) -> tuple[np.ndarray, np.ndarray]:
-    """(bΩ level (T,), raw level (T,)) of the error signals: Σ over the error sensors of |bΩ phasor|²
-    (demodulated over ``periods`` periods of rotor phase centred on each sample), and the mean power
-    Σ e² over the same centred windows, periods of the run's median bΩ."""
+def _db_ratio(after: np.ndarray, before: np.ndarray) -> list:
+    """10 log10(after / before) per channel [dB]; None where either power is zero (a dead channel)."""
+    return [float(10 * np.log10(a / b)) if a > 0 and b > 0 else None for a, b in zip(after, before)]
+
+
+def error_levels(res: SimulationResult, e: np.ndarray, periods: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """(bΩ level (T,), raw level (T,)) of the error signals ``e`` (T, E): Σ over the error sensors of
+    |bΩ phasor|² (demodulated over ``periods`` periods of rotor phase centred on each sample), and the
+    mean power Σ e² over the same centred windows, periods of the run's median bΩ."""
     from davi.control.metrics import demodulate_signals
-    t, e = res.time, res.error_signals
+    t = res.time
     tone = np.sum(np.abs(demodulate_signals(res.phase, e, 1, periods)) ** 2, axis=1)
     f_hz = float(np.median(res.frequency_hz))
     n = max(int(round(periods / f_hz / (t[1] - t[0]))), 1)

@@ -76,8 +76,28 @@ def test_error_levels_of_a_tone_that_is_switched_off():
     e = np.where(t < 2.0, 1.0, 0.0)[:, None] * np.cos(phase[:, None] + np.array([0.3, 1.0])) * [1.0, 0.5]
     res = sweep_result("c1", 1.0, ["pilot_seat:z", "copilot_seat:z"], duration=4.0)
     res = dataclasses.replace(res, time=t, phase=phase, frequency_hz=np.full_like(t, 17.0), error_signals=e)
-    tone, raw = error_levels(res)
+    tone, raw = error_levels(res, e)
     mid = t < 1.5
     assert np.allclose(tone[mid & (t > 0.5)], 1.0 + 0.25, rtol=1e-3)       # Σ |phasor|²
     assert np.allclose(raw[mid & (t > 0.5)], 0.5 * (1.0 + 0.25), rtol=2e-2)  # mean Σ e²
     assert time_to_drop(t, tone, 2.0) == pytest.approx(1.5 / 17.0, abs=0.01)  # half the 3-period window
+
+
+def test_the_tone_figures_read_the_true_signals_not_the_noise():
+    """attenuation_db and the times to -20 dB come from the accelerations at the error sensors, without
+    the measurement noise the controller reads (read_attenuation_db has it)."""
+    from davi.control.tone import true_error_signals, tone_figures
+    res = sweep_result("c1", 1.0, ["pilot_seat:z", "copilot_seat:x"], duration=4.0)
+    t = res.time
+    acc = np.zeros_like(res.sensor_acc)
+    tone = np.where(t < 2.0, 1.0, 0.01) * np.cos(2 * np.pi * 17.0 * t)
+    acc[:, res.sensor_names.index("pilot_seat"), 2] = tone
+    acc[:, res.sensor_names.index("copilot_seat"), 0] = 0.5 * tone
+    noise = 0.05 * np.random.default_rng(0).normal(size=(len(t), 2))
+    res = dataclasses.replace(res, sensor_acc=acc, phase=2 * np.pi * 17.0 * t, frequency_hz=np.full_like(t, 17.0),
+                              error_signals=np.stack([tone, 0.5 * tone], axis=1) + noise)
+    assert np.array_equal(true_error_signals(res), np.stack([tone, 0.5 * tone], axis=1))
+    figs = tone_figures(res, 2.0, window=1.0)
+    assert np.allclose(figs["attenuation_db"], -40.0, atol=0.1)
+    assert all(db > -30.0 for db in figs["read_attenuation_db"])        # the noise floor (-23, -17 dB)
+    assert figs["time_to_20db_s"] is not None and figs["time_to_20db_s"] < 0.2
