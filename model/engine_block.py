@@ -159,11 +159,13 @@ class BlockPlant:
     """The linear engine's blocks as a controller's compiled loop takes them: the tables of
     :class:`BlockSignals` (:func:`modal_block`'s arguments), ``e_hub`` (T, E) the hub load's part of the
     channels (the controller's, then the coils' velocities), the number of controller channels, the
-    amplifier (model.actuator.CurrentAmplifier, or None), and the state now (:meth:`at`)."""
+    amplifier (model.actuator.CurrentAmplifier, or None), the noise and faults of the readings and
+    the coils (``faults``: model.step_logic.StepLogic.fault_tables) and the state now (:meth:`at`)."""
 
-    def __init__(self, blocks: BlockSignals, e_hub: np.ndarray, n_channels: int, amplifier=None):
+    def __init__(self, blocks: BlockSignals, e_hub: np.ndarray, n_channels: int, amplifier, fault_tables):
         self.tables = (blocks.yd_re, blocks.yd_im, blocks.kernel, blocks.powers, blocks.g0, blocks.g1, *blocks.tables)
         self.e_hub, self.n_channels, self.amplifier = np.ascontiguousarray(e_hub), n_channels, amplifier
+        self.faults = fault_tables     # (k, count): the noise and faults of the engine's grid rows k ..
         self._now = None
 
     def at(self, z: np.ndarray, x: np.ndarray | None, u: np.ndarray) -> None:

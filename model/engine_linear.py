@@ -21,7 +21,8 @@ steps to round-off (tests/control/test_block_steps.py); the trajectory inside th
 from the force history after the run.
 Stretches: a controller that can take many blocks in a row itself (its ``stretches``: the hub-load
 estimator, control/laws/estimator/stretch.py) gets the blocks' tables and the state (engine_block.BlockPlant)
-and takes them in one compiled call, up to where a limit would act; the step logic logs them alike.
+and takes them in one compiled call, up to where a limit would act, with the readings' noise and the
+sensor and coil faults as the single steps apply them; the step logic logs them alike.
 
 What the linear engine leaves out: large motion (rotations where the small-angle model stops
 being true, see ``ROTATION_LIMIT``) and the arm stops (a run whose travel passes the stop clearance,
@@ -160,7 +161,7 @@ class LinearEngine:
         blocks = BlockSignals(ez, rows.Yz, yu, self.act.Gz1, self.act.Gz0, MAX_BLOCK,
                               (phi_r, gr1, self.act.Gr0, yr) if rigid else None) if self.block_steps else None
         # a controller's own compiled loop over several blocks (model.engine_block.BlockPlant), where it has one
-        plant = BlockPlant(blocks, e_hub, n_ch, logic.amplifier) if blocks is not None else None
+        plant = BlockPlant(blocks, e_hub, n_ch, logic.amplifier, logic.fault_tables) if blocks is not None else None
         stretches = logic.controller.stretches(plant) if plant is not None else None
 
         def signals_at(k):                       # the channels of the state at t_k

@@ -266,20 +266,30 @@ class Measurement:
     def active(self) -> bool:
         return self.noise is not None or bool(self.dead) or bool(self.extra)
 
+    def table(self, first: int, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """What :meth:`read` does to the ``count`` samples of the time indices first .. first + count - 1:
+        (the noise added to each (count, E), the row from which each channel reads 0 (E,), ``count``
+        for a channel that does not) -- for a loop that adds them itself (a compiled one)."""
+        E = len(self.channels)
+        noise = self.rms * self.noise.rows(first, count) if self.noise is not None else np.zeros((count, E))
+        for c, start, rms, extra in self.extra:
+            j = max(start - first, 0)
+            if j < count:
+                noise[j:, c] += rms * extra.rows(first + j, count - j)[:, 0]
+        dead = np.full(E, count, dtype=np.int64)
+        for c, start in self.dead:
+            dead[c] = min(dead[c], max(start - first, 0))
+        return noise, dead
+
     def read(self, first: int, signals: np.ndarray) -> np.ndarray:
         """The readings (P, E) of the true ``signals`` (P, E) at the time indices first .. first + P - 1
         ((E,) for one sample)."""
         one = signals.ndim == 1
         s = np.array(signals, dtype=float, ndmin=2)
-        P = len(s)
-        if self.noise is not None:
-            s += self.rms * self.noise.rows(first, P)
-        for c, start, rms, noise in self.extra:
-            j = max(start - first, 0)
-            if j < P:
-                s[j:, c] += rms * noise.rows(first + j, P - j)[:, 0]
-        for c, start in self.dead:
-            s[max(start - first, 0):, c] = 0.0
+        noise, dead = self.table(first, len(s))
+        s += noise
+        for c, row in enumerate(dead):
+            s[row:, c] = 0.0
         return s[0] if one else s
 
 
@@ -287,11 +297,19 @@ class CoilFaults:
     """The units whose coil delivers no force, each from a time index on (:meth:`mask`)."""
 
     def __init__(self, run: RunFaults, unit_names, h: float):
-        self.first = {}
+        self.first, self.n_units = {}, len(unit_names)
         self.acting = [f for f in run.faults if f.kind == "actuator"]
         for f in self.acting:
             i = list(unit_names).index(f.target)
             self.first[i] = min(self.first.get(i, 1 << 62), int(np.ceil(f.at_s / h - 1e-9)))
+
+    def table(self, first: int, count: int) -> np.ndarray:
+        """(R,) per coil the row of the time indices first .. first + count - 1 from which it delivers no
+        force (``count``: it delivers all), as :meth:`apply` takes them."""
+        rows = np.full(self.n_units, count, dtype=np.int64)
+        for i, start in self.first.items():
+            rows[i] = min(count, max(start - first, 0))
+        return rows
 
     def apply(self, first: int, forces: np.ndarray) -> np.ndarray:
         """The delivered ``forces`` (P, R) of the steps ending at the time indices first .. (or (R,))

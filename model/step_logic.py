@@ -141,10 +141,20 @@ class StepLogic:
         """The time index of t (t / h): the noise's and the faults' clock, whatever the engine's path."""
         return int(round(t / self.h))
 
-    @property
-    def exact_paths(self) -> bool:
-        """The readings are the true channels and every coil works: a compiled loop (:meth:`stretch`) may run."""
-        return (self.measurement is None or not self.measurement.active) and self.coil_faults is None
+    def fault_tables(self, k: int, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the measurement and the coil faults do to the ``count`` grid rows k, k + 1, .. of
+        :meth:`schedule`'s grid, for a compiled loop that applies them itself (:meth:`stretch`): the noise
+        added to each reading (count, E), per channel the row from which it reads 0 (E,) and per coil
+        the row from which it delivers no force (n,) (``count``: never), as :meth:`measured` and
+        :meth:`block_forces` apply them."""
+        first = self._index0 + k
+        if self.measurement is not None:
+            noise, dead = self.measurement.table(first, count)
+        else:
+            noise, dead = np.zeros((count, len(self.channels))), np.full(len(self.channels), count, dtype=np.int64)
+        coils = self.coil_faults.table(first, count) if self.coil_faults is not None else \
+            np.full(self.n_act, count, dtype=np.int64)
+        return noise, dead, coils
 
     def measured(self, k: int, signals: np.ndarray) -> np.ndarray:
         """The readings of the true ``signals`` (P, E) of the grid times k, k + 1, .. (or (E,) of k)."""
@@ -280,9 +290,10 @@ class StepLogic:
         """The steps ending at the grid times k, k + 1, .. (at most ``limit``) that the controller's
         ``runner`` takes on its own (its compiled loop over several blocks, model.engine_block.BlockPlant):
         the :class:`~davi.model.engine_block.Stretch` taken, logged and the amplifier advanced, or None
-        (none taken: :meth:`plan` goes on; always with noise or faults: the loop reads the true channels).
-        After a Stretch whose ``failure`` says why, :attr:`stop` does."""
-        if interrupt.requested() is not None or not self.exact_paths:
+        (none taken: :meth:`plan` goes on). The runner reads the channels and delivers the forces as the
+        single steps do, with the noise and faults of :meth:`fault_tables`. After a Stretch whose
+        ``failure`` says why, :attr:`stop` does."""
+        if interrupt.requested() is not None:
             return None
         self.bar.update(self._grid[0][k])
         out = runner(k, limit, self._grid)

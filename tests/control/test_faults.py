@@ -1,6 +1,6 @@
 """Faults, events and measurement noise (model/faults.py, model/mass_event.py) on the coarse plant, linear
 engine: each fault kind, the mass event against the changed aircraft run from the start, the noise the
-same to the bit on the single-step and block paths, bad input and layered files."""
+same on the single-step, block and stretch paths, bad input and layered files."""
 import dataclasses
 
 import numpy as np
@@ -49,19 +49,65 @@ def test_default_noise_is_what_the_controller_reads(tmp_path):
     assert res.meta["noise"]["acting"] and res.meta["faults"] == [] and res.meta["events"] == []
 
 
-def test_noise_same_on_single_steps_and_blocks(tmp_path, monkeypatch):
-    """The same noise to the bit whether the engine takes the steps one by one or in blocks."""
-    params = _params(tmp_path, _fault("sensor", "fitting_FL", 1.2, mode="noise", rms=0.05))
-    spec = RunSpec("x", "3", "", "coarse", params, case="tone", tone_hz=17.0, duration=2.0, engine="linear")
+def _three_paths(tmp_path, monkeypatch, params, duration=2.0):
+    """The estimator's run (controller 3) of ``params`` by single steps, by the Python blocks (no
+    stretches) and by the compiled stretches: the three results and the share of the last run's steps
+    taken in stretches."""
+    from davi.control.laws.estimator.controller import EstimatorController
+    from davi.model.step_logic import StepLogic
+    spec = RunSpec("x", "3", "", "coarse", params, case="tone", tone_hz=17.0, duration=duration, engine="linear")
     engine = linear_engine_of(scenario_for(spec))
+    original, steps = StepLogic.stretch, []
+
+    def counted(self, *args):
+        out = original(self, *args)
+        steps.append(0 if out is None else out.steps)
+        return out
+
+    monkeypatch.setattr(StepLogic, "stretch", counted)
     out = []
-    for blocks in (True, False):
-        monkeypatch.setattr(engine, "block_steps", blocks)
-        out.append(_run(tmp_path, params, duration=2.0, label=f"blocks_{blocks}")[0])
-    # the true channels differ by the paths' round-off (tests/control/test_block_steps.py), the noise not
-    scale = np.abs(out[1].error_signals).max()
-    assert np.abs(out[0].error_signals - out[1].error_signals).max() <= 1e-9 * scale
-    assert np.abs(out[0].actuator_force - out[1].actuator_force).max() <= 1e-9 * np.abs(out[1].actuator_force).max()
+    for path in ("single", "blocks", "stretches"):
+        with monkeypatch.context() as m:
+            m.setattr(engine, "block_steps", path != "single")
+            if path == "blocks":
+                m.setattr(EstimatorController, "stretches", lambda self, plant: None)
+            steps.clear()
+            out.append(_run(tmp_path, params, duration=duration, label=path)[0])
+    return out, sum(steps) / (len(out[2].time) - 1)
+
+
+def _assert_same_run(runs):
+    """The same readings and forces to round-off (the true channels differ by the paths' round-off,
+    tests/control/test_block_steps.py, the noise and faults not)."""
+    ref = runs[0]
+    for other in runs[1:]:
+        assert other.meta["status"] == ref.meta["status"] == "completed"
+        for key in ("error_signals", "actuator_force", "sensor_acc"):
+            x, y = getattr(ref, key), getattr(other, key)
+            assert np.abs(x - y).max() <= 1e-9 * np.abs(x).max(), key
+
+
+def test_noise_same_on_single_steps_blocks_and_stretches(tmp_path, monkeypatch):
+    """The default noise and a noisy sensor from 1.2 s: the same run whether the engine takes the steps
+    one by one, in blocks or in the estimator's compiled stretches (which take most of them)."""
+    params = _params(tmp_path, _fault("sensor", "fitting_FL", 1.2, mode="noise", rms=0.05))
+    runs, share = _three_paths(tmp_path, monkeypatch, params)
+    _assert_same_run(runs)
+    assert share > 0.7, share
+
+
+def test_dead_sensor_and_coil_same_on_single_steps_blocks_and_stretches(tmp_path, monkeypatch):
+    """A sensor dead from 0.9 s and a coil from 1.3 s (both inside the stretches' runs of blocks): the same
+    run by all three paths, the dead channel 0 and the dead coil without force in each."""
+    params = _params(tmp_path, _fault("sensor", "fitting_FR", 0.9) + _fault("actuator", "RL", 1.3))
+    runs, share = _three_paths(tmp_path, monkeypatch, params)
+    _assert_same_run(runs)
+    assert share > 0.7, share
+    for res in runs:
+        i = [c.partition(":")[0] for c in res.error_sensor_names].index("fitting_FR")
+        assert np.all(res.error_signals[res.time >= 0.9 + 5e-4, i] == 0.0)
+        assert np.all(res.actuator_force[res.time >= 1.3 + 1e-9, 3] == 0.0)
+        assert np.abs(res.actuator_force[res.time < 1.3, 3]).max() > 1.0
 
 
 def test_noise_per_time_index_to_the_bit(coarse_scenario):

@@ -4,7 +4,8 @@ Between two pulses the tachometer's estimate extrapolates the last two (control/
 the estimated phase of every sample is known in advance and bΩ is constant. The engine's blocks of
 one estimator update each (model/engine_block.py, control/laws/estimator/block.py) then follow each other
 without anything the interpreter has to decide: :func:`stretch_blocks` takes them in a row, each as
-the Python path takes it (:meth:`LinearEngine._loop`'s ``block``, the step logic's checks and logs,
+the Python path takes it (:meth:`LinearEngine._loop`'s ``block``, the step logic's checks and logs, the
+readings' noise and the sensor and coil faults as its ``fault_tables`` give them,
 the adapter's ``commands_ahead`` / ``read_ahead``, the estimator's read and update), by calling the
 same compiled kernels (the engine's :func:`~davi.model.engine_block.modal_block`, the amplifier's
 :func:`~davi.model.actuator.coil_voltages` and :func:`~davi.model.actuator.unlimited_currents`, the
@@ -47,7 +48,9 @@ _SIGNATURE = (
     "f8[::1], f8[::1], i8, i8, "
     # the engine's block tables, its hub part of the channels, the channels' count, its state
     "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, :, ::1], c16[:, ::1], c16[:, ::1], c16[:, ::1], "
-    "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], i8, c16[::1], f8[::1], f8[::1], "
+    "f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, :, ::1], f8[:, ::1], i8, "
+    # the readings' noise, the rows from which a channel reads 0 and a coil delivers no force
+    "f8[:, ::1], i8[::1], i8[::1], c16[::1], f8[::1], f8[::1], "
     # the amplifier: on, tables, force constant, current, R, L, h, K_s, supply and current limits
     "b1, f8[:, ::1], f8[::1], f8, f8[::1], f8, f8, f8, f8, f8, f8, "
     # the estimator's block tables
@@ -65,7 +68,8 @@ _SIGNATURE = (
 
 @kernel(_SIGNATURE)
 def stretch_blocks(ph, fr, n_blocks, k0,
-                   yd_re, yd_im, ekern, epowers, eg0, eg1, eyr_pw, epw, eq0, eq1, e_hub, n_ch, z, x, u_last,
+                   yd_re, yd_im, ekern, epowers, eg0, eg1, eyr_pw, epw, eq0, eq1, e_hub, n_ch, noise, dead, coil_dead,
+                   z, x, u_last,
                    amp, a_gain, a_decay, kf, current, resistance, inductance, h, back_emf, v_supply, i_limit,
                    rep_lag, rep_decay, yd_real, kern, pw, q0, q1, in0, in1, powers, free_yz, free_powers, free_ez,
                    sign, harmonics, n, step,
@@ -79,7 +83,10 @@ def stretch_blocks(ph, fr, n_blocks, k0,
     ``ph``, ``fr`` (P n_blocks + 1,): the estimated phase and bΩ of each sample, [0] the one whose
     command ``due`` is made (the last update's). The engine's tables are those of
     :class:`~davi.model.engine_block.BlockSignals`, ``e_hub`` (T, n_ch + R) the hub load's part of
-    its channels and the coils' velocities; the estimator's those of
+    its channels and the coils' velocities, ``noise`` (P n_blocks + 1, n_ch) what the measurement adds
+    to the channels read before each sample's step and after the last, ``dead`` (n_ch,) the sample from
+    which a channel reads 0 and ``coil_dead`` (R,) the one from which a coil delivers no force (the step
+    logic's ``fault_tables``: as its single steps apply them); the estimator's those of
     :class:`~davi.control.laws.estimator.block.EstimatorBlock` with its state (updated in place); for the
     update of each block (past the warm-up), at the bΩ of its last sample: ``maps_u`` (B, H, R, n) the
     command maps, ``res_hub_u`` (B, H, E, n) and ``res_act_u`` (B, H, E, R) the left-out modes' gains. Into the logs, per sample: delivered forces ``F_out``, commands
@@ -124,11 +131,17 @@ def stretch_blocks(ph, fr, n_blocks, k0,
                     forces[j + 1, r] = kf * currents[j, r]
         else:
             forces[1:] = commands
+        for r in range(R):                              # the dead coils (CoilFaults.apply)
+            for j in range(max(coil_dead[r] - s0 - 1, 0), P):
+                forces[j + 1, r] = 0.0
         forces[0] = u_last
         modal_block(yd_re, yd_im, ekern, epowers, eg0, eg1, eyr_pw, epw, eq0, eq1, z, x, forces, S, z_end, x_end)
         for j in range(P + 1):
             for c in range(n_ch + R):
                 S[j, c] += e_hub[kk + j, c]
+        for j in range(P + 1):                          # the readings (Measurement.read)
+            for c in range(n_ch):
+                S[j, c] = 0.0 if s0 + j >= dead[c] else S[j, c] + noise[s0 + j, c]
         for j in range(P + 1):                          # the step logic's bounds (NaN fails them too)
             for c in range(n_ch):
                 if not abs(S[j, c]) <= ACC_LIMIT:
@@ -335,12 +348,13 @@ class Stretches:
         logs = (np.empty((n, R)), np.empty((n, R)), np.empty((n, R)), np.empty((n + 1, len(ctl.channels))),
                 np.empty((blocks,) + est._Y.shape, dtype=complex))
         state = plant.state()
+        faults = plant.faults(first - 1, n + 1)      # the grid rows of the channels read, from the due sample's step
         X = est._X if est._X is not None else blk.X0
         due, believed = est._due.copy(), np.array(est._believed, dtype=float)
         limit = est.force_limit if est.force_limit is not None else math.inf
         start_gain = est.start_gain if est.start_gain is not None else -1.0
         taken, code, value, elapsed, read_phase, updates = stretch_blocks(
-            ph, fr, blocks, first - 1, *plant.tables, plant.e_hub, plant.n_channels, *state,
+            ph, fr, blocks, first - 1, *plant.tables, plant.e_hub, plant.n_channels, *faults, *state,
             *blk.replica, blk.yd_real, blk.kernel, *blk.rigid_tables, blk.in0, blk.in1, blk.powers, blk.free_yz,
             blk.free_powers, est._free_ez, est._sign, est._h, est.n_sources, model.step_size,
             est._Z, X, est._force, est._v, est._x_prev, est._free_z, est._rows, est._lam, est._beta, est._theta,
