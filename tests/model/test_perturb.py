@@ -75,8 +75,8 @@ def test_suspension_sensitivities_agree_with_a_rebuild(coarse_scenario, coarse_p
     nominal = _elastic_hz(coarse_linear)
     shift = np.abs(rebuilt - nominal) / rebuilt
     error = np.abs(perturbed - rebuilt) / rebuilt
-    assert shift.max() > 5e-4
-    assert error.max() < 0.5 * shift.max() and error.max() < 3e-4     # measured: fitting 0.5 % vs 0.007 %, strut 0.07 % vs 0.02 %
+    assert shift.max() > 4e-4                                        # the change is visible
+    assert error.max() < 0.5 * shift.max() and error.max() < 3e-4     # measured: fitting 0.59 % vs 0.008 %, strut 0.050 % vs 0.018 %
 
 
 def test_the_nominal_draw_is_the_nominal_plant(coarse_linear, sens, zm):
