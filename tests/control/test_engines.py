@@ -68,9 +68,16 @@ def test_results_carry_the_engine_and_every_output(study_runs):
         assert np.sqrt(np.mean((x - y) ** 2)) < 0.05 * np.sqrt(np.mean(y ** 2)), name
     s, t = a.qdd_second_moment, b.qdd_second_moment
     assert np.abs(s - t).max() < 0.05 * np.abs(t).max()
-    # the error signals are the outputs at the time they were read, in the linear engine too
+    # the error signals are the outputs at the time they were read, in the linear engine too, plus the
+    # measurement noise of that time index (model/faults.py, rebuilt from meta["noise"])
+    from davi.model.faults import Measurement, Noise, RunFaults
+    n = a.meta["noise"]
+    run = RunFaults(Noise(n["accelerometer_rms_m_s2"], n["strut_force_rms_n"], n["seed"][0]), run_seed=n["seed"][1])
+    noise = Measurement(run, a.error_sensor_names, a.time[1] - a.time[0], a.sensor_names).table(0, len(a.time))[0]
+    assert n["acting"] and np.abs(noise).max() > 0.0
     i = a.sensor_names.index("fitting_FR")
-    assert np.allclose(a.error_signals[:, 0], a.sensor_acc[:, i, 2], rtol=0.0, atol=1e-9 * np.abs(a.sensor_acc).max())
+    assert np.allclose(a.error_signals[:, 0], a.sensor_acc[:, i, 2] + noise[:, 0], rtol=0.0,
+                       atol=1e-9 * np.abs(a.sensor_acc).max())
 
 
 def test_large_motion_is_flagged(coarse_plant):
