@@ -96,7 +96,7 @@ def run_sample(preset, params, control_file, ranges_file, options_json, seed: in
 
 
 def sample_faults(c: dict, params, lp, sample: int) -> tuple:
-    """(model.faults.RunFaults, plant changes) of a sample: the noise (seeded with the sample), faults
+    """(model.faults.RunFaults, plant changes) of a sample: the noise (seeded with the sample: run seed sample + 2, the nominal aircraft 1), faults
     and events of the preset's and ``params`` files; a mass event changes the sample's own plant ``lp``."""
     from davi.model.engines import PlantChange
     from davi.model.faults import load_faults
@@ -106,7 +106,7 @@ def sample_faults(c: dict, params, lp, sample: int) -> tuple:
     sc = c["scenario"]
     layers = preset_files(sc.preset, data_dir()) + ([params] if params else [])
     duration = c["stop_at"] if c["stop_at"] is not None else sc.rotor_load.duration
-    faults = load_faults(layers, duration, list(lp.sensor_names), sc.fuselage, run_seed=max(sample, 0) + 1)
+    faults = load_faults(layers, duration, list(lp.sensor_names), sc.fuselage, run_seed=sample + 2)   # nominal: 1
     return faults, [PlantChange(t, p) for t, p in event_plants(lp, c["sens"], c["zm"], faults.events)]
 
 

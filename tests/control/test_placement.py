@@ -150,7 +150,7 @@ def test_robustness_command_and_its_bad_input(tmp_path, coarse_linear):
     runs = {}
     for label, cid in (("passive", None), ("controller_3", "3")):
         info = run_one(RunSpec(label, cid, str(tmp_path / f"{label}.npz"), "coarse", engine="linear", stop_at=1.0,
-                               progress=False))
+                               progress=False, seed=1))          # the nominal sample's noise seed
         from davi.model.results import SimulationResult
         runs[label] = SimulationResult.load(info["path"])
     zones = {"global": zone_points(load_control().zones, runs["passive"].sensor_names)["global"]}
