@@ -104,7 +104,7 @@ class SelfTuningLaw(TonalCommand):
         self._power = np.zeros(self.n_sensors)
         self._count = 0
         self._start = self._last = self._step = None
-        self._pending = None                       # (phases, commands) of the last commands_ahead
+        self._pending = None                       # (phases, commands, bΩ) of the last commands_ahead
         self.identifiers: list[PathIdentifier] | None = None
         self._f_last = None
         self.weights_e = np.ones(self.n_sensors)                      # sensor weights w_i
