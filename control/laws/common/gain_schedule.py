@@ -60,7 +60,10 @@ class Supervisor:
       above ``MISMATCH`` for ``PERSISTENCE`` updates (the plant changed: a mass event, a fault);
     - **zero force** when the error still exceeds ``ERROR_RATIO`` x the disturbance after the gain
       reached the slow gain, for ``off_updates`` updates in a row: the actuators go to zero force for
-      ``hold_updates`` updates, while the loop re-identifies, then resume at the slow gain.
+      ``hold_updates`` updates, while the loop re-identifies, then resume at the slow gain. The error
+      of the hold's second half is the aircraft's passive level, measured: after the hold, an error
+      ``ERROR_RATIO`` x above it for ``PERSISTENCE`` updates is zero force again, for twice as long (at
+      most 8 x ``hold_updates``), whatever the identified model says.
 
     :attr:`log` lists every intervention as {"t_s", "reason", "action"}.
     """
@@ -76,6 +79,10 @@ class Supervisor:
         self._mismatch = 0
         self._stuck = 0
         self._off = 0                  # updates left at zero force
+        self._hold = hold_updates      # the current hold's length
+        self._held_powers: list[float] = []
+        self._above_passive = 0
+        self.passive_power = None      # the error power measured in the second half of the last hold
         self._last_error = None
         self._growing = 0
 
@@ -115,10 +122,21 @@ class Supervisor:
         """One update; True when the loop should identify its plant again."""
         if self._off:
             self._off -= 1
+            if self._off < self._hold / 2:           # the hold's second half: the plant rang out, this is passive
+                self._held_powers.append(error_power)
             if not self._off:
+                self.passive_power = sum(self._held_powers) / max(len(self._held_powers), 1)
+                self._held_powers = []
                 self.schedule.gain_now = self.schedule.slow_gain
                 self.note(t, "zero-force hold over", "resume at the slow gain")
             return False
+        self._above_passive = (self._above_passive + 1 if self.passive_power is not None
+                               and error_power > ERROR_RATIO * self.passive_power else 0)
+        if self._above_passive >= PERSISTENCE:      # worse than the aircraft without control, as measured
+            self._above_passive = 0
+            self._zero_force(t, f"error power {error_power / self.passive_power:.2g} x the passive level measured at "
+                             "zero force", 2 * self._hold)
+            return True
         reidentify = False
         cut = self.schedule.update(error_power, disturbance_power)
         if cut and not self._cutting:
@@ -141,7 +159,11 @@ class Supervisor:
         self._stuck = self._stuck + 1 if (at_floor and over) else 0
         if self._stuck >= self.off_updates:
             self._stuck = 0
-            self._off = self.hold_updates
-            self.note(t, "error above the disturbance estimate at the slow gain", "actuators to zero force; re-identify")
+            self._zero_force(t, "error above the disturbance estimate at the slow gain", self.hold_updates)
             reidentify = True
         return reidentify
+
+    def _zero_force(self, t: float, reason: str, hold: int) -> None:
+        """The actuators to zero force for ``hold`` updates (at most 8 x ``hold_updates``), logged."""
+        self._hold = self._off = min(int(hold), 8 * self.hold_updates)
+        self.note(t, reason, f"actuators to zero force for {self._hold} periods; re-identify")
