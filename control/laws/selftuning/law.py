@@ -19,8 +19,8 @@ whoever made it. Two ways of making it:
       Y*    = (Ĝᴴ W Ĝ + β I + κ C)⁻¹ Ĝᴴ W d̂
       Y_b+1 = Y_b + g_b (Y* - Y_b),  then the force limit, then + probe p_b+1
 
-  starting from rest: the followed law's command is what went wrong (from its last command, the
-  worse-than-passive runs of 40 default-preset aircraft were 20 % at the fittings instead of 12.5 %).
+  starting from rest: the followed law's command is what went wrong, and unwinding it at the gain g
+  would keep the excursion going.
 
 **Caution** (Johnson's cautious self-tuning regulator). With G uncertain, the expected cost is
 ``|d̂ - Ĝ Y|²_W + Yᴴ C Y`` with ``C = Σ_i w_i c_i² P_GGᵀ`` (the identifier's relative covariance of
